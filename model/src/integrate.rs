@@ -1,0 +1,63 @@
+//! Time integration of eq. (10) with the input held over the step.
+
+use crate::error::ModelError;
+use crate::model::{Model, Vector11};
+
+/// Mechanical state `(xi, xi')`: coordinates (m, rad) and their rates (m/s, rad/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State {
+    /// Generalised coordinates `xi = [p_b, phi_b, q]` (m, rad).
+    pub xi: Vector11,
+    /// Generalised velocities `xi'` (m/s, rad/s).
+    pub xi_dot: Vector11,
+}
+
+impl State {
+    /// The state at rest at `xi`.
+    pub fn at_rest(xi: Vector11) -> Self {
+        State {
+            xi,
+            xi_dot: Vector11::zeros(),
+        }
+    }
+}
+
+impl Model {
+    /// Time derivative of the state, `(xi', xi'')`, under generalised input `u` and disturbance
+    /// `d` (N, N m): eq. (10).
+    pub fn state_derivative(
+        &self,
+        x: &State,
+        u: &Vector11,
+        d: &Vector11,
+    ) -> Result<State, ModelError> {
+        let xi_ddot = self.forward_dynamics(&x.xi, &x.xi_dot, u, d)?;
+        Ok(State {
+            xi: x.xi_dot,
+            xi_dot: xi_ddot,
+        })
+    }
+
+    /// One classical fourth-order Runge-Kutta step of length `dt` (s) with `u` and `d` held
+    /// constant over the step (zero-order hold, as a sampled controller applies them).
+    pub fn rk4_step(
+        &self,
+        x: &State,
+        u: &Vector11,
+        d: &Vector11,
+        dt: f64,
+    ) -> Result<State, ModelError> {
+        let add = |a: &State, k: &State, h: f64| State {
+            xi: a.xi + k.xi * h,
+            xi_dot: a.xi_dot + k.xi_dot * h,
+        };
+        let k1 = self.state_derivative(x, u, d)?;
+        let k2 = self.state_derivative(&add(x, &k1, dt / 2.0), u, d)?;
+        let k3 = self.state_derivative(&add(x, &k2, dt / 2.0), u, d)?;
+        let k4 = self.state_derivative(&add(x, &k3, dt), u, d)?;
+        Ok(State {
+            xi: x.xi + (k1.xi + (k2.xi + k3.xi) * 2.0 + k4.xi) * (dt / 6.0),
+            xi_dot: x.xi_dot + (k1.xi_dot + (k2.xi_dot + k3.xi_dot) * 2.0 + k4.xi_dot) * (dt / 6.0),
+        })
+    }
+}
