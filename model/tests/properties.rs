@@ -1,0 +1,229 @@
+//! Property tests of the rigid-body model: the structural identities of Lagrangian mechanics
+//! (SPEC §1) that must hold at every configuration, for any physical parameter set.
+
+mod common;
+
+use aerial_arm_model::{
+    Jacobian, Matrix11, Model, Params, RotorAllocation, Vector11, Wrench, euler_rate_matrix,
+    euler_rate_matrix_dot, generalised_input, rotation_zyx, skew,
+};
+use approx::assert_relative_eq;
+use nalgebra::{Vector3, Vector4};
+use proptest::prelude::*;
+
+fn model(p: Params) -> Model {
+    Model::new(p).expect("valid parameters")
+}
+
+/// Central finite difference of a matrix-valued function along a direction, step `h`.
+fn central<F, M>(f: F, xi: &Vector11, dir: &Vector11, h: f64) -> M
+where
+    F: Fn(&Vector11) -> M,
+    M: std::ops::Sub<Output = M> + std::ops::Div<f64, Output = M>,
+{
+    (f(&(xi + dir * h)) - f(&(xi - dir * h))) / (2.0 * h)
+}
+
+/// Richardson-extrapolated central difference (error O(h^4)): the finite-difference reference
+/// must be much more accurate than the tolerance it is compared with.
+fn richardson<F, M>(f: F, xi: &Vector11, dir: &Vector11, h: f64) -> M
+where
+    F: Fn(&Vector11) -> M + Copy,
+    M: std::ops::Sub<Output = M> + std::ops::Div<f64, Output = M> + std::ops::Mul<f64, Output = M>,
+{
+    let d1 = central(f, xi, dir, h);
+    let d2 = central(f, xi, dir, h / 2.0);
+    (d2 * 4.0 - d1) / 3.0
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// M is symmetric positive definite (nalgebra's Cholesky is the test) at every configuration.
+    #[test]
+    fn mass_matrix_is_symmetric_positive_definite(p in common::params(), xi in common::xi()) {
+        let m = model(p).mass_matrix(&xi).unwrap();
+        assert_relative_eq!(m, m.transpose(), max_relative = 1e-14);
+        prop_assert!(m.cholesky().is_some(), "M not positive definite at {xi}");
+        let eig = m.symmetric_eigenvalues();
+        prop_assert!(eig.min() > 0.0);
+    }
+
+    /// The mass matrix equals the Hessian of the kinetic energy: 1/2 v^T M v computed body by
+    /// body (sum of 1/2 V^T I V) matches the CRBA matrix.
+    #[test]
+    fn kinetic_energy_matches_mass_matrix(xi in common::xi(), v in common::vec11(3.0)) {
+        let k = model(Params::default()).kinematics(&xi).unwrap();
+        let t = k.kinetic_energy(&v).unwrap();
+        let t_m = 0.5 * v.dot(&(k.mass_matrix() * v));
+        assert_relative_eq!(t, t_m, max_relative = 1e-12);
+    }
+
+    /// RNEA(xi'') = M xi'' + C xi' + g, with C xi' + g from RNEA at zero acceleration and M from
+    /// CRBA: two different algorithms agree.
+    #[test]
+    fn rnea_equals_crba_plus_bias(
+        p in common::params(),
+        xi in common::xi(),
+        v in common::vec11(3.0),
+        a in common::vec11(10.0),
+    ) {
+        let k = model(p).kinematics(&xi).unwrap();
+        let tau = k.inverse_dynamics(&v, &a).unwrap();
+        let expected = k.mass_matrix() * a + k.bias_forces(&v).unwrap();
+        let scale = tau.norm().max(expected.norm());
+        prop_assert!((tau - expected).norm() <= 1e-12 * scale, "{tau} vs {expected}");
+    }
+
+    /// The composite-inertia gravity vector equals RNEA with zero velocity and acceleration,
+    /// and it is the gradient of the potential energy: g = dU/dxi.
+    #[test]
+    fn gravity_is_gradient_of_potential(p in common::params(), xi in common::xi(), dir in common::vec11(1.0)) {
+        let m = model(p);
+        let k = m.kinematics(&xi).unwrap();
+        let g = k.gravity_forces();
+        let rnea = k.bias_forces(&Vector11::zeros()).unwrap();
+        assert_relative_eq!(g, rnea, epsilon = 1e-12 * g.norm());
+        let u = |x: &Vector11| m.kinematics(x).unwrap().potential_energy();
+        let du = (u(&(xi + dir * 1e-4)) - u(&(xi - dir * 1e-4))) / 2e-4;
+        let du = {
+            let du2 = (u(&(xi + dir * 5e-5)) - u(&(xi - dir * 5e-5))) / 1e-4;
+            (4.0 * du2 - du) / 3.0
+        };
+        prop_assert!((g.dot(&dir) - du).abs() <= 1e-7 * g.norm() * dir.norm());
+    }
+
+    /// The Christoffel C matrix reproduces C(xi, xi') xi' of RNEA, and M' - 2C is skew-symmetric
+    /// (M' by Richardson-extrapolated finite differences along xi').
+    #[test]
+    fn mdot_minus_2c_is_skew(p in common::params(), xi in common::xi(), v in common::vec11(3.0)) {
+        let m = model(p);
+        let k = m.kinematics(&xi).unwrap();
+        let c = k.coriolis_matrix(&v).unwrap();
+        let cv = k.coriolis_forces(&v).unwrap();
+        prop_assert!((c * v - cv).norm() <= 1e-11 * cv.norm().max(1e-12));
+        let mdot: Matrix11 = richardson(|x| m.mass_matrix(x).unwrap(), &xi, &v, 1e-3);
+        let n = mdot - c * 2.0;
+        let scale = mdot.norm() + c.norm();
+        prop_assert!((n + n.transpose()).norm() <= 1e-7 * scale,
+            "|N + N^T| = {:e}, scale {:e}", (n + n.transpose()).norm(), scale);
+        // And M' = C + C^T, the same identity seen from the other side.
+        prop_assert!((mdot - c - c.transpose()).norm() <= 1e-7 * scale);
+    }
+
+    /// The end-effector Jacobian against finite differences of the pose of eqs. (2)-(3): the
+    /// linear rows against p_e, the angular rows against the rotation log of R_e(+) R_e(-)^T.
+    #[test]
+    fn jacobian_matches_pose_differences(p in common::params(), xi in common::xi(), v in common::vec11(1.0)) {
+        let m = model(p);
+        let j = m.kinematics(&xi).unwrap().jacobian();
+        let twist = j * v;
+        let h = 1e-4;
+        let pose = |x: &Vector11| m.end_effector_pose(x).unwrap();
+        let (plus, minus) = (pose(&(xi + v * h)), pose(&(xi - v * h)));
+        let (plus2, minus2) = (pose(&(xi + v * h / 2.0)), pose(&(xi - v * h / 2.0)));
+        let lin1 = (plus.translation - minus.translation) / (2.0 * h);
+        let lin2 = (plus2.translation - minus2.translation) / h;
+        let lin = (lin2 * 4.0 - lin1) / 3.0;
+        let w = |a: &aerial_arm_model::Pose, b: &aerial_arm_model::Pose, step: f64| {
+            // vee of the skew part, sin(angle) * axis: odd in the step, so Richardson applies,
+            // and free of the acos round-off of a small-angle log.
+            let r = a.rotation * b.rotation.transpose();
+            Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) / (2.0 * step)
+        };
+        let ang = (w(&plus2, &minus2, h) * 4.0 - w(&plus, &minus, 2.0 * h)) / 3.0;
+        let scale = twist.norm().max(1e-6);
+        prop_assert!((twist.fixed_rows::<3>(0) - lin).norm() <= 1e-7 * scale);
+        prop_assert!((twist.fixed_rows::<3>(3) - ang).norm() <= 1e-7 * scale, "{} vs {}", twist.fixed_rows::<3>(3), ang);
+    }
+
+    /// The exact J' against a finite difference of J along xi'.
+    #[test]
+    fn jacobian_dot_matches_differences(p in common::params(), xi in common::xi(), v in common::vec11(2.0)) {
+        let m = model(p);
+        let jd = m.kinematics(&xi).unwrap().jacobian_dot(&v).unwrap();
+        let fd: Jacobian = richardson(|x| m.kinematics(x).unwrap().jacobian(), &xi, &v, 1e-3);
+        prop_assert!((jd - fd).norm() <= 1e-7 * jd.norm().max(1e-6), "{jd} vs {fd}");
+    }
+
+    /// Eq. (8): omega_b = T(phi) phi' is the angular velocity of R_b (S(omega) = R' R^T), and T'
+    /// matches a finite difference.
+    #[test]
+    fn euler_rate_matrix_and_derivative(
+        psi in -3.1..3.1f64, th in -1.2..1.2f64, ph in -3.1..3.1f64,
+        rates in prop::array::uniform3(-2.0..2.0f64),
+    ) {
+        let phi = Vector3::new(psi, th, ph);
+        let dphi = Vector3::from(rates);
+        let h = 1e-5;
+        let rdot = (rotation_zyx(&(phi + dphi * h)) - rotation_zyx(&(phi - dphi * h))) / (2.0 * h);
+        let s = rdot * rotation_zyx(&phi).transpose();
+        let w = euler_rate_matrix(&phi) * dphi;
+        assert_relative_eq!(s, skew(&w), epsilon = 1e-8);
+        let tdot = (euler_rate_matrix(&(phi + dphi * h)) - euler_rate_matrix(&(phi - dphi * h))) / (2.0 * h);
+        assert_relative_eq!(euler_rate_matrix_dot(&phi, &dphi), tdot, epsilon = 1e-8);
+    }
+
+    /// Eq. (12) and its closed-form inverse round-trip, and agree with nalgebra's inverse of Gamma.
+    #[test]
+    fn allocation_round_trip(
+        f in prop::array::uniform4(-20.0..20.0f64),
+        l in 0.1..0.5f64, c in 0.005..0.1f64,
+    ) {
+        let a = RotorAllocation { rotor_arm: l, drag_thrust_ratio: c };
+        let f = Vector4::from(f);
+        let w = a.wrench(&f);
+        let gamma_f = a.matrix() * f;
+        assert_relative_eq!(gamma_f, Vector4::new(w.thrust, w.torque.x, w.torque.y, w.torque.z), epsilon = 1e-12);
+        assert_relative_eq!(a.rotor_forces(&w), f, epsilon = 1e-11);
+        let inv = a.matrix().try_inverse().unwrap();
+        assert_relative_eq!(inv * gamma_f, a.rotor_forces(&w), epsilon = 1e-10);
+    }
+
+    /// Eq. (11) is the power-consistent input map: u . xi' = f_w . p_b' + mu_w . omega_b + tau . q'
+    /// for every thrust, torque, joint torque and velocity.
+    #[test]
+    fn input_map_preserves_power(
+        xi in common::xi(), v in common::vec11(3.0),
+        fz in 0.0..60.0f64, mu in prop::array::uniform3(-2.0..2.0f64),
+        tau in prop::array::uniform5(-1.0..1.0f64),
+    ) {
+        let phi = xi.fixed_rows::<3>(3).into_owned();
+        let w = Wrench { thrust: fz, torque: Vector3::from(mu) };
+        let tau = nalgebra::SVector::<f64, 5>::from(tau);
+        let u = generalised_input(&phi, &w, &tau).unwrap();
+        let r = rotation_zyx(&phi);
+        let omega = euler_rate_matrix(&phi) * v.fixed_rows::<3>(3);
+        let power = (r * Vector3::new(0.0, 0.0, fz)).dot(&v.fixed_rows::<3>(0))
+            + (r * w.torque).dot(&omega)
+            + tau.dot(&v.fixed_rows::<5>(6));
+        prop_assert!((u.dot(&v) - power).abs() <= 1e-11 * (1.0 + power.abs()));
+    }
+
+    /// Forward dynamics inverts inverse dynamics: RNEA(FD(u)) = u - d.
+    #[test]
+    fn forward_dynamics_inverts_rnea(
+        p in common::params(), xi in common::xi(), v in common::vec11(3.0),
+        u in common::vec11(20.0), d in common::vec11(1.0),
+    ) {
+        let m = model(p);
+        let acc = m.forward_dynamics(&xi, &v, &u, &d).unwrap();
+        let tau = m.inverse_dynamics(&xi, &v, &acc).unwrap();
+        // M is badly conditioned (~5e5): the residual is relative to the force scale.
+        prop_assert!((tau - (u - d)).norm() <= 1e-9 * (u.norm() + d.norm() + m.bias_forces(&xi, &v).unwrap().norm()));
+    }
+
+    /// The end-effector pose of the chain equals eqs. (2)-(3) assembled from the body-frame arm
+    /// kinematics: p_e = p_b + R_b p_eb^b, R_e = R_b R_e^b.
+    #[test]
+    fn end_effector_pose_composes(xi in common::xi()) {
+        let m = model(Params::default());
+        let pose = m.end_effector_pose(&xi).unwrap();
+        let q = xi.fixed_rows::<5>(6).into_owned();
+        let arm = m.arm_frames(&q).unwrap()[5];
+        let r_b = rotation_zyx(&xi.fixed_rows::<3>(3).into_owned());
+        let p_b = xi.fixed_rows::<3>(0).into_owned();
+        assert_relative_eq!(pose.translation, p_b + r_b * arm.translation, epsilon = 1e-12);
+        assert_relative_eq!(pose.rotation, r_b * arm.rotation, epsilon = 1e-12);
+    }
+}
