@@ -1,0 +1,54 @@
+# Shared set-up for the project's commands: sourced, not run. Installs what is missing and skips
+# what is already there, so it is cheap on a machine that has everything.
+#   ensure_debian_packages PKG...   Debian packages (apt-get), as root or through sudo
+#   ensure_python_venv              .venv/ with the pinned requirements of tests/requirements.txt
+#   ensure_rust_components          rustfmt and clippy for the toolchain in use
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+export ROOT
+cd "$ROOT"
+
+log() { printf '\033[1m==> %s\033[0m\n' "$*" >&2; }
+
+ensure_debian_packages() {
+    local missing=()
+    for p in "$@"; do
+        dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+    done
+    [ ${#missing[@]} -eq 0 ] && return 0
+    log "installing Debian packages: ${missing[*]}"
+    local sudo=""
+    [ "$(id -u)" -eq 0 ] || sudo="sudo"
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+ensure_rust_components() {
+    command -v cargo >/dev/null || { echo "cargo not found: install the Rust toolchain (rustup)" >&2; exit 1; }
+    for c in rustfmt clippy; do
+        if ! cargo "${c/rustfmt/fmt}" --version >/dev/null 2>&1; then
+            log "adding rust component $c"
+            rustup component add "$c"
+        fi
+    done
+}
+
+# The project-local virtual environment. Re-installs only when the requirements file changes.
+ensure_python_venv() {
+    local req="$ROOT/tests/requirements.txt" venv="$ROOT/.venv"
+    [ -f "$req" ] || return 0
+    if [ ! -x "$venv/bin/python" ]; then
+        log "creating $venv"
+        python3 -m venv "$venv"
+    fi
+    local stamp="$venv/.requirements.sha256"
+    local want
+    want="$(sha256sum "$req" | cut -d' ' -f1)"
+    if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+        log "installing Python packages from tests/requirements.txt into .venv"
+        "$venv/bin/python" -m pip install -q --disable-pip-version-check -r "$req"
+        echo "$want" >"$stamp"
+    fi
+    export PATH="$venv/bin:$PATH"
+}
