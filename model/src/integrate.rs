@@ -47,14 +47,28 @@ impl Model {
         d: &Vector11,
         dt: f64,
     ) -> Result<State, ModelError> {
+        self.rk4_step_with(x, dt, |_| Ok((*u, *d)))
+    }
+
+    /// One classical RK4 step of length `dt` (s) where the generalised input and disturbance
+    /// `(u, d)` (N, N m) are functions of the state: e.g. rotor thrust held constant in the body
+    /// frame turns with the vehicle through the input map (11).
+    pub fn rk4_step_with<F>(&self, x: &State, dt: f64, forces: F) -> Result<State, ModelError>
+    where
+        F: Fn(&State) -> Result<(Vector11, Vector11), ModelError>,
+    {
+        let f = |s: &State| -> Result<State, ModelError> {
+            let (u, d) = forces(s)?;
+            self.state_derivative(s, &u, &d)
+        };
         let add = |a: &State, k: &State, h: f64| State {
             xi: a.xi + k.xi * h,
             xi_dot: a.xi_dot + k.xi_dot * h,
         };
-        let k1 = self.state_derivative(x, u, d)?;
-        let k2 = self.state_derivative(&add(x, &k1, dt / 2.0), u, d)?;
-        let k3 = self.state_derivative(&add(x, &k2, dt / 2.0), u, d)?;
-        let k4 = self.state_derivative(&add(x, &k3, dt), u, d)?;
+        let k1 = f(x)?;
+        let k2 = f(&add(x, &k1, dt / 2.0))?;
+        let k3 = f(&add(x, &k2, dt / 2.0))?;
+        let k4 = f(&add(x, &k3, dt))?;
         Ok(State {
             xi: x.xi + (k1.xi + (k2.xi + k3.xi) * 2.0 + k4.xi) * (dt / 6.0),
             xi_dot: x.xi_dot + (k1.xi_dot + (k2.xi_dot + k3.xi_dot) * 2.0 + k4.xi_dot) * (dt / 6.0),
