@@ -1,0 +1,359 @@
+//! Controller parameters: the gains of Table 1, the two presets, and every choice the paper leaves
+//! open (SPEC §2), each a parameter with its unit.
+
+use serde::{Deserialize, Serialize};
+
+use aerial_arm_model::{NDOF, Params};
+
+use crate::adaptive::{ChannelGains, RbfConfig};
+use crate::error::ConfigError;
+
+/// The gains of Table 1 (paper §5), all diagonal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gains {
+    /// `K_p,P`: vehicle position proportional gain, eq. (18) (1/s^2).
+    pub position_p: [f64; 3],
+    /// `K_p,V`: vehicle position derivative gain, eq. (18) (1/s).
+    pub position_v: [f64; 3],
+    /// `k_psi,P`, eq. (19) (1/s^2).
+    pub yaw_p: f64,
+    /// `k_psi,V`, eq. (19) (1/s).
+    pub yaw_v: f64,
+    /// `k_theta,P`, eqs. (26)/(28) (1/s^2).
+    pub pitch_p: f64,
+    /// `k_theta,V`, eqs. (26)/(28) (1/s).
+    pub pitch_v: f64,
+    /// `k_phi,P`, eqs. (27)/(29) (1/s^2).
+    pub roll_p: f64,
+    /// `k_phi,V`, eqs. (27)/(29) (1/s).
+    pub roll_v: f64,
+    /// `K_q,P`: joint proportional gain, eq. (17) (1/s^2).
+    pub joint_p: [f64; 5],
+    /// `K_q,V`: joint derivative gain, eq. (17) (1/s).
+    pub joint_v: [f64; 5],
+    /// `K_p` of the CLIK (14): position rows (1/s^2), then orientation rows (1/s^2 per unit of
+    /// the quaternion error).
+    pub clik_p: [f64; 6],
+    /// `K_v` of the CLIK (14) (1/s).
+    pub clik_v: [f64; 6],
+    /// `k_N`: damping of the internal motions projected onto the null space of `J_zeta`
+    /// (the paper names the need, gives no value) (1/s).
+    pub null_space_damping: f64,
+    /// `k_NP`: stiffness of a null-space pull of the arm joints toward their initial
+    /// configuration (1/s^2); 0 gives the paper's pure damping.
+    pub null_space_posture: f64,
+    /// `beta` of the update law (37) (dimensionless).
+    pub beta: f64,
+}
+
+impl Gains {
+    /// Table 1 verbatim. Known problems (SPEC §2): its CLIK gains violate condition (48)
+    /// (`0.6 < 7.5^2 / (2 * 7.5) = 3.75`) and its attitude loop (`k_P = 2, k_V = 1`) is slower
+    /// than the position loop it serves, so the cascade is unstable; the paper gives no
+    /// null-space gain (we take the `default` preset's).
+    pub fn paper() -> Self {
+        Gains {
+            position_p: [12.0; 3],
+            position_v: [5.0; 3],
+            yaw_p: 8.0,
+            yaw_v: 3.0,
+            pitch_p: 2.0,
+            pitch_v: 1.0,
+            roll_p: 2.0,
+            roll_v: 1.0,
+            joint_p: [140.0; 5],
+            joint_v: [20.0; 5],
+            clik_p: [7.5; 6],
+            clik_v: [0.6; 6],
+            null_space_damping: 2.0,
+            null_space_posture: 0.0,
+            beta: 4.0,
+        }
+    }
+
+    /// Table 1 changed only where the checks of SPEC §4 require:
+    /// - roll and pitch `k_P = 64`, `k_V = 11.2` (Table 1: 2, 1): the attitude loop must be
+    ///   faster than the position loop (`sqrt(12)` = 3.5 rad/s) that commands it, or the
+    ///   linearised cascade is unstable (check 3): 8 rad/s with damping 0.7. (SPEC's reference
+    ///   point, 100/14, tracks as well noise-free; with the case study's noise 8 rad/s transmits
+    ///   less of the noise on the roll/pitch references into the vehicle's tilt: max `||e_o||`
+    ///   over seeds 1-8 fell from 0.024 to 0.022 with the level CLIK and PD law.)
+    /// - CLIK `K_v = 5.5` (Table 1: 0.6): condition (48) needs `K_v > K_p^2 / (2 K_p) = 3.75`.
+    /// - null-space damping `k_N = 2` (the paper gives none) and a weak posture pull
+    ///   `k_NP = 1` that keeps the arm near `q0` over the 6 m climb.
+    pub fn default_preset() -> Self {
+        Gains {
+            pitch_p: 64.0,
+            pitch_v: 11.2,
+            roll_p: 64.0,
+            roll_v: 11.2,
+            clik_v: [5.5; 6],
+            null_space_damping: 2.0,
+            null_space_posture: 1.0,
+            ..Gains::paper()
+        }
+    }
+
+    /// The inner-loop channels in `xi` order: `p (3), psi, theta, phi, q (5)`, with the
+    /// Lyapunov cross weight `b = b_ratio * k_V`.
+    pub fn channels(&self, b_ratio: f64) -> [ChannelGains; NDOF] {
+        let kp = [
+            self.position_p[0],
+            self.position_p[1],
+            self.position_p[2],
+            self.yaw_p,
+            self.pitch_p,
+            self.roll_p,
+            self.joint_p[0],
+            self.joint_p[1],
+            self.joint_p[2],
+            self.joint_p[3],
+            self.joint_p[4],
+        ];
+        let kv = [
+            self.position_v[0],
+            self.position_v[1],
+            self.position_v[2],
+            self.yaw_v,
+            self.pitch_v,
+            self.roll_v,
+            self.joint_v[0],
+            self.joint_v[1],
+            self.joint_v[2],
+            self.joint_v[3],
+            self.joint_v[4],
+        ];
+        std::array::from_fn(|i| ChannelGains {
+            kp: kp[i],
+            kv: kv[i],
+            b: b_ratio * kv[i],
+        })
+    }
+}
+
+/// The two gain presets of SPEC §2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// Table 1 verbatim, the paper's CLIK form. Diverges: kept to show it.
+    Paper,
+    /// Table 1 changed only where the stability checks require it; see
+    /// [`ControllerConfig::preset`].
+    Default,
+}
+
+/// How the attitude loop uses the roll/pitch references.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AttitudeLaw {
+    /// Eqs. (26)-(27): PD plus the filtered reference's first and second derivatives.
+    FeedForward,
+    /// Eqs. (28)-(29): PD on the filtered reference, no second derivative (less noise).
+    Pd,
+}
+
+/// Which roll/pitch the CLIK's kinematics use (SPEC §2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "mode")]
+pub enum ClikTilt {
+    /// The paper's (14): measured `sigma_b`, measured rate, filtered acceleration.
+    Measured,
+    /// A level vehicle: `sigma = 0` in the CLIK's kinematics, no `J_sigma` terms.
+    Level,
+    /// The tilt the vehicle is commanded to have, predicted from the CLIK's own (noise-free)
+    /// vehicle acceleration reference of the previous sample through eqs. (22)-(25) with the
+    /// total mass: `theta = atan2(a_x c_psi + a_y s_psi, a_z + g0)`, `phi = asin((a_x s_psi -
+    /// a_y c_psi) / ||a + g0 e_z||)`. Quasi-static: no rate or acceleration terms, which would
+    /// close a loop through the third and fourth derivatives of the reference.
+    Predicted,
+    /// The measured `sigma_b` through a first-order low-pass of the given time constant (s),
+    /// with the filter's own rate; no acceleration term.
+    Filtered {
+        /// Time constant of the low-pass (s).
+        time_constant: f64,
+    },
+}
+
+/// Everything the controller needs, with SI units.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// The gains.
+    pub gains: Gains,
+    /// Controller period `h` (s); the case study runs at 250 Hz.
+    pub period: f64,
+    /// The controller knows the inertia matrix only as `nominal_factor * M` (paper §5: 0.9).
+    pub nominal_factor: f64,
+    /// Time constant of the measurement filters (velocities, roll/pitch accelerations) (s).
+    pub filter_time_constant: f64,
+    /// Time constant of the filters that differentiate the roll/pitch references (s).
+    pub reference_filter_time_constant: f64,
+    /// Time constant of a low-pass on the roll/pitch references of (24)-(25) before the attitude
+    /// loop (s); 0: off (the paper's form).
+    pub reference_lowpass_time_constant: f64,
+    /// Attitude law: (26)-(27) or (28)-(29).
+    pub attitude_law: AttitudeLaw,
+    /// Roll/pitch seen by the CLIK.
+    pub clik_tilt: ClikTilt,
+    /// Switches the adaptive term on (Fig. 5 compares on and off).
+    pub adaptive_enabled: bool,
+    /// The RBF set of the regressor (36).
+    pub rbf: RbfConfig,
+    /// `b / k_V` in each channel's `Q = [[k_P + b k_V, b], [b, 1]]`, in (0, 1).
+    pub lyapunov_b_ratio: f64,
+    /// Radius of the projection ball of each channel's weights (m/s^2 or rad/s^2); `None`: off.
+    pub projection_radius: Option<f64>,
+    /// `||u_f||` below this is a vanishing-thrust error (Remark 1) (N).
+    pub min_thrust: f64,
+    /// Below this smallest singular value of `J_zeta` the pseudo-inverse is damped (m or rad).
+    pub dls_threshold: f64,
+    /// Physical parameters of the controller's internal model (defaults equal the plant's).
+    pub params: Params,
+}
+
+impl ControllerConfig {
+    /// The configuration of a preset.
+    ///
+    /// `paper`: Table 1, attitude law (26)-(27), the CLIK fed the measured roll/pitch (14), no
+    /// filtering of the roll/pitch references. It diverges (SPEC §2).
+    ///
+    /// `default`: [`Gains::default_preset`], and three choices the paper leaves open, measured
+    /// on the noisy case study (seeds 1-8; figures in the crate README):
+    /// - attitude law (28)-(29) (PD, no second derivative of the noisy references), as the paper
+    ///   itself suggests for noisy references;
+    /// - the CLIK on the tilt predicted from its own acceleration reference
+    ///   ([`ClikTilt::Predicted`]): halves the noise-free `||e_o||` floor of the level vehicle;
+    /// - a 20 ms low-pass on the roll/pitch references (the paper's "suitable filters").
+    pub fn preset(preset: Preset) -> Self {
+        let params = Params::default();
+        let model =
+            aerial_arm_model::Model::new(params.clone()).expect("default parameters are valid");
+        let offset = vehicle_offset(&model);
+        let (gains, clik_tilt, attitude_law, lowpass) = match preset {
+            Preset::Paper => (
+                Gains::paper(),
+                ClikTilt::Measured,
+                AttitudeLaw::FeedForward,
+                0.0,
+            ),
+            Preset::Default => (
+                Gains::default_preset(),
+                ClikTilt::Predicted,
+                AttitudeLaw::Pd,
+                0.02,
+            ),
+        };
+        ControllerConfig {
+            gains,
+            period: 0.004,
+            nominal_factor: 0.9,
+            filter_time_constant: 0.03,
+            reference_filter_time_constant: 0.03,
+            reference_lowpass_time_constant: lowpass,
+            attitude_law,
+            clik_tilt,
+            adaptive_enabled: true,
+            rbf: RbfConfig::along_case_study(25, offset),
+            lyapunov_b_ratio: 0.5,
+            projection_radius: Some(5.0),
+            min_thrust: 0.1 * params.total_mass() * params.gravity,
+            dls_threshold: 1e-3,
+            params,
+        }
+    }
+
+    /// Checks ranges: positive period, gains and time constants; `b` ratio in (0, 1); a factor
+    /// in (0, 2]; a valid model.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ConfigError::new(
+                    name,
+                    format!("must be finite and > 0, got {v}"),
+                ))
+            }
+        };
+        let g = &self.gains;
+        positive("period", self.period)?;
+        positive("nominal_factor", self.nominal_factor)?;
+        positive("filter_time_constant", self.filter_time_constant)?;
+        positive(
+            "reference_filter_time_constant",
+            self.reference_filter_time_constant,
+        )?;
+        positive("gains.beta", g.beta)?;
+        if !(self.reference_lowpass_time_constant >= 0.0
+            && self.reference_lowpass_time_constant.is_finite())
+        {
+            return Err(ConfigError::new(
+                "reference_lowpass_time_constant",
+                format!(
+                    "must be finite and >= 0, got {}",
+                    self.reference_lowpass_time_constant
+                ),
+            ));
+        }
+        positive("min_thrust", self.min_thrust)?;
+        positive("dls_threshold", self.dls_threshold)?;
+        positive("rbf.width", self.rbf.width)?;
+        if !(self.lyapunov_b_ratio > 0.0 && self.lyapunov_b_ratio < 1.0) {
+            return Err(ConfigError::new(
+                "lyapunov_b_ratio",
+                format!("must be in (0, 1), got {}", self.lyapunov_b_ratio),
+            ));
+        }
+        if let Some(r) = self.projection_radius {
+            positive("projection_radius", r)?;
+        }
+        if let ClikTilt::Filtered { time_constant } = self.clik_tilt {
+            positive("clik_tilt.time_constant", time_constant)?;
+        }
+        if self.rbf.centres.iter().flatten().any(|c| !c.is_finite()) {
+            return Err(ConfigError::new("rbf.centres", "not finite".into()));
+        }
+        // Gains may be zero or negative here on purpose (the harness decides Hurwitz); they
+        // must be finite.
+        let scalars = [
+            g.yaw_p,
+            g.yaw_v,
+            g.pitch_p,
+            g.pitch_v,
+            g.roll_p,
+            g.roll_v,
+            g.null_space_damping,
+            g.null_space_posture,
+        ];
+        let mut all = g
+            .position_p
+            .iter()
+            .chain(&g.position_v)
+            .chain(&g.joint_p)
+            .chain(&g.joint_v)
+            .chain(&g.clik_p)
+            .chain(&g.clik_v)
+            .chain(&scalars);
+        if let Some(v) = all.find(|v| !v.is_finite()) {
+            return Err(ConfigError::new("gains", format!("non-finite gain {v}")));
+        }
+        self.params
+            .validate()
+            .map_err(|e| ConfigError::new("params", e.to_string()))
+    }
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig::preset(Preset::Default)
+    }
+}
+
+/// `p_b - p_e` at the case study's initial configuration (level vehicle, `q = q0`) (m): where the
+/// vehicle is relative to the end effector.
+pub fn vehicle_offset(model: &aerial_arm_model::Model) -> nalgebra::Vector3<f64> {
+    let q0 = nalgebra::SVector::<f64, 5>::from(aerial_arm_model::Q0);
+    // arm_frames fails only on non-finite joints; q0 is a constant.
+    -model.arm_frames(&q0).expect("q0 is finite")[5].translation
+}

@@ -1,0 +1,30 @@
+//! The two-layer adaptive controller of Caccavale, Giglio, Muscio and Pierri, "Adaptive control
+//! for UAVs equipped with a robotic arm" (IFAC 2014), with the corrections of the project's SPEC
+//! §2, and the case-study reference of SPEC §3.
+//!
+//! - Top layer ([`Clik`]): second-order CLIK (13)-(14) with the corrected quaternion error and
+//!   null-space damping.
+//! - Bottom layer ([`Controller`]): auxiliary inputs (17)-(19), thrust and roll/pitch references
+//!   (21)-(25), attitude (26)-(29), torques (30)-(32), rotor forces by inverting (12).
+//! - Adaptive term ([`Adaptive`]): RBF regressor (36) and update law (37).
+//!
+//! No FMI here: the Controller FMU wraps [`Controller`] unchanged.
+
+mod adaptive;
+mod clik;
+mod config;
+mod controller;
+mod error;
+mod filters;
+mod trajectory;
+
+pub use adaptive::{Adaptive, ChannelGains, RbfConfig, inner_lyapunov};
+pub use clik::{Clik, ClikGains, ClikOutput, Sigma, TiltInput, Zeta};
+pub use config::{AttitudeLaw, ClikTilt, ControllerConfig, Gains, Preset, vehicle_offset};
+pub use controller::{
+    Command, Controller, ControllerState, Diagnostics, FilterState, Measurement, Output,
+    thrust_and_tilt, thrust_vector, wrap_angle,
+};
+pub use error::{ConfigError, ControlError};
+pub use filters::{FilteredDerivative, LowPass};
+pub use trajectory::{CaseStudy, CaseStudyParams, Reference, default_initial_orientation};
