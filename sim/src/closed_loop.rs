@@ -1,0 +1,293 @@
+//! The in-process closed loop of the case study (paper §5): trajectory -> controller (250 Hz,
+//! sample and hold) -> plant (RK4 between samples, seeded noise), with the errors of Figs. 4-5.
+//!
+//! Errors are measured on the true (noise-free) state: `e_p = p_e,d - p_e`, `e_o` the vector
+//! part of the quaternion error (SPEC §2), vehicle position `||p_r - p_b||`, orientation
+//! `||phi_r - phi_b||` and joints `||q_r - q||` against the controller's references.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use aerial_arm_control::{
+    CaseStudy, CaseStudyParams, ControlError, Controller, ControllerConfig, Diagnostics, Output,
+    wrap_angle,
+};
+use aerial_arm_model::{ModelError, index};
+
+use crate::plant::{Plant, PlantConfig};
+
+/// A closed-loop run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    /// The controller.
+    pub controller: ControllerConfig,
+    /// The plant.
+    pub plant: PlantConfig,
+    /// The end-effector reference.
+    pub trajectory: CaseStudyParams,
+    /// Stop time (s).
+    pub stop_time: f64,
+    /// Errors after this time are the "after the transient" figures (s).
+    pub transient: f64,
+    /// The run stops as diverged when `||e_p||` exceeds this (m).
+    pub divergence_position: f64,
+    /// ... or when `|theta|` or `|phi|` exceeds this (rad).
+    pub divergence_tilt: f64,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario {
+            controller: ControllerConfig::default(),
+            plant: PlantConfig::default(),
+            trajectory: CaseStudyParams::default(),
+            stop_time: 60.0,
+            transient: 2.0,
+            divergence_position: 1.0,
+            divergence_tilt: 1.2,
+        }
+    }
+}
+
+/// One recorded sample at a communication point, before the step from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time (s).
+    pub time: f64,
+    /// Desired end-effector position (m).
+    pub p_ed: Vector3<f64>,
+    /// True end-effector position (m).
+    pub p_e: Vector3<f64>,
+    /// Desired end-effector orientation.
+    pub q_ed: UnitQuaternion<f64>,
+    /// True end-effector orientation.
+    pub q_e: UnitQuaternion<f64>,
+    /// `||e_p||` on the true pose (m).
+    pub e_p: f64,
+    /// `||e_o||` on the true pose (quaternion vector part, ~ rad / 2).
+    pub e_o: f64,
+    /// `||p_r - p_b||`, true `p_b` (m).
+    pub vehicle_position_error: f64,
+    /// `||phi_r - phi_b||`, true angles (rad).
+    pub vehicle_orientation_error: f64,
+    /// `||q_r - q||`, true joints (rad).
+    pub joint_error: f64,
+    /// True state `xi` (m, rad).
+    pub xi: [f64; 11],
+    /// Rotor forces commanded (N).
+    pub rotor_thrust: [f64; 4],
+    /// Joint torques commanded (N m).
+    pub joint_torque: [f64; 5],
+    /// `V_o`, `V_i`, `||chi_hat||` from the controller.
+    pub v_o: f64,
+    /// `V_i`.
+    pub v_i: f64,
+    /// `||chi_hat||`.
+    pub chi_norm: f64,
+}
+
+/// Why a run ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Outcome {
+    /// Reached the stop time.
+    Completed,
+    /// Stopped early.
+    Diverged {
+        /// When (s).
+        time: f64,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Max and RMS of one error signal.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Stat {
+    /// Maximum.
+    pub max: f64,
+    /// Root mean square.
+    pub rms: f64,
+}
+
+impl Stat {
+    fn of(values: impl Iterator<Item = f64>) -> Stat {
+        let (mut max, mut sum, mut n) = (0.0f64, 0.0, 0usize);
+        for v in values {
+            max = max.max(v);
+            sum += v * v;
+            n += 1;
+        }
+        Stat {
+            max,
+            rms: if n > 0 { (sum / n as f64).sqrt() } else { 0.0 },
+        }
+    }
+}
+
+/// The figures of Figs. 4-5 over a run.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ErrorStats {
+    /// `||e_p||` (m).
+    pub e_p: Stat,
+    /// `||e_o||`.
+    pub e_o: Stat,
+    /// Vehicle position (m).
+    pub vehicle_position: Stat,
+    /// Vehicle orientation (rad).
+    pub vehicle_orientation: Stat,
+    /// Joints (rad).
+    pub joints: Stat,
+}
+
+impl ErrorStats {
+    fn of<'a>(samples: impl Iterator<Item = &'a Sample> + Clone) -> Self {
+        ErrorStats {
+            e_p: Stat::of(samples.clone().map(|s| s.e_p)),
+            e_o: Stat::of(samples.clone().map(|s| s.e_o)),
+            vehicle_position: Stat::of(samples.clone().map(|s| s.vehicle_position_error)),
+            vehicle_orientation: Stat::of(samples.clone().map(|s| s.vehicle_orientation_error)),
+            joints: Stat::of(samples.map(|s| s.joint_error)),
+        }
+    }
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// Samples at every communication point.
+    pub samples: Vec<Sample>,
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Errors over the whole run.
+    pub whole: ErrorStats,
+    /// Errors after the transient.
+    pub after_transient: ErrorStats,
+    /// Fraction of steps with a commanded rotor force below zero.
+    pub negative_thrust_fraction: f64,
+}
+
+/// Why a run could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// Bad controller configuration.
+    #[error(transparent)]
+    Controller(#[from] aerial_arm_control::ConfigError),
+    /// Bad plant configuration.
+    #[error(transparent)]
+    Plant(#[from] ModelError),
+    /// Bad trajectory parameters.
+    #[error("invalid trajectory parameters")]
+    Trajectory,
+}
+
+/// `e_O` between desired and actual orientation (SPEC §2), sign-aligned.
+pub fn orientation_error(qd: &UnitQuaternion<f64>, qe: &UnitQuaternion<f64>) -> Vector3<f64> {
+    let qe = if qe.coords.dot(&qd.coords) < 0.0 {
+        UnitQuaternion::new_unchecked(-qe.into_inner())
+    } else {
+        *qe
+    };
+    let (eta_d, eps_d) = (qd.w, qd.imag());
+    let (eta_e, eps_e) = (qe.w, qe.imag());
+    eps_d * eta_e - eps_e * eta_d - eps_d.cross(&eps_e)
+}
+
+fn sample(time: f64, plant: &Plant, traj: &CaseStudy, out: &Output) -> Sample {
+    let r = traj.at(time);
+    let pose = plant.end_effector_pose();
+    let q_e = pose.quaternion();
+    let xi = plant.state().xi;
+    let d: &Diagnostics = &out.diagnostics;
+    let p_err = d.xi_r.fixed_rows::<3>(0) - xi.fixed_rows::<3>(0);
+    let o_err = Vector3::new(
+        wrap_angle(d.xi_r[index::PSI] - xi[index::PSI]),
+        d.xi_r[index::THETA] - xi[index::THETA],
+        d.xi_r[index::PHI] - xi[index::PHI],
+    );
+    let q_err = d.xi_r.fixed_rows::<5>(6) - xi.fixed_rows::<5>(6);
+    Sample {
+        time,
+        p_ed: r.position,
+        p_e: pose.translation,
+        q_ed: r.orientation,
+        q_e,
+        e_p: (r.position - pose.translation).norm(),
+        e_o: orientation_error(&r.orientation, &q_e).norm(),
+        vehicle_position_error: p_err.norm(),
+        vehicle_orientation_error: o_err.norm(),
+        joint_error: q_err.norm(),
+        xi: xi.into(),
+        rotor_thrust: out.command.rotor_thrust.into(),
+        joint_torque: out.command.joint_torque.into(),
+        v_o: d.v_o,
+        v_i: d.v_i,
+        chi_norm: d.chi_norm,
+    }
+}
+
+/// Runs a scenario to its stop time or to divergence (which it detects and reports with the
+/// time, never producing NaN).
+pub fn simulate(s: &Scenario) -> Result<Run, SetupError> {
+    let traj = CaseStudy::new(s.trajectory.clone()).ok_or(SetupError::Trajectory)?;
+    let mut controller = Controller::new(s.controller.clone())?;
+    let mut plant = Plant::new(s.plant.clone())?;
+    let h = s.controller.period;
+    let steps = (s.stop_time / h).round() as usize;
+    let mut samples = Vec::with_capacity(steps + 1);
+    let mut outcome = Outcome::Completed;
+    let mut negative = 0usize;
+    for k in 0..=steps {
+        let t = k as f64 * h;
+        let r = traj.at(t);
+        let out = match controller.step(&r, plant.measurement()) {
+            Ok(o) => o,
+            Err(e) => {
+                outcome = diverged(t, &e);
+                break;
+            }
+        };
+        let smp = sample(t, &plant, &traj, &out);
+        let tilt = smp.xi[index::THETA].abs().max(smp.xi[index::PHI].abs());
+        if smp.e_p > s.divergence_position || tilt > s.divergence_tilt {
+            samples.push(smp);
+            outcome = Outcome::Diverged {
+                time: t,
+                reason: format!(
+                    "||e_p|| = {:.3} m, max tilt = {:.3} rad (limits {} m, {} rad)",
+                    smp.e_p, tilt, s.divergence_position, s.divergence_tilt
+                ),
+            };
+            break;
+        }
+        samples.push(smp);
+        if k == steps {
+            break;
+        }
+        negative += usize::from(out.command.rotor_thrust.iter().any(|f| *f < 0.0));
+        if let Err(e) = plant.step(&out.command.rotor_thrust, &out.command.joint_torque, h) {
+            outcome = Outcome::Diverged {
+                time: t,
+                reason: format!("plant: {e}"),
+            };
+            break;
+        }
+    }
+    let whole = ErrorStats::of(samples.iter());
+    let after_transient = ErrorStats::of(samples.iter().filter(|x| x.time >= s.transient));
+    let n = samples.len().max(1);
+    Ok(Run {
+        negative_thrust_fraction: negative as f64 / n as f64,
+        samples,
+        outcome,
+        whole,
+        after_transient,
+    })
+}
+
+fn diverged(t: f64, e: &ControlError) -> Outcome {
+    Outcome::Diverged {
+        time: t,
+        reason: format!("controller: {e}"),
+    }
+}
