@@ -1,0 +1,199 @@
+//! The plant: seeded noise with the case study's statistics, exact measurements without noise,
+//! save/restore that replays bit for bit, and input validation.
+
+use aerial_arm_model::{ModelError, Params};
+use aerial_arm_sim::{Plant, PlantConfig};
+use nalgebra::{SVector, Vector4};
+
+/// Rotor forces and joint torques that hold the initial configuration (hover, arm still),
+/// from the exact gravity vector.
+fn hover_inputs(plant: &Plant) -> (Vector4<f64>, SVector<f64, 5>) {
+    let k = plant.model().kinematics(&plant.state().xi).unwrap();
+    let g = k.gravity_forces();
+    let weight = Params::default().total_mass() * Params::default().gravity;
+    assert!((g[2] - weight).abs() < 1e-9);
+    // The arm's weight also pulls on the attitude coordinates; that torque is what the rotors
+    // must give: mu_b = R_b^T T^-T g_phi, level vehicle: T^-T g_phi is the world torque.
+    let t = aerial_arm_model::euler_rate_matrix(&plant.state().xi.fixed_rows::<3>(3).into_owned());
+    let world = t
+        .transpose()
+        .lu()
+        .solve(&g.fixed_rows::<3>(3).into_owned())
+        .unwrap();
+    let a = aerial_arm_model::RotorAllocation::from_params(&Params::default());
+    let f = a.rotor_forces(&aerial_arm_model::Wrench {
+        thrust: weight,
+        torque: world,
+    });
+    (f, g.fixed_rows::<5>(6).into_owned())
+}
+
+#[test]
+fn noise_has_the_configured_statistics() {
+    let plant = Plant::new(PlantConfig::default()).unwrap();
+    let (f, tau) = hover_inputs(&plant);
+    let mut p = plant.clone();
+    let start = p.save();
+    let n = 20_000;
+    let (mut sum, mut sum2) = ([0.0; 4], [0.0; 4]);
+    for k in 0..n {
+        if k % 100 == 0 {
+            // The open-loop hover is unstable over minutes: put the body back at the start
+            // but keep the noise generator running.
+            let mut s = p.save();
+            s.xi = start.xi;
+            s.xi_dot = start.xi_dot;
+            p.restore(&s).unwrap();
+        }
+        p.step(&f, &tau, 0.004).unwrap();
+        let m = p.measurement();
+        let x = p.state();
+        // One channel of each kind: position x, pitch, yaw rate, joint 3.
+        let e = [
+            m.p_b[0] - x.xi[0],
+            m.phi_b[1] - x.xi[4],
+            m.dphi_b[0] - x.xi_dot[3],
+            m.q[2] - x.xi[8],
+        ];
+        for k in 0..4 {
+            sum[k] += e[k];
+            sum2[k] += e[k] * e[k];
+        }
+    }
+    let expected = [(1e-3, 5e-3), (1e-3, 1e-3), (5e-3, 5e-3), (1e-4, 5e-4)];
+    for k in 0..4 {
+        let mean = sum[k] / n as f64;
+        let std = (sum2[k] / n as f64 - mean * mean).sqrt();
+        let (m0, s0) = expected[k];
+        // 20000 samples: the standard error of the mean is std/141, of the std about std/200.
+        assert!(
+            (mean - m0).abs() < 5.0 * s0 / 141.0,
+            "channel {k}: mean {mean} vs {m0}"
+        );
+        assert!(
+            (std - s0).abs() < 0.03 * s0,
+            "channel {k}: std {std} vs {s0}"
+        );
+    }
+}
+
+#[test]
+fn hover_inputs_hold_the_plant_still_and_noise_off_measures_exactly() {
+    let mut cfg = PlantConfig::default();
+    cfg.noise.enabled = false;
+    let mut p = Plant::new(cfg).unwrap();
+    let (f, tau) = hover_inputs(&p);
+    let x0 = p.state().xi;
+    for _ in 0..250 {
+        p.step(&f, &tau, 0.004).unwrap();
+    }
+    assert!(
+        (p.state().xi - x0).norm() < 1e-9,
+        "drift {}",
+        (p.state().xi - x0).norm()
+    );
+    assert!((p.time() - 1.0).abs() < 1e-12);
+    let m = p.measurement();
+    assert_eq!(m.p_b, p.state().xi.fixed_rows::<3>(0));
+    assert_eq!(m.q, p.state().xi.fixed_rows::<5>(6));
+}
+
+#[test]
+fn save_and_restore_replay_bit_for_bit() {
+    let mut p = Plant::new(PlantConfig::default()).unwrap();
+    let (f, tau) = hover_inputs(&p);
+    let f = f + Vector4::new(0.1, -0.05, 0.02, 0.0);
+    for _ in 0..10 {
+        p.step(&f, &tau, 0.004).unwrap();
+    }
+    let saved = p.save();
+    let run = |p: &mut Plant| {
+        (0..50)
+            .map(|_| {
+                p.step(&f, &tau, 0.004).unwrap();
+                (p.state().xi, *p.measurement())
+            })
+            .collect::<Vec<_>>()
+    };
+    let first = run(&mut p);
+    p.restore(&saved).unwrap();
+    let second = run(&mut p);
+    assert_eq!(first, second);
+    // A state with a NaN is refused and leaves the plant as it was.
+    let mut bad = saved.clone();
+    bad.xi_dot[3] = f64::NAN;
+    let before = p.save();
+    assert!(p.restore(&bad).is_err());
+    assert_eq!(p.save(), before);
+}
+
+#[test]
+fn bad_configuration_and_steps_are_rejected() {
+    let cfg = PlantConfig {
+        max_internal_step: 0.0,
+        ..PlantConfig::default()
+    };
+    assert!(matches!(
+        Plant::new(cfg),
+        Err(ModelError::InvalidParameter { .. })
+    ));
+    let mut cfg = PlantConfig::default();
+    cfg.initial_xi[4] = std::f64::consts::FRAC_PI_2;
+    assert!(matches!(
+        Plant::new(cfg),
+        Err(ModelError::EulerSingularity { .. })
+    ));
+    let mut p = Plant::new(PlantConfig::default()).unwrap();
+    let before = p.save();
+    let tau = SVector::<f64, 5>::zeros();
+    assert!(p.step(&Vector4::repeat(5.0), &tau, 0.0).is_err());
+    assert!(
+        p.step(&Vector4::new(f64::NAN, 0.0, 0.0, 0.0), &tau, 0.004)
+            .is_err()
+    );
+    assert_eq!(
+        p.save(),
+        before,
+        "a failed step must leave the plant unchanged"
+    );
+}
+
+#[test]
+fn thrust_limits_clip_when_enabled() {
+    let cfg = PlantConfig {
+        thrust_limits_enabled: true,
+        thrust_min: 0.0,
+        thrust_max: 6.0,
+        ..PlantConfig::default()
+    };
+    let mut p = Plant::new(cfg).unwrap();
+    let tau = SVector::<f64, 5>::zeros();
+    p.step(&Vector4::new(-1.0, 5.0, 5.0, 5.0), &tau, 0.004)
+        .unwrap();
+    assert!(p.limited());
+    p.step(&Vector4::new(5.0, 5.0, 5.0, 5.0), &tau, 0.004)
+        .unwrap();
+    assert!(!p.limited());
+}
+
+/// The internal integration is converged: halving the internal step changes the state after
+/// one second of aggressive inputs by far less than the measurement noise.
+#[test]
+fn internal_integration_is_converged() {
+    let mut cfg = PlantConfig::default();
+    cfg.noise.enabled = false;
+    let mut a = Plant::new(cfg.clone()).unwrap();
+    cfg.max_internal_step = 2.5e-4;
+    let mut b = Plant::new(cfg).unwrap();
+    let (f, tau) = hover_inputs(&a);
+    for k in 0..250 {
+        let wobble = 0.5 * (k as f64 * 0.1).sin();
+        let fk = f + Vector4::new(wobble, -wobble, 0.3 * wobble, 0.0);
+        let tk = tau + SVector::<f64, 5>::repeat(0.002 * wobble);
+        a.step(&fk, &tk, 0.004).unwrap();
+        b.step(&fk, &tk, 0.004).unwrap();
+    }
+    let d = (a.state().xi - b.state().xi).norm();
+    eprintln!("1 ms vs 0.25 ms internal step: |d xi| = {d:e}");
+    assert!(d < 1e-6, "{d}");
+}
