@@ -179,16 +179,20 @@ impl Adaptive {
     }
 
     /// Eq. (35): `delta_hat = Lambda(xi) chi_hat` (m/s^2, rad/s^2) at vehicle position `p_b`.
-    pub fn estimate(&mut self, p_b: &Vector3<f64>) -> Vector11 {
-        self.refresh_basis(p_b);
-        let n = self.basis.len();
-        Vector11::from_fn(|i, _| {
-            self.chi[i * n..(i + 1) * n]
-                .iter()
-                .zip(&self.basis)
-                .map(|(c, l)| c * l)
-                .sum()
-        })
+    pub fn estimate(&self, p_b: &Vector3<f64>) -> Vector11 {
+        let n = self.rbf.basis_len();
+        let inv = -0.5 / (self.rbf.width * self.rbf.width);
+        let mut delta = Vector11::zeros();
+        for h in 0..n {
+            let lambda = match self.rbf.centres.get(h) {
+                Some(c) => ((p_b - Vector3::from(*c)).norm_squared() * inv).exp(),
+                None => 1.0, // the bias term
+            };
+            for (i, d) in delta.iter_mut().enumerate() {
+                *d += self.chi[i * n + h] * lambda;
+            }
+        }
+        delta
     }
 
     /// `B^T Q z` per channel: `s_i = b_i xi~_i + xi~_i'`.

@@ -119,10 +119,10 @@ pub struct Diagnostics {
     pub delta_hat: Vector11,
     /// `V_o` of eq. (45), of the CLIK's errors (dimensionless + m^2 weighted).
     pub v_o: f64,
-    /// `V_i` of eq. (40) with the factor 1/2 (SPEC §2), taking the true `chi` as 0 (exact when
-    /// the controller's model is the plant's and there is no noise).
+    /// `V_i` of eq. (40) with the factor 1/2 (SPEC §2) at this sample, taking the true `chi` as
+    /// 0 (exact when the controller's model is the plant's and there is no noise).
     pub v_i: f64,
-    /// `||chi_hat||` after this step's update.
+    /// `||chi_hat||` at this sample (before this step's update).
     pub chi_norm: f64,
 }
 
@@ -383,12 +383,49 @@ impl Controller {
 
     /// One controller period: reads the reference and the measurement at sample `k`, returns
     /// the commands to hold until sample `k + 1`, and advances the CLIK, the filters and the
-    /// adaptive estimate. On error nothing changes.
+    /// adaptive estimate ([`Controller::evaluate`] then [`Controller::commit`]). Starts the
+    /// controller at `y` if it has not started. On error nothing changes.
     pub fn step(&mut self, r: &Reference, y: &Measurement) -> Result<Output, ControlError> {
+        if !self.started {
+            y.check()?;
+            self.start(y)?;
+        }
+        let (out, pending) = self.evaluate(r, y)?;
+        self.commit(pending);
+        Ok(out)
+    }
+
+    /// Whether the controller has started (its CLIK initialised at a measurement).
+    pub fn started(&self) -> bool {
+        self.started
+    }
+
+    /// Advances the controller by the step that [`Controller::evaluate`] computed.
+    pub fn commit(&mut self, p: Pending) {
+        let h = self.config.period;
+        self.filters = p.filters;
+        self.clik.advance(&p.zeta_ddot, h);
+        self.last_zeta_ddot = p.zeta_ddot;
+        if self.config.adaptive_enabled {
+            self.adaptive.update(&p.p_b, &p.xi_err, &p.xi_err_dot, h);
+        }
+    }
+
+    /// The outputs at sample `k` from the reference and measurement at `k`, without changing
+    /// the controller: a direct-feedthrough evaluation (the Controller FMU computes its outputs
+    /// with this when its inputs change, and commits in `fmi2DoStep`). A controller that has not
+    /// started is evaluated as if started at `y`.
+    pub fn evaluate(
+        &self,
+        r: &Reference,
+        y: &Measurement,
+    ) -> Result<(Output, Pending), ControlError> {
         check_reference(r)?;
         y.check()?;
         if !self.started {
-            self.start(y)?;
+            let mut started = self.clone();
+            started.start(y)?;
+            return started.evaluate(r, y);
         }
         let h = self.config.period;
         let gains = &self.config.gains;
@@ -554,13 +591,6 @@ impl Controller {
             v_o += e.dot(&(self.q_p[k] * e));
         }
 
-        // Commit: filters, CLIK integration, adaptive update (37).
-        self.filters = filters;
-        self.clik.advance(&zr_ddot, h);
-        self.last_zeta_ddot = zr_ddot;
-        if self.config.adaptive_enabled {
-            self.adaptive.update(&y.p_b, &xi_err, &xi_err_dot, h);
-        }
         let chi_norm = self.adaptive.norm();
         let v_i = inner_lyapunov(
             &self.channels,
@@ -569,26 +599,46 @@ impl Controller {
             self.adaptive.beta(),
             chi_norm * chi_norm,
         );
-        Ok(Output {
-            command: Command {
-                rotor_thrust,
-                joint_torque: tau,
+        let pending = Pending {
+            filters,
+            zeta_ddot: zr_ddot,
+            p_b: y.p_b,
+            xi_err,
+            xi_err_dot,
+        };
+        Ok((
+            Output {
+                command: Command {
+                    rotor_thrust,
+                    joint_torque: tau,
+                },
+                diagnostics: Diagnostics {
+                    clik,
+                    xi_r,
+                    xi_r_dot,
+                    xi_err,
+                    xi_err_dot,
+                    xi_dot,
+                    alpha,
+                    thrust,
+                    body_torque,
+                    delta_hat,
+                    v_o,
+                    v_i,
+                    chi_norm,
+                },
             },
-            diagnostics: Diagnostics {
-                clik,
-                xi_r,
-                xi_r_dot,
-                xi_err,
-                xi_err_dot,
-                xi_dot,
-                alpha,
-                thrust,
-                body_torque,
-                delta_hat,
-                v_o,
-                v_i,
-                chi_norm,
-            },
-        })
+            pending,
+        ))
     }
+}
+
+/// A step computed by [`Controller::evaluate`], to be applied by [`Controller::commit`].
+#[derive(Debug, Clone)]
+pub struct Pending {
+    filters: FilterState,
+    zeta_ddot: Zeta,
+    p_b: Vector3<f64>,
+    xi_err: Vector11,
+    xi_err_dot: Vector11,
 }

@@ -22,7 +22,7 @@ pub use adaptive::{Adaptive, ChannelGains, RbfConfig, inner_lyapunov};
 pub use clik::{Clik, ClikGains, ClikOutput, Sigma, TiltInput, Zeta};
 pub use config::{AttitudeLaw, ClikTilt, ControllerConfig, Gains, Preset, vehicle_offset};
 pub use controller::{
-    Command, Controller, ControllerState, Diagnostics, FilterState, Measurement, Output,
+    Command, Controller, ControllerState, Diagnostics, FilterState, Measurement, Output, Pending,
     thrust_and_tilt, thrust_vector, wrap_angle,
 };
 pub use error::{ConfigError, ControlError};
