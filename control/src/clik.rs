@@ -44,8 +44,9 @@ pub struct ClikOutput {
     pub v_err: Vector6<f64>,
     /// The CLIK's end-effector orientation, sign-aligned with the reference's.
     pub orientation: UnitQuaternion<f64>,
-    /// Smallest singular value of `J_zeta` (mixed m, rad); below the DLS threshold the inverse
-    /// is damped.
+    /// Estimate of the smallest singular value of `J_zeta` (mixed m, rad) by eight inverse-power
+    /// iterations: never below the true value; up to ~1.4x above it on well-conditioned poses,
+    /// accurate near a singularity, where it decides the damping.
     pub sigma_min: f64,
 }
 

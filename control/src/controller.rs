@@ -154,6 +154,19 @@ pub struct FilterState {
     pub sigma_r: LowPass<2>,
 }
 
+impl FilterState {
+    /// Whether every filter holds finite values.
+    pub fn is_finite(&self) -> bool {
+        self.p_dot.is_finite()
+            && self.q_dot.is_finite()
+            && self.sigma_ddot.is_finite()
+            && self.sigma_r_dot.is_finite()
+            && self.sigma_r_ddot.is_finite()
+            && self.tilt.is_finite()
+            && self.sigma_r.is_finite()
+    }
+}
+
 /// The lumped dynamic state of the controller: what `fmi2GetFMUstate` must save.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ControllerState {
@@ -165,6 +178,9 @@ pub struct ControllerState {
     pub zeta_dot: [f64; 9],
     /// CLIK null-space posture (m, rad).
     pub posture: [f64; 9],
+    /// The CLIK's `zeta_r''` of the previous sample (m/s^2, rad/s^2), read by
+    /// [`ClikTilt::Predicted`].
+    pub last_zeta_ddot: [f64; 9],
     /// Filters.
     pub filters: FilterState,
     /// `chi_hat`.
@@ -199,14 +215,17 @@ pub fn thrust_vector(f_z: f64, psi: f64, theta: f64, phi: f64) -> Vector3<f64> {
 /// clamped to [-1, 1] (SPEC §2). Returns `(f_z, theta_r, phi_r)`; at `u_f = 0` the angles are 0
 /// and the caller must treat the vanishing thrust (Remark 1).
 pub fn thrust_and_tilt(u_f: &Vector3<f64>, psi: f64) -> (f64, f64, f64) {
-    let thrust = u_f.norm();
-    if thrust == 0.0 {
+    let scale = u_f.amax();
+    if scale == 0.0 {
         return (0.0, 0.0, 0.0);
     }
+    // The angles depend only on the direction: compute them on u_f / max|u_f|, which cannot
+    // overflow, whatever the magnitude.
+    let u = u_f / scale;
     let (s, c) = psi.sin_cos();
-    let theta = (u_f.x * c + u_f.y * s).atan2(u_f.z);
-    let phi = ((u_f.x * s - u_f.y * c) / thrust).clamp(-1.0, 1.0).asin();
-    (thrust, theta, phi)
+    let theta = (u.x * c + u.y * s).atan2(u.z);
+    let phi = ((u.x * s - u.y * c) / u.norm()).clamp(-1.0, 1.0).asin();
+    (u_f.norm(), theta, phi)
 }
 
 /// Wraps an angle difference to (-pi, pi] (rad).
@@ -319,6 +338,7 @@ impl Controller {
             zeta: z.into(),
             zeta_dot: zd.into(),
             posture: self.clik.posture().into(),
+            last_zeta_ddot: self.last_zeta_ddot.into(),
             filters: self.filters,
             chi: self.adaptive.weights().to_vec(),
         }
@@ -335,9 +355,10 @@ impl Controller {
             .iter()
             .chain(&s.zeta_dot)
             .chain(&s.posture)
+            .chain(&s.last_zeta_ddot)
             .chain(&s.chi)
             .all(|x| x.is_finite());
-        if !finite {
+        if !finite || !s.filters.is_finite() {
             return false;
         }
         self.adaptive.set_weights(&s.chi);
@@ -347,6 +368,7 @@ impl Controller {
             Zeta::from(s.posture),
         );
         self.filters = s.filters;
+        self.last_zeta_ddot = Zeta::from(s.last_zeta_ddot);
         self.started = s.started;
         true
     }
@@ -387,8 +409,13 @@ impl Controller {
     /// controller at `y` if it has not started. On error nothing changes.
     pub fn step(&mut self, r: &Reference, y: &Measurement) -> Result<Output, ControlError> {
         if !self.started {
-            y.check()?;
-            self.start(y)?;
+            // Start a copy, so that a first step that fails leaves this controller untouched.
+            let mut started = self.clone();
+            started.start(y)?;
+            let (out, pending) = started.evaluate(r, y)?;
+            *self = started;
+            self.commit(pending);
+            return Ok(out);
         }
         let (out, pending) = self.evaluate(r, y)?;
         self.commit(pending);

@@ -42,6 +42,15 @@ impl<const N: usize> FilteredDerivative<N> {
         self.output
     }
 
+    /// Whether the filter's state is finite.
+    pub fn is_finite(&self) -> bool {
+        self.time_constant.is_finite()
+            && self.output.iter().all(|v| v.is_finite())
+            && self
+                .previous
+                .is_none_or(|p| p.iter().all(|v| v.is_finite()))
+    }
+
     /// Restarts the filter at `x` with rate `rate`.
     pub fn reset_to(&mut self, x: &SVector<f64, N>, rate: &SVector<f64, N>) {
         self.previous = Some(*x);
@@ -65,6 +74,12 @@ impl<const N: usize> LowPass<N> {
             time_constant,
             output: None,
         }
+    }
+
+    /// Whether the filter's state is finite.
+    pub fn is_finite(&self) -> bool {
+        self.time_constant.is_finite()
+            && self.output.is_none_or(|p| p.iter().all(|v| v.is_finite()))
     }
 
     /// Feeds sample `x`, `h` seconds after the previous; returns the filtered value.

@@ -102,8 +102,10 @@ fn runs_are_reproducible_from_the_seed() {
 /// and reports the time, with every recorded value finite.
 #[test]
 fn paper_preset_divergence_is_detected_and_reported() {
-    let mut s = Scenario::default();
-    s.controller = ControllerConfig::preset(Preset::Paper);
+    let s = Scenario {
+        controller: ControllerConfig::preset(Preset::Paper),
+        ..Scenario::default()
+    };
     let r = simulate(&s).unwrap();
     match &r.outcome {
         Outcome::Diverged { time, reason } => {
