@@ -1,0 +1,369 @@
+//! The adaptive term (33)-(37): the RBF regressor (36), the update law (37) with its projection,
+//! and the inner-loop Lyapunov function (40)-(42) with the identity of SPEC §2/§4.
+
+mod common;
+
+use aerial_arm_control::{Adaptive, ChannelGains, RbfConfig, inner_lyapunov, vehicle_offset};
+use aerial_arm_model::{NDOF, Vector11};
+use approx::{assert_relative_eq, relative_eq};
+use nalgebra::{Matrix2, Vector2, Vector3};
+use proptest::prelude::*;
+
+fn basis(rbf: &RbfConfig, p: &Vector3<f64>) -> Vec<f64> {
+    let mut out = vec![f64::NAN; rbf.basis_len()];
+    rbf.evaluate(p, &mut out);
+    out
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+// ------------------------------------------------------------------------------------------
+// RBF regressor (36)
+// ------------------------------------------------------------------------------------------
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(512))]
+
+    /// Every basis function is 1 at its own centre; the bias term (if on) is the last element,
+    /// equals 1, and is counted by `basis_len`; every value is
+    /// `exp(-||p - c_h||^2 / (2 width^2))`.
+    #[test]
+    fn rbf_values(rbf in common::rbf_config(), p in common::vec3(6.0), pick in any::<prop::sample::Index>()) {
+        let n = rbf.centres.len();
+        prop_assert_eq!(rbf.basis_len(), n + usize::from(rbf.bias_term));
+        let h = pick.index(n);
+        let at_centre = basis(&rbf, &Vector3::from(rbf.centres[h]));
+        prop_assert_eq!(at_centre[h], 1.0);
+        let out = basis(&rbf, &p);
+        for (k, c) in rbf.centres.iter().enumerate() {
+            let d2 = (p - Vector3::from(*c)).norm_squared();
+            let x = d2 / (2.0 * rbf.width * rbf.width);
+            let expected = (-x).exp();
+            // exp amplifies the exponent's relative rounding by |x|.
+            let tol = 1e-13 * x.max(1.0);
+            prop_assert!(relative_eq!(out[k], expected, epsilon = 1e-300, max_relative = tol));
+            prop_assert!(out[k] > 0.0 || expected < 1e-300);
+            prop_assert!(out[k] <= 1.0);
+        }
+        if rbf.bias_term {
+            prop_assert_eq!(out[n], 1.0);
+        }
+    }
+
+    /// A single centre at distance `d`: `exp(-d^2 / (2 width^2))`.
+    #[test]
+    fn rbf_single_centre_gaussian(
+        c in common::vec3(5.0),
+        dir in common::unit_vector(),
+        d in 0.0..5.0f64,
+        width in 0.1..3.0f64,
+    ) {
+        let rbf = RbfConfig { centres: vec![[c.x, c.y, c.z]], width, bias_term: false };
+        prop_assert_eq!(rbf.basis_len(), 1);
+        let v = basis(&rbf, &(c + dir * d))[0];
+        let x = d * d / (2.0 * width * width);
+        let expected = (-x).exp();
+        let tol = 1e-13 * x.max(1.0);
+        prop_assert!(relative_eq!(v, expected, epsilon = 1e-300, max_relative = tol), "{v} vs {expected}");
+    }
+}
+
+/// At `d = width` the value is `exp(-1/2)` for any width. The paper's (36) without the square,
+/// `exp(-d / (2 width^2))`, gives `exp(-1 / (2 width))` there: different unless width = 1, so a
+/// width of 0.3 m tells the two apart.
+#[test]
+fn rbf_at_one_width_is_exp_minus_half() {
+    for width in [0.3, 0.46, 2.5] {
+        let rbf = RbfConfig {
+            centres: vec![[1.0, -2.0, 0.5]],
+            width,
+            bias_term: true,
+        };
+        let out = basis(&rbf, &Vector3::new(1.0, -2.0 + width, 0.5));
+        assert_relative_eq!(out[0], (-0.5f64).exp(), max_relative = 1e-14);
+        assert_eq!(out[1], 1.0);
+        assert!((out[0] - (-1.0 / (2.0 * width)).exp()).abs() > 1e-3 || width == 1.0);
+    }
+}
+
+/// `along_case_study(25, offset)`: 25 centres on the vehicle's path (the case-study
+/// end-effector path shifted by `offset`), from its start to its end, equally spaced by arc length
+/// (consecutive chord ratio max/min < 1.1, measured 1.028; arc ratio < 1.01), width equal to the
+/// arc-length spacing, bias term on (26 basis functions).
+#[test]
+fn rbf_along_case_study() {
+    let model = common::default_model();
+    let offset = vehicle_offset(&model);
+    let rbf = RbfConfig::along_case_study(25, offset);
+    assert_eq!(rbf.centres.len(), 25);
+    assert!(rbf.bias_term);
+    assert_eq!(rbf.basis_len(), 26);
+
+    // The path, finely sampled, and its arc length.
+    let traj = aerial_arm_control::CaseStudy::default();
+    let samples = 200_000;
+    let pts: Vec<Vector3<f64>> = (0..=samples)
+        .map(|k| traj.at(55.0 * k as f64 / samples as f64).position + offset)
+        .collect();
+    let mut arc = vec![0.0; pts.len()];
+    for k in 1..pts.len() {
+        arc[k] = arc[k - 1] + (pts[k] - pts[k - 1]).norm();
+    }
+    let total = arc[samples];
+    let spacing = total / 24.0;
+    assert_relative_eq!(rbf.width, spacing, max_relative = 1e-3);
+
+    let centres: Vec<Vector3<f64>> = rbf.centres.iter().map(|c| Vector3::from(*c)).collect();
+    assert_relative_eq!(centres[0], pts[0], max_relative = 1e-12);
+    assert_relative_eq!(centres[24], pts[samples], max_relative = 1e-6);
+    // Arc-length position of each centre: its nearest fine sample, which must be close (the
+    // centre lies on the path).
+    let s: Vec<f64> = centres
+        .iter()
+        .map(|c| {
+            let (k, d) = pts
+                .iter()
+                .map(|p| (p - c).norm())
+                .enumerate()
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap();
+            assert!(d < 1e-3 * spacing, "centre {c:?} is {d} m off the path");
+            arc[k]
+        })
+        .collect();
+    let arc_gaps: Vec<f64> = s.windows(2).map(|w| w[1] - w[0]).collect();
+    let chord_gaps: Vec<f64> = centres.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
+    let ratio = |g: &[f64]| {
+        g.iter().cloned().fold(0.0, f64::max) / g.iter().cloned().fold(f64::INFINITY, f64::min)
+    };
+    assert!(
+        ratio(&chord_gaps) < 1.1,
+        "chord ratio {}",
+        ratio(&chord_gaps)
+    );
+    assert!(ratio(&arc_gaps) < 1.01, "arc ratio {}", ratio(&arc_gaps));
+    for g in &arc_gaps {
+        assert_relative_eq!(*g, spacing, max_relative = 5e-3);
+    }
+}
+
+// ------------------------------------------------------------------------------------------
+// Inner-loop Lyapunov function
+// ------------------------------------------------------------------------------------------
+
+fn is_hurwitz(m: &Matrix2<f64>) -> bool {
+    m.complex_eigenvalues().iter().all(|l| l.re < 0.0)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(1000))]
+
+    /// For `k_P, k_V > 0`, `0 < b < k_V`: Q and P_z are positive definite, Omega is Hurwitz,
+    /// and `P_z = -(Q Omega + Omega^T Q) = diag(2 b k_P, 2 (k_V - b))`.
+    #[test]
+    fn channel_matrices(c in common::channel_gains()) {
+        prop_assert!(c.q().cholesky().is_some(), "Q {:?}", c.q());
+        prop_assert!(c.p_z().cholesky().is_some(), "P_z {:?}", c.p_z());
+        prop_assert!(is_hurwitz(&c.omega()));
+        prop_assert_eq!(c.omega(), Matrix2::new(0.0, 1.0, -c.kp, -c.kv));
+        prop_assert_eq!(c.q(), Matrix2::new(c.kp + c.b * c.kv, c.b, c.b, 1.0));
+        let expected = Matrix2::new(2.0 * c.b * c.kp, 0.0, 0.0, 2.0 * (c.kv - c.b));
+        let pz = c.p_z();
+        prop_assert!((pz - expected).norm() <= 1e-12 * expected.norm(), "{pz:?} vs {expected:?}");
+        let q = c.q();
+        let o = c.omega();
+        prop_assert!((q * o + o.transpose() * q + pz).norm() <= 1e-12 * pz.norm());
+    }
+
+    /// The identity of SPEC §2/§4 under the update law (37). Per channel
+    /// `z_i' = Omega_i z_i + [0; lambda . chi~_i]` (the corrected (38)-(39) with
+    /// `delta~_i = lambda . chi~_i`), `chi~' = -chi_hat'` (true chi constant) with `chi_hat'` from
+    /// `Adaptive::rate`. Then `V_i = sum 1/2 z^T Q z + beta/2 |chi~|^2` has
+    /// `V_i' = -1/2 sum z^T P_z z` exactly.
+    ///
+    /// NOTE: SPEC §2 writes `V_i' = -z^T P_z z`; with `V = 1/2 z^T Q z` and
+    /// `Q Omega + Omega^T Q = -P_z`, `d/dt (1/2 z^T Q z) = 1/2 z^T (Q Omega + Omega^T Q) z + ... =
+    /// -1/2 z^T P_z z + ...`: the correct identity carries the factor 1/2, tested here.
+    ///
+    /// `V_i'` is computed twice: from the gradient (`sum z^T Q z' + beta chi~ . chi~'`), and as the
+    /// central difference of `inner_lyapunov` along `(z', chi~')` with unit step, which is exact
+    /// for a quadratic (so it also checks `inner_lyapunov`'s weights).
+    #[test]
+    fn lyapunov_identity(
+        channels in common::channels(),
+        (rbf, chi_tilde) in common::rbf_with_weights(10.0),
+        p_b in common::vec3(6.0),
+        err in common::vec11(10.0),
+        err_dot in common::vec11(10.0),
+        beta in 0.1..10.0f64,
+    ) {
+        let b: [f64; NDOF] = std::array::from_fn(|i| channels[i].b);
+        let mut adaptive = Adaptive::new(rbf.clone(), beta, b, None);
+        let n = rbf.basis_len();
+        let lambda = basis(&rbf, &p_b);
+        let rate = adaptive.rate(&p_b, &err, &err_dot);
+        prop_assert_eq!(rate.len(), NDOF * n);
+        let chi_tilde_dot: Vec<f64> = rate.iter().map(|r| -r).collect();
+
+        let mut vdot = 0.0;
+        let mut expected = 0.0;
+        let mut scale = 0.0;
+        let mut zdot_all = (Vector11::zeros(), Vector11::zeros());
+        for (i, c) in channels.iter().enumerate() {
+            let z = Vector2::new(err[i], err_dot[i]);
+            let delta_tilde = dot(&lambda, &chi_tilde[i * n..(i + 1) * n]);
+            let zdot = c.omega() * z + Vector2::new(0.0, delta_tilde);
+            zdot_all.0[i] = zdot[0];
+            zdot_all.1[i] = zdot[1];
+            vdot += z.dot(&(c.q() * zdot));
+            expected += -0.5 * z.dot(&(c.p_z() * z));
+            scale += z.dot(&(c.q() * c.omega() * z)).abs() + (z.dot(&(c.q() * Vector2::y())) * delta_tilde).abs();
+        }
+        let param = beta * dot(&chi_tilde, &chi_tilde_dot);
+        vdot += param;
+        scale += param.abs();
+        prop_assert!(
+            (vdot - expected).abs() <= 1e-12 * scale,
+            "V' {vdot} vs -1/2 z^T P_z z {expected} (scale {scale})"
+        );
+
+        // The same derivative through inner_lyapunov: V(x + v) - V(x - v) = 2 grad V . v.
+        let v_at = |s: f64| {
+            let e = err + zdot_all.0 * s;
+            let ed = err_dot + zdot_all.1 * s;
+            let ct2: f64 = chi_tilde.iter().zip(&chi_tilde_dot).map(|(c, d)| (c + s * d).powi(2)).sum();
+            inner_lyapunov(&channels, &e, &ed, beta, ct2)
+        };
+        let (vp, vm) = (v_at(1.0), v_at(-1.0));
+        let fd = (vp - vm) / 2.0;
+        prop_assert!(
+            (fd - expected).abs() <= 1e-12 * (vp.abs() + vm.abs() + scale),
+            "central difference of inner_lyapunov {fd} vs {expected}"
+        );
+    }
+
+    /// `inner_lyapunov` is `sum_i 1/2 z_i^T Q_i z_i + beta/2 |chi~|^2`, by a direct sum written
+    /// out element by element.
+    #[test]
+    fn inner_lyapunov_definition(
+        channels in common::channels(),
+        err in common::vec11(10.0),
+        err_dot in common::vec11(10.0),
+        beta in 0.1..10.0f64,
+        chi2 in 0.0..100.0f64,
+    ) {
+        let mut direct = 0.5 * beta * chi2;
+        for (i, c) in channels.iter().enumerate() {
+            let (e, ed) = (err[i], err_dot[i]);
+            direct += 0.5 * ((c.kp + c.b * c.kv) * e * e + 2.0 * c.b * e * ed + ed * ed);
+        }
+        let v = inner_lyapunov(&channels, &err, &err_dot, beta, chi2);
+        prop_assert!(relative_eq!(v, direct, epsilon = 0.0, max_relative = 1e-12), "{v} vs {direct}");
+        prop_assert!(v >= 0.0);
+    }
+
+    /// The update law's rate (37): `chi_hat'_{i,h} = (1/beta) lambda_h (B^T Q_i z_i)` with
+    /// `B^T Q z = b_i e_i + e_i'`; `sliding` is `B^T Q z`; without projection, `update` is one
+    /// forward-Euler step of the rate; `estimate` is `Lambda chi_hat` and `norm` is `|chi_hat|`.
+    #[test]
+    fn update_law_structure(
+        channels in common::channels(),
+        (rbf, chi0) in common::rbf_with_weights(3.0),
+        p_b in common::vec3(6.0),
+        err in common::vec11(10.0),
+        err_dot in common::vec11(10.0),
+        beta in 0.1..10.0f64,
+        dt in 1e-4..1e-2f64,
+    ) {
+        let b: [f64; NDOF] = std::array::from_fn(|i| channels[i].b);
+        let n = rbf.basis_len();
+        let mut a = Adaptive::new(rbf.clone(), beta, b, None);
+        prop_assert!(a.weights().iter().all(|w| *w == 0.0));
+        prop_assert_eq!(a.weights().len(), NDOF * n);
+        prop_assert!(a.set_weights(&chi0[1..]).is_none());
+        prop_assert!(a.set_weights(&chi0).is_some());
+        prop_assert_eq!(a.weights(), &chi0[..]);
+        prop_assert!(relative_eq!(a.norm(), dot(&chi0, &chi0).sqrt(), epsilon = 0.0, max_relative = 1e-14));
+
+        let lambda = basis(&rbf, &p_b);
+        let s = a.sliding(&err, &err_dot);
+        let rate = a.rate(&p_b, &err, &err_dot);
+        let est = a.estimate(&p_b);
+        for (i, c) in channels.iter().enumerate() {
+            let qz = c.q() * Vector2::new(err[i], err_dot[i]);
+            prop_assert!(relative_eq!(s[i], qz[1], epsilon = 1e-12, max_relative = 1e-12));
+            for h in 0..n {
+                let expected = qz[1] * lambda[h] / beta;
+                prop_assert!(relative_eq!(rate[i * n + h], expected, epsilon = 1e-300, max_relative = 1e-12));
+            }
+            let direct = dot(&lambda, &chi0[i * n..(i + 1) * n]);
+            let mag: f64 = lambda.iter().zip(&chi0[i * n..(i + 1) * n]).map(|(l, c)| (l * c).abs()).sum();
+            prop_assert!((est[i] - direct).abs() <= 1e-13 * mag);
+        }
+        a.update(&p_b, &err, &err_dot, dt);
+        for k in 0..NDOF * n {
+            let expected = chi0[k] + dt * rate[k];
+            prop_assert!(relative_eq!(a.weights()[k], expected, epsilon = 1e-15, max_relative = 1e-13));
+        }
+    }
+
+    /// Projection: driven by large constant errors (so every channel's rate points one way) for
+    /// 3000 steps along a moving `p_b`, each channel's weight norm stays within the radius
+    /// (+1e-12) at every step; the same run without projection leaves every channel outside the
+    /// radius (so the bound is the projection's doing), and the projected weights end on the
+    /// sphere (the bound is attained, not kept by a weak rate).
+    #[test]
+    fn projection_keeps_weights_in_ball(
+        channels in common::channels(),
+        rbf in common::rbf_config_with_bias(),
+        p0 in common::vec3(5.0),
+        v in common::vec3(1.0),
+        mag in prop::array::uniform11(10.0..100.0f64),
+        signs in prop::array::uniform11(any::<bool>()),
+        beta in 1.0..10.0f64,
+        radius in 0.5..10.0f64,
+    ) {
+        let b: [f64; NDOF] = std::array::from_fn(|i| channels[i].b);
+        let n = rbf.basis_len();
+        let err = Vector11::from_fn(|i, _| if signs[i] { mag[i] } else { -mag[i] });
+        let err_dot = err * 2.0;
+        let mut with = Adaptive::new(rbf.clone(), beta, b, Some(radius));
+        let mut without = Adaptive::new(rbf.clone(), beta, b, None);
+        let dt = 0.004;
+        let channel_norm = |a: &Adaptive, i: usize| {
+            a.weights()[i * n..(i + 1) * n].iter().map(|x| x * x).sum::<f64>().sqrt()
+        };
+        for k in 0..3000 {
+            let p = p0 + v * (k as f64 * dt);
+            with.update(&p, &err, &err_dot, dt);
+            without.update(&p, &err, &err_dot, dt);
+            for i in 0..NDOF {
+                let nrm = channel_norm(&with, i);
+                prop_assert!(nrm <= radius + 1e-12, "step {k} channel {i}: {nrm} > {radius}");
+            }
+        }
+        for i in 0..NDOF {
+            prop_assert!(channel_norm(&without, i) > radius, "channel {i} never reached the radius");
+            // Saturated: on the sphere.
+            prop_assert!(channel_norm(&with, i) > radius * (1.0 - 1e-6));
+        }
+    }
+}
+
+/// `ChannelGains` of a hand-worked channel: `k_P = 12, k_V = 5, b = 2.5` gives
+/// `Q = [[24.5, 2.5], [2.5, 1]]`, `P_z = diag(60, 5)`.
+#[test]
+fn channel_by_hand() {
+    let c = ChannelGains {
+        kp: 12.0,
+        kv: 5.0,
+        b: 2.5,
+    };
+    assert_eq!(c.q(), Matrix2::new(24.5, 2.5, 2.5, 1.0));
+    assert_relative_eq!(c.p_z(), Matrix2::new(60.0, 0.0, 0.0, 5.0), epsilon = 1e-12);
+    // b outside (0, k_V): P_z is indefinite, the check can fail.
+    let bad = ChannelGains { b: 6.0, ..c };
+    assert!(bad.p_z().cholesky().is_none());
+}

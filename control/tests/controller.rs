@@ -1,0 +1,490 @@
+//! The whole controller: the hover trim of the first step, the force and torque laws (21),
+//! (30)-(32) and the rotor allocation, error handling (the state is untouched on error), and
+//! state save/restore/reset.
+
+mod common;
+
+use aerial_arm_control::{
+    CaseStudy, ClikTilt, ControlError, Controller, ControllerConfig, ControllerState, Measurement,
+    Output, Preset,
+};
+use aerial_arm_model::{RotorAllocation, Vector11, generalised_input, index};
+use approx::assert_relative_eq;
+use nalgebra::{SVector, UnitQuaternion, Vector3};
+use proptest::prelude::*;
+
+/// The controller period (s).
+const H: f64 = 0.004;
+
+/// A deterministic, smoothly varying measurement around `xi0`: every coordinate oscillates with
+/// amplitude `amp` (m or rad) at its own frequency; the Euler-angle rates are the exact ones.
+fn measurement(xi0: &Vector11, k: usize, amp: f64) -> Measurement {
+    let t = k as f64 * H;
+    let mut xi = *xi0;
+    let mut xi_dot = Vector11::zeros();
+    for i in 0..11 {
+        let w = 0.5 + 0.3 * i as f64;
+        xi[i] += amp * (w * t + i as f64).sin();
+        xi_dot[i] = amp * w * (w * t + i as f64).cos();
+    }
+    Measurement::exact(&xi, &xi_dot)
+}
+
+/// Runs `n` steps from sample `k0` on the case-study reference and the oscillating measurement.
+fn run(c: &mut Controller, k0: usize, n: usize) -> Vec<Output> {
+    let model = common::default_model();
+    let xi0 = common::initial_xi(&model);
+    let traj = CaseStudy::default();
+    (k0..k0 + n)
+        .map(|k| {
+            c.step(&traj.at(k as f64 * H), &measurement(&xi0, k, 0.01))
+                .expect("controller step")
+        })
+        .collect()
+}
+
+fn config(preset: Preset) -> ControllerConfig {
+    ControllerConfig::preset(preset)
+}
+
+fn level_config() -> ControllerConfig {
+    ControllerConfig {
+        clik_tilt: ClikTilt::Level,
+        ..config(Preset::Default)
+    }
+}
+
+/// The first step at the case study's initial state at rest (SPEC §3): the reference is at
+/// rest on the measured pose, so alpha = 0 and the thrust is the weight computed with the true
+/// parameters (2.3 kg * 9.81 m/s^2), vertical: the rotor forces sum to it (1e-6 relative) and
+/// the roll/pitch references are 0. Both presets.
+#[test]
+fn first_step_thrust_is_the_weight() {
+    let model = common::default_model();
+    let xi = common::initial_xi(&model);
+    assert_relative_eq!(
+        xi.fixed_rows::<3>(0).into_owned(),
+        Vector3::new(0.904_436_508_138_959_5, 0.0, 0.134_142_135_623_730_9),
+        epsilon = 1e-12
+    );
+    let y = Measurement::exact(&xi, &Vector11::zeros());
+    let weight = 2.3 * 9.81;
+    assert_relative_eq!(
+        model.params().total_mass() * model.params().gravity,
+        weight,
+        max_relative = 1e-15
+    );
+    for preset in [Preset::Default, Preset::Paper] {
+        let mut c = Controller::new(config(preset)).unwrap();
+        let out = c.step(&CaseStudy::default().at(0.0), &y).unwrap();
+        let d = &out.diagnostics;
+        assert_relative_eq!(out.command.rotor_thrust.sum(), weight, max_relative = 1e-6);
+        assert_relative_eq!(d.thrust, weight, max_relative = 1e-6);
+        assert!(d.xi_r[index::THETA].abs() < 1e-9 && d.xi_r[index::PHI].abs() < 1e-9);
+        assert!(d.clik.e_p.norm() < 1e-12 && d.clik.e_o.norm() < 1e-12);
+        assert!(d.alpha.norm() < 1e-9, "{:?}", d.alpha);
+        assert_eq!(d.delta_hat, Vector11::zeros());
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// At every step of a run with varying measurements (at any yaw; a non-zero adaptive
+    /// estimate after the first step), checked against the model independently:
+    /// - the auxiliary inputs (17)-(19) and the PD attitude law (28)-(29) from the reported
+    ///   references, errors and filtered rates, with the CLIK's `zeta_r''` as feed-forward;
+    /// - the rotor forces reproduce the diagnostics' thrust and body torques through (12);
+    /// - the generalised input they make, `[R_b f; T^T R_b mu; tau]` (11), equals
+    ///   `M_hat (alpha + delta_hat) + C xi' + g` in the attitude and joint rows (30)-(32)
+    ///   (`M_hat = 0.9 M`; the joint rows hold the corrected `M_pq^T alpha_p`);
+    /// - the thrust is `||u_f||` with `u_f` of (21): `M-bar` drops the theta and phi columns;
+    /// - without the reference low-pass, the roll/pitch references (24)-(25) at the measured yaw
+    ///   point the thrust along `u_f`.
+    #[test]
+    fn commands_realise_the_control_laws(
+        amp in 0.001..0.05f64,
+        k0 in 0usize..2000,
+        psi0 in -3.0..3.0f64,
+        lowpass in any::<bool>(),
+    ) {
+        let model = common::default_model();
+        let mut xi0 = common::initial_xi(&model);
+        xi0[index::PSI] = psi0;
+        let traj = CaseStudy::default();
+        let mut cfg = config(Preset::Default);
+        if !lowpass {
+            cfg.reference_lowpass_time_constant = 0.0;
+        }
+        let g = cfg.gains.clone();
+        let alloc = RotorAllocation::from_params(&cfg.params);
+        let mut c = Controller::new(cfg.clone()).unwrap();
+        for k in k0..k0 + 25 {
+            let y = measurement(&xi0, k, amp);
+            let out = c.step(&traj.at(k as f64 * H), &y).unwrap();
+            let d = &out.diagnostics;
+
+            // (17)-(19), (28)-(29).
+            let zr = &d.clik.zeta;
+            let zr_ddot = &d.clik.zeta_ddot;
+            for i in 0..3 {
+                prop_assert_eq!(d.xi_r[i], zr[i]);
+                let a = zr_ddot[i] + g.position_v[i] * (d.xi_r_dot[i] - d.xi_dot[i])
+                    + g.position_p[i] * (d.xi_r[i] - y.p_b[i]);
+                prop_assert!((d.alpha[i] - a).abs() <= 1e-12 * a.abs().max(1.0), "alpha_p[{i}]");
+            }
+            for j in 0..5 {
+                prop_assert_eq!(d.xi_r[6 + j], zr[4 + j]);
+                let a = zr_ddot[4 + j] + g.joint_v[j] * (d.xi_r_dot[6 + j] - d.xi_dot[6 + j])
+                    + g.joint_p[j] * (d.xi_r[6 + j] - y.q[j]);
+                prop_assert!((d.alpha[6 + j] - a).abs() <= 1e-12 * a.abs().max(1.0), "alpha_q[{j}]");
+            }
+            let a_psi = zr_ddot[3] + g.yaw_v * (d.xi_r_dot[index::PSI] - y.dphi_b[0])
+                + g.yaw_p * aerial_arm_control::wrap_angle(zr[3] - y.phi_b[0]);
+            prop_assert!((d.alpha[index::PSI] - a_psi).abs() <= 1e-12 * a_psi.abs().max(1.0));
+            for (i, kp, kv) in [(index::THETA, g.pitch_p, g.pitch_v), (index::PHI, g.roll_p, g.roll_v)] {
+                let a = kv * (d.xi_r_dot[i] - y.dphi_b[i - 3]) + kp * (d.xi_r[i] - y.phi_b[i - 3]);
+                prop_assert!((d.alpha[i] - a).abs() <= 1e-12 * a.abs().max(1.0), "alpha[{i}]");
+            }
+
+            // (12), (11), (30)-(32), (21).
+            let w = alloc.wrench(&out.command.rotor_thrust);
+            prop_assert!(((w.thrust - d.thrust) / d.thrust).abs() < 1e-12);
+            prop_assert!(common::close(&w.torque, &d.body_torque, 1e-9, 1e-12 * d.thrust));
+            let mut xi = Vector11::zeros();
+            xi.fixed_rows_mut::<3>(0).copy_from(&y.p_b);
+            xi.fixed_rows_mut::<3>(3).copy_from(&y.phi_b);
+            xi.fixed_rows_mut::<5>(6).copy_from(&y.q);
+            prop_assert_eq!(d.xi_dot.fixed_rows::<3>(3).into_owned(), y.dphi_b);
+            let kin = model.kinematics(&xi).unwrap();
+            let m_hat = kin.mass_matrix() * cfg.nominal_factor;
+            let bias = kin.bias_forces(&d.xi_dot).unwrap();
+            let u_expected = m_hat * (d.alpha + d.delta_hat) + bias;
+            let u = generalised_input(&y.phi_b, &w, &out.command.joint_torque).unwrap();
+            let scale = u_expected.norm();
+            for i in 3..11 {
+                prop_assert!((u[i] - u_expected[i]).abs() <= 1e-9 * scale, "row {i}: {} vs {}", u[i], u_expected[i]);
+            }
+            let mut alpha_bar = d.alpha;
+            alpha_bar[index::THETA] = 0.0;
+            alpha_bar[index::PHI] = 0.0;
+            let u_f = (m_hat * (alpha_bar + d.delta_hat) + bias).fixed_rows::<3>(0).into_owned();
+            prop_assert!(((u_f.norm() - d.thrust) / d.thrust).abs() < 1e-12);
+            if !lowpass {
+                let along = aerial_arm_control::thrust_vector(
+                    d.thrust, y.phi_b[0], d.xi_r[index::THETA], d.xi_r[index::PHI],
+                );
+                prop_assert!(common::close(&along, &u_f, 1e-12, 0.0), "{along:?} vs {u_f:?}");
+            }
+            if k > k0 {
+                prop_assert!(d.delta_hat.norm() > 0.0);
+            }
+        }
+    }
+}
+
+fn assert_non_finite(r: Result<Output, ControlError>, name: &str, index: usize, value: f64) {
+    match r {
+        Err(ControlError::NonFiniteInput {
+            name: n,
+            index: i,
+            value: v,
+        }) => {
+            assert_eq!((n, i), (name, index));
+            assert!(v.is_nan() && value.is_nan() || v == value, "{v} vs {value}");
+        }
+        other => panic!("{name}[{index}] = {value}: expected NonFiniteInput, got {other:?}"),
+    }
+}
+
+/// A NaN or infinity in any measured element gives `NonFiniteInput` naming the signal and the
+/// element, and changes nothing: the state is the same, and the next good step gives exactly
+/// what a twin that never saw the bad sample gives. Before and after the start.
+#[test]
+fn non_finite_measurement_is_rejected() {
+    let model = common::default_model();
+    let xi0 = common::initial_xi(&model);
+    let traj = CaseStudy::default();
+    for warm in [0usize, 20] {
+        let mut twin = Controller::new(config(Preset::Default)).unwrap();
+        run(&mut twin, 0, warm);
+        let r = traj.at(warm as f64 * H);
+        let good = measurement(&xi0, warm, 0.01);
+        let expected = twin.clone().step(&r, &good).unwrap();
+        for (name, len) in [("p_b", 3), ("phi_b", 3), ("dphi_b", 3), ("q", 5)] {
+            for i in 0..len {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut c = twin.clone();
+                    let before = c.state();
+                    let mut y = good;
+                    match name {
+                        "p_b" => y.p_b[i] = bad,
+                        "phi_b" => y.phi_b[i] = bad,
+                        "dphi_b" => y.dphi_b[i] = bad,
+                        _ => y.q[i] = bad,
+                    }
+                    assert_non_finite(c.step(&r, &y), name, i, bad);
+                    assert_eq!(c.state(), before, "{name}[{i}] changed the state");
+                    assert_eq!(c.step(&r, &good).unwrap(), expected, "{name}[{i}]");
+                }
+            }
+        }
+    }
+}
+
+/// The same for the reference signals (SPEC §5 names).
+#[test]
+fn non_finite_reference_is_rejected() {
+    let model = common::default_model();
+    let xi0 = common::initial_xi(&model);
+    let mut c = Controller::new(config(Preset::Default)).unwrap();
+    run(&mut c, 0, 5);
+    let before = c.state();
+    let good = CaseStudy::default().at(5.0 * H);
+    let y = measurement(&xi0, 5, 0.01);
+    for i in 0..3 {
+        let mut r = good;
+        r.position[i] = f64::NAN;
+        assert_non_finite(c.step(&r, &y), "p_ed", i, f64::NAN);
+        let mut r = good;
+        r.velocity[i] = f64::INFINITY;
+        assert_non_finite(c.step(&r, &y), "v_ed", i, f64::INFINITY);
+        let mut r = good;
+        r.acceleration[i] = f64::NAN;
+        assert_non_finite(c.step(&r, &y), "a_ed", i, f64::NAN);
+        let mut r = good;
+        r.angular_velocity[i] = f64::NAN;
+        assert_non_finite(c.step(&r, &y), "w_ed", i, f64::NAN);
+        let mut r = good;
+        r.angular_acceleration[i] = f64::NEG_INFINITY;
+        assert_non_finite(c.step(&r, &y), "dw_ed", i, f64::NEG_INFINITY);
+    }
+    let mut q = good.orientation.into_inner();
+    q.coords[1] = f64::NAN;
+    let r = aerial_arm_control::Reference {
+        orientation: UnitQuaternion::new_unchecked(q),
+        ..good
+    };
+    assert!(matches!(
+        c.step(&r, &y),
+        Err(ControlError::NonFiniteInput { name: "q_ed", .. })
+    ));
+    assert_eq!(c.state(), before);
+}
+
+/// `||u_f||` below `min_thrust` gives `VanishingThrust` (Remark 1) and leaves the state as it
+/// was. A running controller's state is moved into one whose `min_thrust` (1000 N) exceeds any
+/// thrust the hover asks (~22.6 N).
+#[test]
+fn vanishing_thrust_is_an_error_and_changes_nothing() {
+    let mut a = Controller::new(config(Preset::Default)).unwrap();
+    run(&mut a, 0, 20);
+    let mut cfg = config(Preset::Default);
+    cfg.min_thrust = 1000.0;
+    let mut b = Controller::new(cfg).unwrap();
+    assert!(b.restore(&a.state()));
+    let before = b.state();
+    let model = common::default_model();
+    let y = measurement(&common::initial_xi(&model), 20, 0.01);
+    match b.step(&CaseStudy::default().at(20.0 * H), &y) {
+        Err(ControlError::VanishingThrust { thrust, min }) => {
+            assert_eq!(min, 1000.0);
+            assert!(thrust > 15.0 && thrust < 30.0, "{thrust}");
+        }
+        other => panic!("expected VanishingThrust, got {other:?}"),
+    }
+    assert_eq!(b.state(), before);
+}
+
+/// The same on the very first step of a fresh controller. The step starts the controller (CLIK
+/// at the measured configuration, filters primed, `started = true`) before computing the thrust,
+/// and does not undo it on the error: contrary to `ControlError`'s and `Controller::step`'s
+/// "on error nothing changes".
+#[test]
+// Regression: a failed first step used to leave the controller started.
+fn vanishing_thrust_on_first_step_changes_nothing() {
+    let mut cfg = config(Preset::Default);
+    cfg.min_thrust = 1000.0;
+    let mut c = Controller::new(cfg).unwrap();
+    let before = c.state();
+    let model = common::default_model();
+    let y = Measurement::exact(&common::initial_xi(&model), &Vector11::zeros());
+    let r = c.step(&CaseStudy::default().at(0.0), &y);
+    assert!(
+        matches!(r, Err(ControlError::VanishingThrust { .. })),
+        "{r:?}"
+    );
+    assert_eq!(c.state(), before);
+}
+
+/// Save after 40 steps, run 40 more; restoring the saved state (into a fresh controller, and
+/// back into the same one) replays those 40 outputs bit for bit. With the CLIK on a level
+/// vehicle, the whole dynamic state is in `ControllerState`.
+#[test]
+fn state_restore_round_trip_level_clik() {
+    round_trip(level_config());
+}
+
+/// The same with the `default` preset, whose `ClikTilt::Predicted` reads the previous sample's
+/// `zeta_r''` (`Controller::last_zeta_ddot`), which `ControllerState` does not hold: after a
+/// restore the first step predicts the tilt from a stale (or zero) acceleration.
+#[test]
+// Regression: the saved state used to omit last_zeta_ddot (read by ClikTilt::Predicted).
+fn state_restore_round_trip_default_preset() {
+    round_trip(config(Preset::Default));
+}
+
+fn round_trip(cfg: ControllerConfig) {
+    let mut a = Controller::new(cfg.clone()).unwrap();
+    run(&mut a, 0, 40);
+    let saved = a.state();
+    assert!(saved.started && saved.chi.iter().any(|x| *x != 0.0));
+    let original = run(&mut a, 40, 40);
+    let mut b = Controller::new(cfg).unwrap();
+    assert!(b.restore(&saved));
+    assert_eq!(b.state(), saved);
+    let replay = run(&mut b, 40, 40);
+    for (k, (o, r)) in original.iter().zip(&replay).enumerate() {
+        assert!(
+            o == r,
+            "fresh controller, step {k} after restore: rotor forces {:?} vs {:?}",
+            o.command.rotor_thrust,
+            r.command.rotor_thrust
+        );
+    }
+    assert!(a.restore(&saved));
+    let rewind = run(&mut a, 40, 40);
+    for (k, (o, r)) in original.iter().zip(&rewind).enumerate() {
+        assert!(
+            o == r,
+            "rewound controller, step {k} after restore: rotor forces {:?} vs {:?}",
+            o.command.rotor_thrust,
+            r.command.rotor_thrust
+        );
+    }
+}
+
+/// `restore` refuses a state that does not fit (wrong number of weights) or holds a NaN or an
+/// infinity in the CLIK state, the posture or the weights: it returns false and changes nothing.
+#[test]
+fn restore_rejects_bad_states() {
+    let mut c = Controller::new(config(Preset::Default)).unwrap();
+    run(&mut c, 0, 10);
+    let good = c.state();
+    let mut bad: Vec<ControllerState> = Vec::new();
+    let mut s = good.clone();
+    s.chi.push(0.0);
+    bad.push(s);
+    let mut s = good.clone();
+    s.chi.pop();
+    bad.push(s);
+    for i in 0..9 {
+        for v in [f64::NAN, f64::INFINITY] {
+            let mut s = good.clone();
+            s.zeta[i] = v;
+            bad.push(s);
+            let mut s = good.clone();
+            s.zeta_dot[i] = v;
+            bad.push(s);
+            let mut s = good.clone();
+            s.posture[i] = v;
+            bad.push(s);
+        }
+    }
+    for i in [0, good.chi.len() / 2, good.chi.len() - 1] {
+        let mut s = good.clone();
+        s.chi[i] = f64::NAN;
+        bad.push(s);
+    }
+    // A state that differs only in a finite value is accepted (the test is not vacuous).
+    let mut other = good.clone();
+    other.zeta[2] += 0.1;
+    for s in &bad {
+        assert!(!c.restore(s), "accepted {s:?}");
+        assert_eq!(c.state(), good);
+    }
+    assert!(c.restore(&other));
+    assert_eq!(c.state(), other);
+}
+
+/// A NaN in the saved filter states is accepted by `restore`, and poisons the next step.
+#[test]
+// Regression: restore used to accept non-finite filter states.
+fn restore_rejects_non_finite_filters() {
+    let mut c = Controller::new(config(Preset::Default)).unwrap();
+    run(&mut c, 0, 10);
+    let good = c.state();
+    let mut s = good.clone();
+    s.filters
+        .p_dot
+        .reset_to(&Vector3::new(f64::NAN, 0.0, 0.0), &Vector3::zeros());
+    assert!(!c.restore(&s), "NaN filter state accepted");
+    assert_eq!(c.state(), good);
+    let mut s = good.clone();
+    s.filters
+        .q_dot
+        .reset_to(&SVector::<f64, 5>::zeros(), &SVector::repeat(f64::INFINITY));
+    assert!(!c.restore(&s), "infinite filter state accepted");
+}
+
+/// `reset` returns to the just-constructed state: equal `state()`, and the same outputs as a
+/// fresh controller for the same inputs. Both presets (the default's predicted tilt included).
+#[test]
+fn reset_equals_fresh() {
+    for cfg in [
+        config(Preset::Default),
+        config(Preset::Paper),
+        level_config(),
+    ] {
+        let mut a = Controller::new(cfg.clone()).unwrap();
+        let fresh_state = a.state();
+        assert!(!fresh_state.started);
+        run(&mut a, 0, 30);
+        assert_ne!(a.state(), fresh_state);
+        a.reset();
+        let mut b = Controller::new(cfg).unwrap();
+        assert_eq!(a.state(), b.state());
+        assert_eq!(a.state(), fresh_state);
+        let oa = run(&mut a, 100, 30);
+        let ob = run(&mut b, 100, 30);
+        assert_eq!(oa, ob);
+    }
+}
+
+/// `evaluate` changes nothing and gives what `step` gives; `step` is `evaluate` then `commit`.
+/// Before the start too (evaluated as if started at the measurement). The diagnostics' `V_i` is
+/// `inner_lyapunov` of the step's errors with the weights before the update.
+#[test]
+fn evaluate_is_pure_and_step_is_evaluate_then_commit() {
+    let model = common::default_model();
+    let xi0 = common::initial_xi(&model);
+    let traj = CaseStudy::default();
+    let mut a = Controller::new(config(Preset::Default)).unwrap();
+    let mut b = a.clone();
+    for k in 0..60 {
+        let r = traj.at(k as f64 * H);
+        let y = measurement(&xi0, k, 0.01);
+        let before = a.state();
+        let chi_before = a.adaptive().norm();
+        let (out, pending) = a.evaluate(&r, &y).unwrap();
+        assert_eq!(a.state(), before, "evaluate changed the state at step {k}");
+        assert_eq!(a.evaluate(&r, &y).unwrap().0, out);
+        let stepped = b.step(&r, &y).unwrap();
+        assert_eq!(stepped, out, "step {k}");
+        if k == 0 {
+            a.start(&y).unwrap();
+        }
+        a.commit(pending);
+        assert_eq!(a.state(), b.state(), "step {k}");
+        let d = &out.diagnostics;
+        assert_eq!(d.chi_norm, chi_before);
+        let v_i = aerial_arm_control::inner_lyapunov(
+            a.channels(),
+            &d.xi_err,
+            &d.xi_err_dot,
+            a.adaptive().beta(),
+            chi_before * chi_before,
+        );
+        assert_relative_eq!(d.v_i, v_i, max_relative = 1e-14);
+    }
+}
