@@ -74,8 +74,10 @@ impl Default for NoiseConfig {
 pub struct PlantConfig {
     /// Physical parameters (SPEC §1).
     pub params: Params,
-    /// Initial coordinates `xi(0)` (m, rad); the system starts at rest.
+    /// Initial coordinates `xi(0)` (m, rad).
     pub initial_xi: [f64; 11],
+    /// Initial velocities `xi'(0)` (m/s, rad/s); the case study starts at rest.
+    pub initial_xi_dot: [f64; 11],
     /// Measurement noise.
     pub noise: NoiseConfig,
     /// Largest internal RK4 step (s); each communication step is split evenly into steps no
@@ -113,6 +115,7 @@ impl Default for PlantConfig {
         PlantConfig {
             params,
             initial_xi: xi.into(),
+            initial_xi_dot: [0.0; 11],
             noise: NoiseConfig::default(),
             max_internal_step: 1e-3,
             drag_coefficient: 0.0,
@@ -182,14 +185,15 @@ impl Plant {
             }
         }
         let xi = Vector11::from(config.initial_xi);
-        model.kinematics(&xi)?;
+        let xi_dot = Vector11::from(config.initial_xi_dot);
+        model.kinematics(&xi)?.kinetic_energy(&xi_dot)?;
         let mut plant = Plant {
             allocation: RotorAllocation::from_params(&config.params),
             model,
-            state: State::at_rest(xi),
+            state: State { xi, xi_dot },
             time: 0.0,
             rng: Pcg64::seed_from_u64(config.noise.seed),
-            measurement: Measurement::exact(&xi, &Vector11::zeros()),
+            measurement: Measurement::exact(&xi, &xi_dot),
             limited: false,
             config,
         };

@@ -1,0 +1,438 @@
+//! One FMU instance and the safe implementation of every FMI operation on it. Raw pointers
+//! stop at the entry points (`api.rs`); here everything is slices, strings and `Result`s.
+
+use aerial_arm_modeldescription::{BaseType, Causality, Variability, Variable};
+use serde::{Deserialize, Serialize};
+
+use crate::Status;
+use crate::logger::Logger;
+use crate::slave::{Described, Slave, SlaveError, Values, slot};
+use crate::state::State;
+
+/// An instance of the FMU of model `M`. Everything it needs lives here: no global mutable
+/// state, so any number of instances can run in any threads.
+pub struct Instance<M: Slave> {
+    pub(crate) described: &'static Described,
+    pub(crate) logger: Logger,
+    logging_on_at_instantiate: bool,
+    pub(crate) state: State,
+    values: Values,
+    model: Option<M>,
+    dirty: bool,
+    time: f64,
+    start_time: f64,
+    stop_time: Option<f64>,
+    /// Worst status logged during the current call.
+    pub(crate) worst: Status,
+}
+
+/// Marks a saved state as one of ours (first field of [`Snapshot`]).
+pub(crate) const SNAPSHOT_MAGIC: u64 = 0x4141_524d_5354_4154; // "AARMSTAT"
+/// Header of a serialised state.
+const SERIAL_MAGIC: &[u8; 8] = b"AAFMU2S1";
+const SERIAL_VERSION: u32 = 1;
+const HEADER_LEN: usize = 8 + 4 + 8 + 4;
+
+/// A saved FMU state (`fmi2FMUstate` points to one).
+#[repr(C)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    #[serde(skip, default = "magic")]
+    pub(crate) magic: u64,
+    guid: String,
+    state: State,
+    time: f64,
+    start_time: f64,
+    stop_time: Option<f64>,
+    values: Values,
+    model: Option<Vec<u8>>,
+}
+
+fn magic() -> u64 {
+    SNAPSHOT_MAGIC
+}
+
+fn err(message: impl Into<String>) -> SlaveError {
+    SlaveError::error(message)
+}
+
+fn kind(v: &Variable) -> &'static str {
+    match v.causality {
+        Causality::Output => "an output",
+        Causality::CalculatedParameter => "a calculated parameter",
+        Causality::Local => "a local variable",
+        Causality::Input => "an input",
+        Causality::Parameter => "a parameter",
+    }
+}
+
+impl<M: Slave> Instance<M> {
+    /// A just-instantiated instance.
+    pub(crate) fn new(logger: Logger, logging_on: bool) -> Self {
+        let described = M::described();
+        Instance {
+            described,
+            logger,
+            logging_on_at_instantiate: logging_on,
+            state: State::Instantiated,
+            values: Values::start(&described.declaration),
+            model: None,
+            dirty: true,
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            worst: Status::Ok,
+        }
+    }
+
+    /// Logs a debug event (mode changes) when enabled.
+    pub(crate) fn event(&self, message: impl FnOnce() -> String) {
+        if self.logger.wants("logEvents") {
+            self.logger.log(Status::Ok, "logEvents", &message());
+        }
+    }
+
+    /// Logs a warning and keeps it as the call's worst status so far.
+    pub(crate) fn warn(&mut self, message: &str) {
+        self.logger
+            .log(Status::Warning, "logStatusWarning", message);
+        self.worst = self.worst.max(Status::Warning);
+    }
+
+    pub(crate) fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Result<(), SlaveError> {
+        if !start.is_finite() {
+            return Err(err(format!("startTime = {start} is not finite")));
+        }
+        if let Some(stop) = stop
+            && !(stop.is_finite() && stop >= start)
+        {
+            return Err(err(format!(
+                "stopTime = {stop} must be finite and not before startTime = {start}"
+            )));
+        }
+        if let Some(tol) = tolerance
+            && !(tol.is_finite() && tol > 0.0)
+        {
+            self.warn(&format!(
+                "tolerance = {tol} ignored: these FMUs integrate with a fixed scheme"
+            ));
+        }
+        self.start_time = start;
+        self.time = start;
+        self.stop_time = stop;
+        Ok(())
+    }
+
+    pub(crate) fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
+        self.state = State::InitializationMode;
+        self.time = self.start_time;
+        self.dirty = true;
+        self.event(|| format!("enter Initialization Mode at t = {} s", self.start_time));
+        Ok(())
+    }
+
+    pub(crate) fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
+        let mut model = M::build(&self.values, self.start_time)?;
+        model.calculate(&mut self.values, self.time)?;
+        self.model = Some(model);
+        self.dirty = false;
+        self.state = State::StepComplete;
+        self.event(|| "exit Initialization Mode: model built".into());
+        Ok(())
+    }
+
+    pub(crate) fn terminate(&mut self) -> Result<(), SlaveError> {
+        self.state = State::Terminated;
+        self.event(|| format!("terminated at t = {} s", self.time));
+        Ok(())
+    }
+
+    /// Back to the just-instantiated state, every field (the logger's settings included).
+    pub(crate) fn reset(&mut self) -> Result<(), SlaveError> {
+        self.logger.reset_to(self.logging_on_at_instantiate);
+        self.state = State::Instantiated;
+        self.values = Values::start(&self.described.declaration);
+        self.model = None;
+        self.dirty = true;
+        self.time = 0.0;
+        self.start_time = 0.0;
+        self.stop_time = None;
+        self.event(|| "reset to the instantiated state".into());
+        Ok(())
+    }
+
+    /// Recomputes the outputs if an input or parameter changed since the last computation.
+    fn ensure_calculated(&mut self) -> Result<(), SlaveError> {
+        if !self.dirty {
+            return Ok(());
+        }
+        match self.state {
+            State::InitializationMode => {
+                let mut m = M::build(&self.values, self.start_time)?;
+                m.calculate(&mut self.values, self.time)?;
+                self.model = Some(m);
+            }
+            State::StepComplete | State::StepFailed | State::Terminated => {
+                if let Some(m) = &mut self.model {
+                    m.calculate(&mut self.values, self.time)?;
+                }
+            }
+            // Error: the last values are returned as they are, for diagnosis.
+            _ => return Ok(()),
+        }
+        self.dirty = false;
+        Ok(())
+    }
+
+    fn lookup(&self, t: BaseType, vr: u32) -> Result<&'static Variable, SlaveError> {
+        self.described.variable(t, vr).ok_or_else(|| {
+            err(format!(
+                "unknown value reference {vr} for type {t:?} (this FMU has {} {t:?} variables)",
+                self.described.index[slot(t)].len()
+            ))
+        })
+    }
+
+    /// Reads values of one base type.
+    pub(crate) fn get<T: Copy>(
+        &mut self,
+        t: BaseType,
+        vrs: &[u32],
+        out: &mut [T],
+        read: impl Fn(&Values, u32) -> T,
+    ) -> Result<(), SlaveError> {
+        for &vr in vrs {
+            self.lookup(t, vr)?;
+        }
+        self.ensure_calculated()?;
+        for (o, &vr) in out.iter_mut().zip(vrs) {
+            *o = read(&self.values, vr);
+        }
+        Ok(())
+    }
+
+    /// Whether a variable may be set now (FMI 2.0.4 §2.2.7, "fmi2SetXXX can be called").
+    fn may_set(&self, v: &Variable) -> Result<(), SlaveError> {
+        if v.variability == Variability::Constant {
+            return Err(err(format!("`{}` is a constant and cannot be set", v.name)));
+        }
+        match v.causality {
+            Causality::Input => Ok(()),
+            Causality::Parameter => match (self.state, v.variability) {
+                (State::Instantiated | State::InitializationMode, _) => Ok(()),
+                (State::StepComplete, Variability::Tunable) => Ok(()),
+                _ => Err(err(format!(
+                    "`{}` is a fixed parameter: it can only be set before fmi2ExitInitializationMode",
+                    v.name
+                ))),
+            },
+            _ => Err(err(format!(
+                "`{}` is {} and cannot be set",
+                v.name,
+                kind(v)
+            ))),
+        }
+    }
+
+    /// Sets values of one base type: all are checked (reference, permission, finiteness,
+    /// range) before any is written, so a rejected call changes nothing.
+    pub(crate) fn set<T: Copy + std::fmt::Debug>(
+        &mut self,
+        t: BaseType,
+        vrs: &[u32],
+        vals: &[T],
+        as_f64: impl Fn(T) -> f64,
+        write: impl Fn(&mut Values, u32, T),
+    ) -> Result<(), SlaveError> {
+        for (&vr, &x) in vrs.iter().zip(vals) {
+            let v = self.lookup(t, vr)?;
+            self.may_set(v)?;
+            let f = as_f64(x);
+            if !f.is_finite() {
+                return Err(err(format!(
+                    "`{}` = {x:?}: the value is not finite",
+                    v.name
+                )));
+            }
+            if v.min.is_some_and(|m| f < m) || v.max.is_some_and(|m| f > m) {
+                return Err(err(format!(
+                    "`{}` = {x:?} is outside [{}, {}]",
+                    v.name,
+                    v.min.map_or("-inf".into(), |m| m.to_string()),
+                    v.max.map_or("inf".into(), |m| m.to_string())
+                )));
+            }
+        }
+        let before_init = matches!(self.state, State::Instantiated | State::InitializationMode);
+        for (&vr, &x) in vrs.iter().zip(vals) {
+            write(&mut self.values, vr, x);
+            self.values.set[slot(t)][vr as usize] = true;
+            if before_init && self.lookup(t, vr)?.causality == Causality::Parameter {
+                M::on_set(&mut self.values, t, vr);
+            }
+        }
+        self.dirty = true;
+        Ok(())
+    }
+
+    pub(crate) fn do_step(&mut self, t: f64, h: f64) -> Result<(), SlaveError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(err(format!(
+                "communicationStepSize = {h} must be finite and > 0"
+            )));
+        }
+        let tol = 1e-9 * (1.0 + t.abs().max(self.time.abs()));
+        if !t.is_finite() || (t - self.time).abs() > tol {
+            return Err(err(format!(
+                "currentCommunicationPoint = {t} s does not match the FMU's time {} s",
+                self.time
+            )));
+        }
+        if let Some(stop) = self.stop_time
+            && t + h > stop + tol
+        {
+            return Err(err(format!(
+                "a step from {t} s by {h} s passes the stop time {stop} s of fmi2SetupExperiment"
+            )));
+        }
+        self.ensure_calculated()?;
+        let model = self
+            .model
+            .as_mut()
+            .ok_or_else(|| err("no model: initialisation did not complete"))?;
+        model.do_step(&mut self.values, t, h)?;
+        self.time = t + h;
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// `fmi2LastSuccessfulTime`.
+    pub(crate) fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub(crate) fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            magic: SNAPSHOT_MAGIC,
+            guid: self.described.guid.clone(),
+            state: self.state,
+            time: self.time,
+            start_time: self.start_time,
+            stop_time: self.stop_time,
+            values: self.values.clone(),
+            model: self.model.as_ref().map(|m| m.save()),
+        }
+    }
+
+    /// Checks that a snapshot belongs to this FMU and rebuilds its model (which validates the
+    /// model state); does not change the instance.
+    fn rebuild(&self, s: &Snapshot) -> Result<Option<M>, SlaveError> {
+        if s.magic != SNAPSHOT_MAGIC {
+            return Err(err("not an FMU state of this FMU (bad magic)"));
+        }
+        if s.guid != self.described.guid {
+            return Err(err(format!(
+                "the FMU state belongs to another FMU (GUID {} instead of {})",
+                s.guid, self.described.guid
+            )));
+        }
+        let d = &self.described.declaration;
+        let dims_ok = s.values.real.len() == d.count(BaseType::Real)
+            && s.values.integer.len() == d.count(BaseType::Integer)
+            && s.values.boolean.len() == d.count(BaseType::Boolean)
+            && s.values.set[0].len() == s.values.real.len()
+            && s.values.set[1].len() == s.values.integer.len()
+            && s.values.set[2].len() == s.values.boolean.len();
+        if !dims_ok {
+            return Err(err(
+                "the FMU state's value arrays do not fit this FMU's variables",
+            ));
+        }
+        if !(s.time.is_finite() && s.start_time.is_finite())
+            || s.stop_time.is_some_and(|t| !t.is_finite())
+        {
+            return Err(err("the FMU state holds a non-finite time"));
+        }
+        if matches!(s.state, State::Fatal) {
+            return Err(err("a state saved after a fatal error cannot be restored"));
+        }
+        match &s.model {
+            Some(bytes) => {
+                let mut m = M::build(&s.values, s.start_time)?;
+                m.restore(bytes)?;
+                Ok(Some(m))
+            }
+            None if matches!(
+                s.state,
+                State::StepComplete | State::StepFailed | State::Terminated
+            ) =>
+            {
+                Err(err(
+                    "the FMU state has no model state for a simulating instance",
+                ))
+            }
+            None => Ok(None),
+        }
+    }
+
+    pub(crate) fn restore(&mut self, s: &Snapshot) -> Result<(), SlaveError> {
+        let model = self.rebuild(s)?;
+        self.state = s.state;
+        self.time = s.time;
+        self.start_time = s.start_time;
+        self.stop_time = s.stop_time;
+        self.values = s.values.clone();
+        self.model = model;
+        self.dirty = true;
+        self.event(|| format!("FMU state restored at t = {} s", s.time));
+        Ok(())
+    }
+
+    /// `fmi2SerializeFMUstate`'s bytes: magic, version, payload length, CRC-32, JSON payload.
+    pub(crate) fn serialize(s: &Snapshot) -> Vec<u8> {
+        let payload = serde_json::to_vec(s).expect("a snapshot always serialises");
+        let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
+        out.extend_from_slice(SERIAL_MAGIC);
+        out.extend_from_slice(&SERIAL_VERSION.to_le_bytes());
+        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        out.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+        out.extend_from_slice(&payload);
+        out
+    }
+
+    /// Parses and fully validates serialised bytes (never trusted: header, length, checksum,
+    /// GUID, dimensions, and a trial rebuild of the model state).
+    pub(crate) fn deserialize(&self, bytes: &[u8]) -> Result<Snapshot, SlaveError> {
+        if bytes.len() < HEADER_LEN || &bytes[..8] != SERIAL_MAGIC {
+            return Err(err("not a serialized FMU state of these FMUs (bad header)"));
+        }
+        let word = |a: usize, b: usize| bytes[a..b].to_vec();
+        let version = u32::from_le_bytes(word(8, 12).try_into().expect("4 bytes"));
+        if version != SERIAL_VERSION {
+            return Err(err(format!(
+                "serialized FMU state format {version} is not supported"
+            )));
+        }
+        let len = u64::from_le_bytes(word(12, 20).try_into().expect("8 bytes"));
+        let crc = u32::from_le_bytes(word(20, 24).try_into().expect("4 bytes"));
+        let payload = &bytes[HEADER_LEN..];
+        if payload.len() as u64 != len {
+            return Err(err(format!(
+                "serialized FMU state is truncated or padded: {} payload bytes, header says {len}",
+                payload.len()
+            )));
+        }
+        if crc32fast::hash(payload) != crc {
+            return Err(err("serialized FMU state is corrupt (checksum mismatch)"));
+        }
+        let snapshot: Snapshot = serde_json::from_slice(payload)
+            .map_err(|e| err(format!("serialized FMU state does not parse: {e}")))?;
+        self.rebuild(&snapshot)?;
+        Ok(snapshot)
+    }
+}

@@ -1,0 +1,115 @@
+//! Logging through the importer's logger only, with the importer's environment pointer, under
+//! the declared categories, honouring `fmi2SetDebugLogging`. The message is passed as the
+//! argument of a `"%s"` format, so a `%` in it is never interpreted.
+
+use std::ffi::CString;
+
+use crate::Status;
+use crate::ffi::{fmi2CallbackLogger, fmi2ComponentEnvironment};
+
+/// The logger of one instance.
+#[derive(Debug)]
+pub struct Logger {
+    callback: fmi2CallbackLogger,
+    environment: fmi2ComponentEnvironment,
+    instance_name: CString,
+    /// Debug logging on (`loggingOn`).
+    logging_on: bool,
+    /// Declared category names and whether each is enabled.
+    categories: Vec<(CString, bool)>,
+}
+
+/// A C string of a message; interior NULs (which C cannot carry) are replaced.
+pub(crate) fn c_string(s: &str) -> CString {
+    CString::new(s.replace('\0', "\u{FFFD}")).expect("NULs were replaced")
+}
+
+impl Logger {
+    /// A logger; all declared categories enabled iff `logging_on`.
+    pub fn new(
+        callback: fmi2CallbackLogger,
+        environment: fmi2ComponentEnvironment,
+        instance_name: &str,
+        categories: &[String],
+        logging_on: bool,
+    ) -> Self {
+        Logger {
+            callback,
+            environment,
+            instance_name: c_string(instance_name),
+            logging_on,
+            categories: categories
+                .iter()
+                .map(|c| (c_string(c), logging_on))
+                .collect(),
+        }
+    }
+
+    /// `fmi2SetDebugLogging`: sets `loggingOn` and the named categories (all if none named).
+    /// Returns the first unknown category name, if any (nothing is changed then).
+    pub fn set_debug_logging(&mut self, on: bool, names: &[String]) -> Result<(), String> {
+        if let Some(bad) = names.iter().find(|n| {
+            !self
+                .categories
+                .iter()
+                .any(|(c, _)| c.to_bytes() == n.as_bytes())
+        }) {
+            return Err(bad.clone());
+        }
+        self.logging_on = on;
+        for (c, enabled) in &mut self.categories {
+            if names.is_empty() || names.iter().any(|n| c.to_bytes() == n.as_bytes()) {
+                *enabled = on;
+            }
+        }
+        Ok(())
+    }
+
+    fn enabled(&self, category: &str) -> bool {
+        let on = |name: &str| {
+            self.categories
+                .iter()
+                .any(|(c, e)| *e && c.to_bytes() == name.as_bytes())
+        };
+        self.logging_on && (on(category) || on("logAll"))
+    }
+
+    /// Whether a debug message of this category would be logged (to skip formatting it).
+    pub fn wants(&self, category: &str) -> bool {
+        self.callback.is_some() && self.enabled(category)
+    }
+
+    /// Logs a message. Errors and fatal errors are always logged; other statuses only when
+    /// debug logging is on and their category (or `logAll`) is enabled.
+    pub fn log(&self, status: Status, category: &str, message: &str) {
+        let Some(cb) = self.callback else {
+            return;
+        };
+        if status < Status::Error && !self.enabled(category) {
+            return;
+        }
+        let cat = c_string(category);
+        let msg = c_string(message);
+        // SAFETY: the importer supplied this logger with the FMI 2.0 signature; every string
+        // passed is a valid NUL-terminated C string living across the call, and the format
+        // "%s" consumes exactly the one variadic argument given.
+        unsafe {
+            cb(
+                self.environment,
+                self.instance_name.as_ptr(),
+                status.raw(),
+                cat.as_ptr(),
+                c"%s".as_ptr(),
+                msg.as_ptr(),
+            );
+        }
+    }
+
+    /// The initial debug-logging setting, to restore on reset.
+    pub fn reset_to(&mut self, logging_on: bool) {
+        self.logging_on = logging_on;
+        for (_, e) in &mut self.categories {
+            *e = logging_on;
+        }
+    }
+}

@@ -1,0 +1,174 @@
+//! What an FMU implements: the [`Slave`] trait, over a value store ([`Values`]) that the glue
+//! fills and dispatches from the declaration.
+
+use aerial_arm_modeldescription::{BaseType, Declaration, Start};
+
+use crate::Status;
+
+/// An FMU's declaration with what is derived from it once.
+#[derive(Debug)]
+pub struct Described {
+    /// The declaration.
+    pub declaration: Declaration,
+    /// Its GUID ([`Declaration::guid`]).
+    pub guid: String,
+    /// Variables by base type and value reference (dense).
+    pub(crate) index: [Vec<usize>; 3],
+}
+
+impl Described {
+    /// Derives the lookup tables of a declaration.
+    pub fn new(declaration: Declaration) -> Self {
+        let mut index: [Vec<usize>; 3] = Default::default();
+        for t in [BaseType::Real, BaseType::Integer, BaseType::Boolean] {
+            let mut v = vec![usize::MAX; declaration.count(t)];
+            for (i, var) in declaration.variables.iter().enumerate() {
+                if var.base_type() == t {
+                    v[var.value_reference as usize] = i;
+                }
+            }
+            index[slot(t)] = v;
+        }
+        Described {
+            guid: declaration.guid(),
+            declaration,
+            index,
+        }
+    }
+
+    /// The variable of a value reference.
+    pub fn variable(&self, t: BaseType, vr: u32) -> Option<&aerial_arm_modeldescription::Variable> {
+        let i = *self.index[slot(t)].get(vr as usize)?;
+        self.declaration.variables.get(i)
+    }
+}
+
+pub(crate) fn slot(t: BaseType) -> usize {
+    match t {
+        BaseType::Real => 0,
+        BaseType::Integer => 1,
+        BaseType::Boolean => 2,
+    }
+}
+
+/// The values of every variable, by base type and value reference, with a flag per variable
+/// telling whether the importer set it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Values {
+    /// `Real` values.
+    pub real: Vec<f64>,
+    /// `Integer` and enumeration values.
+    pub integer: Vec<i32>,
+    /// `Boolean` values.
+    pub boolean: Vec<bool>,
+    /// Whether the importer set each value (by base type).
+    pub set: [Vec<bool>; 3],
+}
+
+impl Values {
+    /// The start values of a declaration (0 / false where there is none).
+    pub fn start(d: &Declaration) -> Self {
+        let mut v = Values {
+            real: vec![0.0; d.count(BaseType::Real)],
+            integer: vec![0; d.count(BaseType::Integer)],
+            boolean: vec![false; d.count(BaseType::Boolean)],
+            set: [
+                vec![false; d.count(BaseType::Real)],
+                vec![false; d.count(BaseType::Integer)],
+                vec![false; d.count(BaseType::Boolean)],
+            ],
+        };
+        for var in &d.variables {
+            let vr = var.value_reference as usize;
+            match &var.start {
+                Start::Real(s) => v.real[vr] = s.unwrap_or(0.0),
+                Start::Integer(s) => v.integer[vr] = s.unwrap_or(0),
+                Start::Enumeration { start, .. } => v.integer[vr] = start.unwrap_or(1),
+                Start::Boolean(s) => v.boolean[vr] = s.unwrap_or(false),
+            }
+        }
+        v
+    }
+
+    /// A `Real` value.
+    pub fn real(&self, vr: u32) -> f64 {
+        self.real[vr as usize]
+    }
+
+    /// Several `Real` values into a fixed-size array.
+    pub fn reals<const N: usize>(&self, vrs: &[u32]) -> [f64; N] {
+        std::array::from_fn(|k| self.real[vrs[k] as usize])
+    }
+
+    /// Writes `Real` values.
+    pub fn set_reals(&mut self, vrs: &[u32], x: &[f64]) {
+        for (vr, x) in vrs.iter().zip(x) {
+            self.real[*vr as usize] = *x;
+        }
+    }
+
+    /// An `Integer` or enumeration value.
+    pub fn integer(&self, vr: u32) -> i32 {
+        self.integer[vr as usize]
+    }
+
+    /// A `Boolean` value.
+    pub fn boolean(&self, vr: u32) -> bool {
+        self.boolean[vr as usize]
+    }
+
+    /// Whether the importer set this value since instantiation or reset.
+    pub fn was_set(&self, t: BaseType, vr: u32) -> bool {
+        self.set[slot(t)][vr as usize]
+    }
+}
+
+/// An error of the model, with the status to return.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlaveError {
+    /// `Warning`, `Discard`, `Error` or `Fatal`.
+    pub status: Status,
+    /// What happened, naming the variable or value.
+    pub message: String,
+}
+
+impl SlaveError {
+    /// An `fmi2Error`.
+    pub fn error(message: impl Into<String>) -> Self {
+        SlaveError {
+            status: Status::Error,
+            message: message.into(),
+        }
+    }
+}
+
+/// The model behind an FMU. The glue owns the [`Values`]; the model reads its parameters and
+/// inputs from them and writes its outputs into them. Implementations are plain safe Rust.
+pub trait Slave: Sized + 'static {
+    /// The declaration, built once.
+    fn described() -> &'static Described;
+
+    /// Builds the model from the parameter and input values, at the start time (s). Called at
+    /// `fmi2ExitInitializationMode`, and in Initialization Mode to compute initial outputs.
+    fn build(values: &Values, start_time: f64) -> Result<Self, SlaveError>;
+
+    /// Computes the outputs at `time` (s) into `values` from the inputs in `values` and the
+    /// model's state, without advancing the state (outputs with direct feedthrough are
+    /// evaluated here).
+    fn calculate(&mut self, values: &mut Values, time: f64) -> Result<(), SlaveError>;
+
+    /// Advances the model from `time` by `h` (s), after [`Slave::calculate`] at `time` with the
+    /// current inputs.
+    fn do_step(&mut self, values: &mut Values, time: f64, h: f64) -> Result<(), SlaveError>;
+
+    /// Called after the importer set a parameter before initialisation (e.g. a preset that
+    /// rewrites the defaults of dependent parameters).
+    fn on_set(_values: &mut Values, _t: BaseType, _vr: u32) {}
+
+    /// The model's dynamic state, serialised.
+    fn save(&self) -> Vec<u8>;
+
+    /// Restores a state saved by [`Slave::save`] of a model built from the same values;
+    /// validates it (never trusts it).
+    fn restore(&mut self, state: &[u8]) -> Result<(), SlaveError>;
+}

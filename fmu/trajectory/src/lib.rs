@@ -1,0 +1,5 @@
+//! The `AerialArmTrajectory` FMU: the FMI 2.0 Co-Simulation API of [`aerial_arm_fmus::Trajectory`], exported by
+//! [`aerial_arm_fmi2::export_fmu!`] (the one place with `extern "C"`).
+#![allow(unsafe_code)]
+
+aerial_arm_fmi2::export_fmu!(aerial_arm_fmus::Trajectory);

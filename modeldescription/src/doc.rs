@@ -1,0 +1,92 @@
+//! `documentation/index.html`: the variables and parameters of an FMU, from its declaration.
+
+use crate::declaration::{Causality, Declaration, Start};
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn start_text(s: &Start) -> String {
+    match s {
+        Start::Real(Some(x)) => format!("{x:?}"),
+        Start::Integer(Some(x)) => x.to_string(),
+        Start::Boolean(Some(x)) => x.to_string(),
+        Start::Enumeration {
+            start: Some(x),
+            declared_type,
+        } => format!("{x} ({declared_type})"),
+        _ => String::new(),
+    }
+}
+
+/// The HTML page of a declaration: a description, then one table per causality.
+pub fn documentation(d: &Declaration, overview_html: &str) -> String {
+    let mut h = String::new();
+    h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
+    h.push_str(&format!("<title>{}</title>", esc(&d.model_name)));
+    h.push_str("<style>body{font-family:sans-serif;max-width:70em;margin:2em auto}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;text-align:left}code{font-size:95%}</style>");
+    h.push_str("</head><body>\n");
+    h.push_str(&format!(
+        "<h1>{}</h1>\n<p>{}</p>\n",
+        esc(&d.model_name),
+        esc(&d.description)
+    ));
+    h.push_str(overview_html);
+    h.push_str(&format!(
+        "<p>FMI 2.0 Co-Simulation, model identifier <code>{}</code>, GUID <code>{}</code>, version {}.",
+        esc(&d.model_identifier),
+        esc(&d.guid()),
+        esc(&d.version)
+    ));
+    if let Some(e) = d.default_experiment {
+        h.push_str(&format!(
+            " Default experiment: {} s to {} s, communication step {} s.",
+            e.start_time, e.stop_time, e.step_size
+        ));
+    }
+    h.push_str(&format!(
+        " Variable communication step: {}.</p>\n",
+        if d.capabilities.variable_step {
+            "yes"
+        } else {
+            "no (use the step of the default experiment)"
+        }
+    ));
+    for (title, c) in [
+        ("Inputs", Causality::Input),
+        ("Outputs", Causality::Output),
+        ("Parameters", Causality::Parameter),
+    ] {
+        let vars: Vec<_> = d.variables.iter().filter(|v| v.causality == c).collect();
+        if vars.is_empty() {
+            continue;
+        }
+        h.push_str(&format!("<h2>{title} ({})</h2>\n<table><tr><th>name</th><th>type</th><th>unit</th><th>start</th><th>range</th><th>description</th></tr>\n", vars.len()));
+        for v in vars {
+            let ty = format!("{:?}", v.base_type());
+            let range = match (v.min, v.max) {
+                (None, None) => String::new(),
+                (a, b) => format!(
+                    "[{}, {}]",
+                    a.map(|x| format!("{x}")).unwrap_or_default(),
+                    b.map(|x| format!("{x}")).unwrap_or_default()
+                ),
+            };
+            h.push_str(&format!(
+                "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+                esc(&v.name),
+                ty,
+                esc(v.unit.as_deref().unwrap_or("")),
+                esc(&start_text(&v.start)),
+                esc(&range),
+                esc(&v.description)
+            ));
+        }
+        h.push_str("</table>\n");
+    }
+    h.push_str("</body></html>\n");
+    h
+}
