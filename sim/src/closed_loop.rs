@@ -237,8 +237,13 @@ pub fn simulate(s: &Scenario) -> Result<Run, SetupError> {
     let mut samples = Vec::with_capacity(steps + 1);
     let mut outcome = Outcome::Completed;
     let mut negative = 0usize;
+    // Time advances by repeated addition of the step, as in an FMI master (t_{k+1} = t_k + h)
+    // and inside the FMUs, so that a co-simulation of the FMUs can reproduce this run exactly.
+    let mut t = 0.0;
     for k in 0..=steps {
-        let t = k as f64 * h;
+        if k > 0 {
+            t += h;
+        }
         let r = traj.at(t);
         let out = match controller.step(&r, plant.measurement()) {
             Ok(o) => o,
@@ -289,5 +294,77 @@ fn diverged(t: f64, e: &ControlError) -> Outcome {
     Outcome::Diverged {
         time: t,
         reason: format!("controller: {e}"),
+    }
+}
+
+/// Column names of [`Run::write_csv`], in order.
+pub fn csv_header() -> Vec<String> {
+    let mut h: Vec<String> = vec!["time".into()];
+    let arr = |h: &mut Vec<String>, name: &str, n: usize| {
+        for k in 1..=n {
+            h.push(format!("{name}[{k}]"));
+        }
+    };
+    arr(&mut h, "p_ed", 3);
+    arr(&mut h, "p_e", 3);
+    arr(&mut h, "q_ed", 4);
+    arr(&mut h, "q_e", 4);
+    for n in [
+        "e_p_norm",
+        "e_o_norm",
+        "vehicle_position_error",
+        "vehicle_orientation_error",
+        "joint_error",
+    ] {
+        h.push(n.into());
+    }
+    arr(&mut h, "true_p_b", 3);
+    arr(&mut h, "true_phi_b", 3);
+    arr(&mut h, "true_q", 5);
+    arr(&mut h, "rotor_thrust", 4);
+    arr(&mut h, "joint_torque", 5);
+    for n in ["V_o", "V_i", "chi_norm"] {
+        h.push(n.into());
+    }
+    h
+}
+
+impl Sample {
+    /// The values of one CSV row, in [`csv_header`] order.
+    pub fn row(&self) -> Vec<f64> {
+        let q = |q: &UnitQuaternion<f64>| [q.w, q.i, q.j, q.k];
+        let mut r = vec![self.time];
+        r.extend(self.p_ed.iter());
+        r.extend(self.p_e.iter());
+        r.extend(q(&self.q_ed));
+        r.extend(q(&self.q_e));
+        r.extend([
+            self.e_p,
+            self.e_o,
+            self.vehicle_position_error,
+            self.vehicle_orientation_error,
+            self.joint_error,
+        ]);
+        r.extend(self.xi);
+        r.extend(self.rotor_thrust);
+        r.extend(self.joint_torque);
+        r.extend([self.v_o, self.v_i, self.chi_norm]);
+        r
+    }
+}
+
+impl Run {
+    /// Writes every sample as CSV: time first, quoted headers (the layout fmpy's `plot_result`
+    /// and the FMI cross-check tools read), values in shortest round-trip form.
+    pub fn write_csv(&self, path: &std::path::Path) -> std::io::Result<()> {
+        use std::io::Write;
+        let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+        let header: Vec<String> = csv_header().iter().map(|h| format!("\"{h}\"")).collect();
+        writeln!(w, "{}", header.join(","))?;
+        for s in &self.samples {
+            let row: Vec<String> = s.row().iter().map(|x| format!("{x:?}")).collect();
+            writeln!(w, "{}", row.join(","))?;
+        }
+        w.flush()
     }
 }

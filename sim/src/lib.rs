@@ -7,6 +7,7 @@ mod closed_loop;
 mod plant;
 
 pub use closed_loop::{
-    ErrorStats, Outcome, Run, Sample, Scenario, SetupError, Stat, orientation_error, simulate,
+    ErrorStats, Outcome, Run, Sample, Scenario, SetupError, Stat, csv_header, orientation_error,
+    simulate,
 };
 pub use plant::{Gaussian, NoiseConfig, Plant, PlantConfig, PlantState, case_study_initial_xi};
