@@ -1,0 +1,38 @@
+"""Shared fixtures: the packaged FMUs (built by scripts/test) and the in-process reference run."""
+
+import os
+import subprocess
+
+import pytest
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+FMU_DIR = os.path.join(ROOT, "target", "fmu")
+NAMES = ["AerialArmTrajectory", "AerialArmController", "AerialArmPlant"]
+
+
+def _require(path, what):
+    if not os.path.exists(path):
+        pytest.fail(
+            f"{what} not found at {path}: run scripts/build-fmus (scripts/test does) before the fmpy tests",
+            pytrace=False,
+        )
+    return path
+
+
+@pytest.fixture(scope="session")
+def fmus():
+    return {n: _require(os.path.join(FMU_DIR, n + ".fmu"), n + ".fmu") for n in NAMES}
+
+
+@pytest.fixture(scope="session")
+def ssp():
+    return _require(os.path.join(FMU_DIR, "AerialArm.ssp"), "AerialArm.ssp")
+
+
+def in_process(tmp_dir, *args):
+    """Runs the in-process Rust case study (no FMI) and returns its CSV as a numpy record array."""
+    import numpy as np
+
+    exe = _require(os.path.join(ROOT, "target", "release", "aerial-arm-case-study"), "aerial-arm-case-study")
+    subprocess.run([exe, "--out", str(tmp_dir), *args], check=True, capture_output=True)
+    return np.genfromtxt(os.path.join(tmp_dir, "case_study.csv"), delimiter=",", names=True, deletechars="")

@@ -1,0 +1,63 @@
+"""fmpy's simulate_fmu runs each FMU on its own."""
+
+import numpy as np
+import fmpy
+
+
+def test_trajectory_alone_follows_the_analytic_reference(fmus):
+    r = fmpy.simulate_fmu(fmus["AerialArmTrajectory"], step_size=0.004, output_interval=0.004)
+    t = r["time"]
+    tau = np.clip(t / 55.0, 0, 1)
+    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    assert np.allclose(r["p_ed[1]"], 1.0 + np.cos(4 * np.pi * s) - 1.0, atol=1e-12)
+    assert np.allclose(r["p_ed[2]"], 0.4 * np.sin(4 * np.pi * s), atol=1e-12)
+    assert np.allclose(r["p_ed[3]"], 6.0 * s, atol=1e-12)
+    q = np.stack([r[f"q_ed[{k}]"] for k in (1, 2, 3, 4)], axis=1)
+    assert np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-12)
+    assert abs(t[-1] - 60.0) < 1e-9
+
+
+def test_plant_alone_hovers_on_constant_hover_thrusts(fmus):
+    md = fmpy.read_model_description(fmus["AerialArmPlant"])
+    start = {v.name: float(v.start) for v in md.modelVariables if v.causality == "input"}
+    names = [f"rotor_thrust[{k}]" for k in (1, 2, 3, 4)] + [f"joint_torque[{k}]" for k in (1, 2, 3, 4, 5)]
+    table = np.array(
+        [(0.0, *[start[n] for n in names]), (2.0, *[start[n] for n in names])],
+        dtype=[("time", np.float64)] + [(n, np.float64) for n in names],
+    )
+    assert abs(sum(start[n] for n in names[:4]) - 2.3 * 9.81) < 1e-9
+    r = fmpy.simulate_fmu(
+        fmus["AerialArmPlant"], stop_time=2.0, step_size=0.004, output_interval=0.004, input=table,
+        output=["true_p_b[1]", "true_p_b[3]", "true_phi_b[2]", "p_b[3]"],
+    )
+    # Held still by its hover inputs (open-loop, so only for a while: attitude is unstable).
+    assert np.abs(r["true_p_b[3]"] - r["true_p_b[3]"][0]).max() < 1e-6
+    assert np.abs(r["true_phi_b[2]"]).max() < 1e-6
+    # The measured altitude carries the configured noise (mean 1e-3, std 5e-3).
+    e = r["p_b[3]"] - r["true_p_b[3]"]
+    assert 2e-3 < e.std() < 8e-3
+
+
+def test_controller_alone_with_recorded_inputs(fmus, ssp, tmp_path):
+    # Record the controller's inputs from a closed-loop run through the FMUs, then drive the
+    # controller alone with them through fmpy's own simulate_fmu.
+    import master
+
+    ins = ["p_ed", "v_ed", "a_ed", "q_ed", "w_ed", "dw_ed"]
+    sizes = {"p_ed": 3, "v_ed": 3, "a_ed": 3, "q_ed": 4, "w_ed": 3, "dw_ed": 3, "p_b": 3, "phi_b": 3, "dphi_b": 3, "q": 5}
+    record = [("trajectory", f"{b}[{k}]") for b in ins for k in range(1, sizes[b] + 1)]
+    record += [("plant", f"{b}[{k}]") for b in ["p_b", "phi_b", "dphi_b", "q"] for k in range(1, sizes[b] + 1)]
+    names, rows, _ = master.run(ssp, stop_time=5.0, record=record)
+    table = np.array(
+        [tuple(r) for r in rows],
+        dtype=[("time", np.float64)] + [(n.split(".", 1)[1], np.float64) for n in names[1:]],
+    )
+    r = fmpy.simulate_fmu(
+        fmus["AerialArmController"], stop_time=5.0, step_size=0.004, output_interval=0.004,
+        input=table, output=["rotor_thrust[1]", "rotor_thrust[2]", "rotor_thrust[3]", "rotor_thrust[4]", "thrust", "V_i"],
+    )
+    total = sum(r[f"rotor_thrust[{k}]"] for k in (1, 2, 3, 4))
+    assert np.all(np.isfinite(total))
+    assert np.allclose(total, r["thrust"], rtol=1e-12)
+    # Hover plus manoeuvre: the total thrust stays near the weight.
+    assert np.abs(total - 2.3 * 9.81).max() < 0.25 * 2.3 * 9.81
