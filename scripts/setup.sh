@@ -40,7 +40,12 @@ ensure_python_venv() {
     [ -f "$req" ] || return 0
     if [ ! -x "$venv/bin/python" ]; then
         log "creating $venv"
-        python3 -m venv "$venv"
+        if ! python3 -m venv "$venv" 2>/dev/null; then
+            # Debian's python3 without ensurepip: the venv module is a separate package.
+            rm -rf "$venv"
+            ensure_debian_packages python3-venv
+            python3 -m venv "$venv"
+        fi
     fi
     local stamp="$venv/.requirements.sha256"
     local want
