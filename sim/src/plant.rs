@@ -81,7 +81,9 @@ pub struct PlantConfig {
     /// Measurement noise.
     pub noise: NoiseConfig,
     /// Largest internal RK4 step (s); each communication step is split evenly into steps no
-    /// longer than this.
+    /// longer than this. Default 2 ms (two steps per 4 ms communication step): over the 60 s
+    /// closed-loop case study the end-effector position differs from a 0.25 ms integration by
+    /// 7e-12 m (1 ms: 4e-13 m; one 4 ms step: 1e-10 m), far below the 5 mm measurement noise.
     pub max_internal_step: f64,
     /// Linear aerodynamic drag on the vehicle, `F = -c (p_b' - wind)` (N s/m); 0: off.
     pub drag_coefficient: f64,
@@ -117,7 +119,7 @@ impl Default for PlantConfig {
             initial_xi: xi.into(),
             initial_xi_dot: [0.0; 11],
             noise: NoiseConfig::default(),
-            max_internal_step: 1e-3,
+            max_internal_step: 2e-3,
             drag_coefficient: 0.0,
             wind_velocity: [0.0; 3],
             thrust_limits_enabled: false,
