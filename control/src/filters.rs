@@ -56,6 +56,14 @@ impl<const N: usize> FilteredDerivative<N> {
         self.previous = Some(*x);
         self.output = *rate;
     }
+
+    /// The previous sample `x_{k-1}` of the recursion `y_k = (tau y_{k-1} + (x_k - x_{k-1})) /
+    /// (tau + h)`; `None` before the first sample. With [`FilteredDerivative::output`] it is the
+    /// filter's whole dynamic state (read, e.g., to linearise the closed loop; written back with
+    /// [`FilteredDerivative::reset_to`]).
+    pub fn previous(&self) -> Option<SVector<f64, N>> {
+        self.previous
+    }
 }
 
 /// A first-order low-pass `y = 1 / (tau s + 1) x` per element, backward Euler:
@@ -90,5 +98,17 @@ impl<const N: usize> LowPass<N> {
         };
         self.output = Some(y);
         y
+    }
+
+    /// The last output `y_{k-1}` of the recursion `y_k = (tau y_{k-1} + h x_k) / (tau + h)`,
+    /// the filter's whole dynamic state; `None` before the first sample.
+    pub fn output(&self) -> Option<SVector<f64, N>> {
+        self.output
+    }
+
+    /// Overwrites the last output with `y` (the next update filters from it), e.g. to restore or
+    /// perturb the filter's state.
+    pub fn reset_to(&mut self, y: &SVector<f64, N>) {
+        self.output = Some(*y);
     }
 }

@@ -158,3 +158,27 @@ fn filtered_derivative_by_hand() {
         max_relative = 1e-13
     ));
 }
+
+/// The state accessors (used to linearise the closed loop): `previous`/`output` read what
+/// `reset_to` wrote, and a filter restored from them continues exactly as the original.
+#[test]
+fn state_accessors_round_trip() {
+    let h = 0.004;
+    let mut d = FilteredDerivative::<3>::new(0.03);
+    assert_eq!(d.previous(), None);
+    d.update(&Vector3::new(1.0, 2.0, 3.0), h);
+    d.update(&Vector3::new(1.5, 1.0, 3.0), h);
+    let mut copy = FilteredDerivative::<3>::new(0.03);
+    copy.reset_to(&d.previous().unwrap(), &d.output());
+    let x = Vector3::new(2.0, 0.0, 3.5);
+    assert_eq!(copy.update(&x, h), d.update(&x, h));
+
+    let mut lp = LowPass::<3>::new(0.02);
+    assert_eq!(lp.output(), None);
+    lp.update(&Vector3::new(1.0, -1.0, 0.5), h);
+    lp.update(&Vector3::new(2.0, 0.0, 0.5), h);
+    let mut copy = LowPass::<3>::new(0.02);
+    copy.reset_to(&lp.output().unwrap());
+    assert_eq!(copy.output(), lp.output());
+    assert_eq!(copy.update(&x, h), lp.update(&x, h));
+}
