@@ -390,7 +390,7 @@ pub fn overview_html() -> String {
     )
 }
 
-fn config_from(values: &Values) -> ControllerConfig {
+pub(crate) fn config_from(values: &Values) -> ControllerConfig {
     let v = &fmu().vars;
     let mut c = ControllerConfig::preset(preset_of(values.integer(v.preset)));
     v.config.read(values, &mut c);

@@ -48,3 +48,61 @@ pub fn packages() -> Vec<Package> {
         make(Plant::described(), plant::overview_html()),
     ]
 }
+
+/// The value store of an FMU's declaration filled from named values (e.g. what an importer read
+/// back from an instance with `fmi2GetReal`): variables not named keep their start values.
+/// Fails naming a variable that is not in the declaration or has the wrong type.
+pub fn values_from_named<M: aerial_arm_fmi2::Slave>(
+    named: &[(String, NamedValue)],
+) -> Result<aerial_arm_fmi2::Values, String> {
+    use aerial_arm_modeldescription::BaseType;
+    let d = &M::described().declaration;
+    let mut values = aerial_arm_fmi2::Values::start(d);
+    for (name, value) in named {
+        let v = d
+            .variable(name)
+            .ok_or_else(|| format!("`{name}` is not a variable of {}", d.model_name))?;
+        let vr = v.value_reference as usize;
+        match (v.base_type(), value) {
+            (BaseType::Real, NamedValue::Real(x)) => values.real[vr] = *x,
+            (BaseType::Integer, NamedValue::Integer(x)) => values.integer[vr] = *x,
+            (BaseType::Boolean, NamedValue::Boolean(x)) => values.boolean[vr] = *x,
+            (t, _) => return Err(format!("`{name}` is of type {t:?}, got {value:?}")),
+        }
+    }
+    Ok(values)
+}
+
+/// A value of a named variable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NamedValue {
+    /// Real.
+    Real(f64),
+    /// Integer or enumeration.
+    Integer(i32),
+    /// Boolean.
+    Boolean(bool),
+}
+
+/// The controller configuration the Controller FMU runs with these parameter values.
+pub fn controller_config(
+    named: &[(String, NamedValue)],
+) -> Result<aerial_arm_control::ControllerConfig, String> {
+    Ok(controller::config_from(&values_from_named::<Controller>(
+        named,
+    )?))
+}
+
+/// The plant configuration the Plant FMU runs with these parameter values.
+pub fn plant_config(named: &[(String, NamedValue)]) -> Result<aerial_arm_sim::PlantConfig, String> {
+    Ok(plant::config_from(&values_from_named::<Plant>(named)?))
+}
+
+/// The trajectory parameters the Trajectory FMU runs with these parameter values.
+pub fn trajectory_params(
+    named: &[(String, NamedValue)],
+) -> Result<aerial_arm_control::CaseStudyParams, String> {
+    Ok(trajectory::params_from(&values_from_named::<Trajectory>(
+        named,
+    )?))
+}

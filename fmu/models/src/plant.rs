@@ -155,6 +155,18 @@ pub fn overview_html() -> String {
     )
 }
 
+/// The plant configuration that the parameter values describe.
+pub(crate) fn config_from(values: &Values) -> PlantConfig {
+    let v = &fmu().vars;
+    let mut cfg = PlantConfig::default();
+    v.physical.read(values, &mut cfg.params);
+    v.config.read(values, &mut cfg);
+    cfg.noise.enabled = values.boolean(v.noise_enabled);
+    cfg.noise.seed = values.integer(v.noise_seed) as u64;
+    cfg.thrust_limits_enabled = values.boolean(v.thrust_limits_enabled);
+    cfg
+}
+
 /// The Plant FMU.
 pub struct Plant {
     plant: SimPlant,
@@ -166,14 +178,8 @@ impl Slave for Plant {
     }
 
     fn build(values: &Values, _start_time: f64) -> Result<Self, SlaveError> {
-        let v = &fmu().vars;
-        let mut cfg = PlantConfig::default();
-        v.physical.read(values, &mut cfg.params);
-        v.config.read(values, &mut cfg);
-        cfg.noise.enabled = values.boolean(v.noise_enabled);
-        cfg.noise.seed = values.integer(v.noise_seed) as u64;
-        cfg.thrust_limits_enabled = values.boolean(v.thrust_limits_enabled);
-        let plant = SimPlant::new(cfg).map_err(|e| SlaveError::error(e.to_string()))?;
+        let plant =
+            SimPlant::new(config_from(values)).map_err(|e| SlaveError::error(e.to_string()))?;
         Ok(Plant { plant })
     }
 

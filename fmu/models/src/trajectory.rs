@@ -62,6 +62,13 @@ fn fmu() -> &'static Fmu {
     })
 }
 
+/// The trajectory parameters that the parameter values describe.
+pub(crate) fn params_from(values: &Values) -> CaseStudyParams {
+    let mut p = CaseStudyParams::default();
+    fmu().vars.params.read(values, &mut p);
+    p
+}
+
 /// The Trajectory FMU.
 pub struct Trajectory {
     traj: CaseStudy,
@@ -80,8 +87,7 @@ impl Slave for Trajectory {
     }
 
     fn build(values: &Values, _start_time: f64) -> Result<Self, SlaveError> {
-        let mut p = CaseStudyParams::default();
-        fmu().vars.params.read(values, &mut p);
+        let p = params_from(values);
         let traj = CaseStudy::new(p).ok_or_else(|| {
             SlaveError::error("invalid trajectory parameters: q_e0 must be a non-zero quaternion and move_duration > 0")
         })?;
