@@ -609,11 +609,11 @@ pub unsafe fn serialized_fmu_state_size<M: Slave>(
     size: *mut usize,
 ) -> fmi2Status {
     unsafe {
-        guard::<M>(c, Function::SerializedFMUstateSize, |_| {
+        guard::<M>(c, Function::SerializedFMUstateSize, |i| {
             if size.is_null() {
                 return Err(SlaveError::error("size is NULL"));
             }
-            *size = Instance::<M>::serialize(snapshot(state)?).len();
+            *size = i.serialize_checked(snapshot(state)?)?.len();
             Ok(())
         })
     }
@@ -630,8 +630,8 @@ pub unsafe fn serialize_fmu_state<M: Slave>(
     size: usize,
 ) -> fmi2Status {
     unsafe {
-        guard::<M>(c, Function::SerializeFMUstate, |_| {
-            let data = Instance::<M>::serialize(snapshot(state)?);
+        guard::<M>(c, Function::SerializeFMUstate, |i| {
+            let data = i.serialize_checked(snapshot(state)?)?;
             if data.len() != size {
                 return Err(SlaveError::error(format!(
                     "size = {size} but the serialized state has {} bytes (fmi2SerializedFMUstateSize)",

@@ -136,9 +136,31 @@ impl<M: Slave> Instance<M> {
         Ok(())
     }
 
+    /// Computes the outputs and checks them: a non-finite output is an `fmi2Error` naming it,
+    /// never a value handed to the importer.
+    fn calculate(&mut self, model: &mut M) -> Result<(), SlaveError> {
+        model.calculate(&mut self.values, self.time)?;
+        if let Some(&vr) = self
+            .described
+            .real_outputs
+            .iter()
+            .find(|&&vr| !self.values.real[vr as usize].is_finite())
+        {
+            let name = self
+                .described
+                .variable(BaseType::Real, vr)
+                .map_or("?", |v| v.name.as_str());
+            return Err(err(format!(
+                "output `{name}` = {} at t = {} s is not finite (check the parameters)",
+                self.values.real[vr as usize], self.time
+            )));
+        }
+        Ok(())
+    }
+
     pub(crate) fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
         let mut model = M::build(&self.values, self.start_time)?;
-        model.calculate(&mut self.values, self.time)?;
+        self.calculate(&mut model)?;
         self.model = Some(model);
         self.dirty = false;
         self.state = State::StepComplete;
@@ -174,12 +196,14 @@ impl<M: Slave> Instance<M> {
         match self.state {
             State::InitializationMode => {
                 let mut m = M::build(&self.values, self.start_time)?;
-                m.calculate(&mut self.values, self.time)?;
+                self.calculate(&mut m)?;
                 self.model = Some(m);
             }
             State::StepComplete | State::StepFailed | State::Terminated => {
-                if let Some(m) = &mut self.model {
-                    m.calculate(&mut self.values, self.time)?;
+                if let Some(mut m) = self.model.take() {
+                    let r = self.calculate(&mut m);
+                    self.model = Some(m);
+                    r?;
                 }
             }
             // Error: the last values are returned as they are, for diagnosis.
@@ -276,7 +300,11 @@ impl<M: Slave> Instance<M> {
                 M::on_set(&mut self.values, t, vr);
             }
         }
-        self.dirty = true;
+        // Outputs change with a parameter, or with an input when some output has direct
+        // feedthrough; otherwise the inputs only matter to the next step.
+        if before_init || self.described.feedthrough {
+            self.dirty = true;
+        }
         Ok(())
     }
 
@@ -391,6 +419,19 @@ impl<M: Slave> Instance<M> {
         self.dirty = true;
         self.event(|| format!("FMU state restored at t = {} s", s.time));
         Ok(())
+    }
+
+    /// `fmi2SerializeFMUstate`'s bytes, refused when they would not read back (a non-finite
+    /// value, which JSON cannot carry): what serialises always deserialises.
+    pub(crate) fn serialize_checked(&self, s: &Snapshot) -> Result<Vec<u8>, SlaveError> {
+        let bytes = Self::serialize(s);
+        self.deserialize(&bytes).map_err(|e| {
+            err(format!(
+                "this FMU state cannot be serialized (it would not read back: {})",
+                e.message
+            ))
+        })?;
+        Ok(bytes)
     }
 
     /// `fmi2SerializeFMUstate`'s bytes: magic, version, payload length, CRC-32, JSON payload.

@@ -13,9 +13,7 @@ pub struct Logger {
     callback: fmi2CallbackLogger,
     environment: fmi2ComponentEnvironment,
     instance_name: CString,
-    /// Debug logging on (`loggingOn`).
-    logging_on: bool,
-    /// Declared category names and whether each is enabled.
+    /// Declared category names and whether each is enabled for debug messages.
     categories: Vec<(CString, bool)>,
 }
 
@@ -37,7 +35,6 @@ impl Logger {
             callback,
             environment,
             instance_name: c_string(instance_name),
-            logging_on,
             categories: categories
                 .iter()
                 .map(|c| (c_string(c), logging_on))
@@ -45,8 +42,9 @@ impl Logger {
         }
     }
 
-    /// `fmi2SetDebugLogging`: sets `loggingOn` and the named categories (all if none named).
-    /// Returns the first unknown category name, if any (nothing is changed then).
+    /// `fmi2SetDebugLogging` (FMI 2.0.4 §2.1.5): switches the named categories on or off, or
+    /// all of them when none is named; `logAll` names every category. The others keep their
+    /// setting. Returns the first unknown category name, if any (nothing is changed then).
     pub fn set_debug_logging(&mut self, on: bool, names: &[String]) -> Result<(), String> {
         if let Some(bad) = names.iter().find(|n| {
             !self
@@ -56,9 +54,9 @@ impl Logger {
         }) {
             return Err(bad.clone());
         }
-        self.logging_on = on;
+        let all = names.is_empty() || names.iter().any(|n| n == "logAll");
         for (c, enabled) in &mut self.categories {
-            if names.is_empty() || names.iter().any(|n| c.to_bytes() == n.as_bytes()) {
+            if all || names.iter().any(|n| c.to_bytes() == n.as_bytes()) {
                 *enabled = on;
             }
         }
@@ -66,12 +64,9 @@ impl Logger {
     }
 
     fn enabled(&self, category: &str) -> bool {
-        let on = |name: &str| {
-            self.categories
-                .iter()
-                .any(|(c, e)| *e && c.to_bytes() == name.as_bytes())
-        };
-        self.logging_on && (on(category) || on("logAll"))
+        self.categories
+            .iter()
+            .any(|(c, e)| *e && c.to_bytes() == category.as_bytes())
     }
 
     /// Whether a debug message of this category would be logged (to skip formatting it).
@@ -80,7 +75,7 @@ impl Logger {
     }
 
     /// Logs a message. Errors and fatal errors are always logged; other statuses only when
-    /// debug logging is on and their category (or `logAll`) is enabled.
+    /// their category is enabled.
     pub fn log(&self, status: Status, category: &str, message: &str) {
         let Some(cb) = self.callback else {
             return;
@@ -107,7 +102,6 @@ impl Logger {
 
     /// The initial debug-logging setting, to restore on reset.
     pub fn reset_to(&mut self, logging_on: bool) {
-        self.logging_on = logging_on;
         for (_, e) in &mut self.categories {
             *e = logging_on;
         }

@@ -14,6 +14,10 @@ pub struct Described {
     pub guid: String,
     /// Variables by base type and value reference (dense).
     pub(crate) index: [Vec<usize>; 3],
+    /// Value references of the `Real` outputs.
+    pub(crate) real_outputs: Vec<u32>,
+    /// Whether some output depends on the inputs at the same communication point.
+    pub(crate) feedthrough: bool,
 }
 
 impl Described {
@@ -29,8 +33,22 @@ impl Described {
             }
             index[slot(t)] = v;
         }
+        use aerial_arm_modeldescription::Causality;
+        let outputs = || {
+            declaration
+                .variables
+                .iter()
+                .filter(|v| v.causality == Causality::Output)
+        };
+        let real_outputs = outputs()
+            .filter(|v| v.base_type() == BaseType::Real)
+            .map(|v| v.value_reference)
+            .collect();
+        let feedthrough = outputs().any(|v| v.feedthrough);
         Described {
             guid: declaration.guid(),
+            real_outputs,
+            feedthrough,
             declaration,
             index,
         }
