@@ -1,0 +1,294 @@
+//! In-process tests of the AerialArmController FMU through its exported C functions: the
+//! generic FMI checks of the testkit, then direct feedthrough, the period, the presets, the
+//! closed loop against the in-process simulation, and threads.
+
+use aerial_arm_fmi2::Slave;
+use aerial_arm_fmu_testkit::closed_loop::{closed_loop, command_names};
+use aerial_arm_fmu_testkit::{self as testkit, Instance, Kit, Status, checks};
+use aerial_arm_fmus::{Controller, Plant, Trajectory};
+use aerial_arm_sim::{Outcome, Scenario, simulate};
+
+/// Moves some measurements a little at each communication point, so that runs exercise the
+/// inputs (and a replay must feed the same inputs to match).
+fn drive(i: &Instance<'_>, k: usize) {
+    let x = 1e-3 * (0.7 * k as f64).sin();
+    let names = ["p_b[1]", "phi_b[2]", "q[3]", "dphi_b[1]"];
+    let start: Vec<f64> = names
+        .iter()
+        .map(|n| checks::start_f64(i.kit.var(n)))
+        .collect();
+    let v = [
+        start[0] + x,
+        start[1] + 0.1 * x,
+        start[2] - x,
+        start[3] + 2.0 * x,
+    ];
+    assert_eq!(i.set_reals(&names, &v), Status::Ok, "{:?}", i.errors());
+}
+
+fn kit() -> Kit {
+    Kit::new(
+        testkit::api!(aerial_arm_controller),
+        Controller::described(),
+    )
+    .with_drive(drive)
+}
+
+fn plant() -> Kit {
+    Kit::generic::<Plant>()
+}
+
+fn trajectory() -> Kit {
+    Kit::generic::<Trajectory>()
+}
+
+testkit::generic_tests!(kit(), plant());
+
+#[test]
+fn reset_equals_fresh() {
+    checks::reset_equals_fresh(
+        &kit(),
+        &[
+            ("K_pP[1]", 20.0),
+            ("nominal_factor", 1.0),
+            ("preset", 2.0),
+            ("adaptive_enabled", 0.0),
+        ],
+        30,
+    );
+}
+
+/// Outputs have direct feedthrough: they follow the inputs at the same communication point,
+/// without a step, and reading them does not advance the controller; fmi2DoStep commits the
+/// computation for the inputs set last.
+#[test]
+fn direct_feedthrough() {
+    let k = kit();
+    let u = command_names();
+    let u: Vec<&str> = u.iter().map(String::as_str).collect();
+    let h = k.step_size();
+    // Outputs are computed in Initialization Mode already, and equal those after it.
+    let i = k.instantiate();
+    assert_eq!((i.setup(0.0, None), i.enter()), (Status::Ok, Status::Ok));
+    let in_init = i.get_reals(&u);
+    assert_eq!(i.exit(), Status::Ok);
+    let y0 = i.get_reals(&u);
+    assert_eq!(in_init, y0);
+    // Change an input: the outputs change at once; change it back: the same outputs again.
+    let z = i.get_real("p_b[3]");
+    assert_eq!(i.set_real("p_b[3]", z + 0.05), Status::Ok);
+    let y1 = i.get_reals(&u);
+    assert_ne!(
+        y0, y1,
+        "rotor thrusts must respond to p_b[3] without a step"
+    );
+    assert_eq!(i.get_reals(&u), y1, "reading twice gives the same values");
+    assert_eq!(i.set_real("p_b[3]", z), Status::Ok);
+    assert_eq!(
+        i.get_reals(&u),
+        y0,
+        "evaluation is pure: same inputs, same outputs"
+    );
+    // fmi2DoStep commits what the last inputs give, whether or not the outputs were read.
+    let a = k.initialized();
+    let b = k.initialized();
+    assert_eq!(a.set_real("p_b[3]", z + 0.05), Status::Ok);
+    let _ = a.get_reals(&u);
+    assert_eq!(a.set_real("p_b[3]", z + 0.02), Status::Ok);
+    let _ = a.get_reals(&u);
+    assert_eq!(b.set_real("p_b[3]", z + 0.02), Status::Ok);
+    assert_eq!((a.step(0.0, h), b.step(0.0, h)), (Status::Ok, Status::Ok));
+    assert_eq!(a.outputs(), b.outputs());
+    assert_eq!(a.run_from(1, 10, h), b.run_from(1, 10, h));
+    // And the step matters: the next outputs differ from those of an instance stepped with
+    // other inputs.
+    let c = k.initialized();
+    assert_eq!(c.step(0.0, h), Status::Ok);
+    assert_eq!(c.set_real("p_b[3]", z + 0.02), Status::Ok);
+    assert_ne!(c.outputs(), a.outputs());
+}
+
+/// Every communication step must equal the parameter `period`.
+#[test]
+fn step_must_equal_period() {
+    let k = kit();
+    for bad in [0.002, 0.004 * (1.0 + 1e-6), 0.008, 1.0] {
+        let i = k.initialized();
+        let s = i.step(0.0, bad);
+        i.assert_error(
+            s,
+            &[
+                &format!("communication step {bad} s differs from the controller period 0.004 s"),
+                "`period`",
+            ],
+        );
+    }
+    // A different period: its steps are accepted, the default's rejected.
+    let i = k.instantiate();
+    assert_eq!(i.set_real("period", 0.002), Status::Ok);
+    i.init();
+    assert_eq!(i.step(0.0, 0.002), Status::Ok);
+    let s = i.step(0.002, 0.004);
+    i.assert_error(s, &["differs from the controller period 0.002 s"]);
+    // A non-positive period is rejected by its range.
+    let i = k.instantiate();
+    let s = i.set_real("period", -0.004);
+    i.assert_error(s, &["`period` = -0.004 is outside [0, inf]"]);
+    // 0 is in range but no period: rejected at initialisation, by name.
+    let i = k.instantiate();
+    assert_eq!(i.set_real("period", 0.0), Status::Ok);
+    assert_eq!((i.setup(0.0, None), i.enter()), (Status::Ok, Status::Ok));
+    i.clear_log();
+    let s = i.exit();
+    i.assert_error(s, &["period"]);
+}
+
+/// `preset` = 2 (paper) rewrites the gains and choices not set explicitly; those set before or
+/// after keep their values; back to 1 (default) restores the default preset's.
+#[test]
+fn preset_rewrites_unset_gains() {
+    let k = kit();
+    let i = k.instantiate();
+    let default_kv1 = checks::start_f64(k.var("K_v[1]"));
+    assert_eq!(default_kv1, 5.5);
+    assert_eq!(
+        i.set_real("K_v[2]", 1.23),
+        Status::Ok,
+        "set before the preset"
+    );
+    assert_eq!(i.set_integer("preset", 2), Status::Ok);
+    assert_eq!(
+        i.set_real("k_phiP", 7.7),
+        Status::Ok,
+        "set after the preset"
+    );
+    assert_eq!(
+        i.set_integer("clik_tilt", 3),
+        Status::Ok,
+        "a choice set after the preset"
+    );
+    assert_eq!((i.setup(0.0, None), i.enter()), (Status::Ok, Status::Ok));
+    assert_eq!(i.get_real("K_v[1]"), 0.6);
+    assert_eq!(i.get_real("k_thetaP"), 2.0);
+    assert_eq!(i.get_real("k_thetaV"), 1.0);
+    assert_eq!(i.get_real("reference_lowpass_time_constant"), 0.0);
+    assert_eq!(i.get_integer("attitude_law"), 1, "paper: feed-forward law");
+    assert_eq!(i.get_real("K_v[2]"), 1.23);
+    assert_eq!(i.get_real("k_phiP"), 7.7);
+    assert_eq!(i.get_integer("clik_tilt"), 3);
+    // Back to the default preset in Initialization Mode.
+    assert_eq!(i.set_integer("preset", 1), Status::Ok);
+    assert_eq!(i.get_real("K_v[1]"), default_kv1);
+    assert_eq!(i.get_real("k_thetaP"), checks::start_f64(k.var("k_thetaP")));
+    assert_eq!(i.get_integer("attitude_law"), 2);
+    assert_eq!(i.get_real("K_v[2]"), 1.23);
+    assert_eq!(i.get_real("k_phiP"), 7.7);
+    // An invalid preset is rejected by its range.
+    let s = i.set_integer("preset", 3);
+    i.assert_error(s, &["`preset` = 3 is outside [1, 2]"]);
+    // The preset is fixed after initialisation.
+    let j = k.initialized();
+    let s = j.set_integer("preset", 2);
+    j.assert_error(s, &["`preset` is a fixed parameter"]);
+}
+
+/// The adaptive switch reaches the controller: off, the weights stay zero.
+#[test]
+fn adaptive_switch() {
+    let k = kit();
+    let run = |on: bool| {
+        let i = k.instantiate();
+        assert_eq!(i.set_boolean("adaptive_enabled", on), Status::Ok);
+        i.init();
+        i.run(50);
+        i.get_real("chi_norm")
+    };
+    assert_eq!(run(false), 0.0);
+    assert!(run(true) > 0.0);
+}
+
+fn bits(rows: &[Vec<f64>]) -> Vec<Vec<u64>> {
+    rows.iter()
+        .map(|r| r.iter().map(|x| x.to_bits()).collect())
+        .collect()
+}
+
+/// The closed loop of the three FMUs reproduces the in-process simulation bit for bit:
+/// rotor forces, joint torques and the true state at every communication point (noise on).
+#[test]
+fn closed_loop_matches_in_process_simulation() {
+    let (t, c, p) = (trajectory(), kit(), plant());
+    for (preset, seconds) in [(1, 2.0), (2, 0.4)] {
+        let steps = (seconds / 0.004_f64).round() as usize;
+        let fmus = closed_loop(&t, &c, &p, steps, |_, ctrl, _| {
+            assert_eq!(ctrl.set_integer("preset", preset), Status::Ok);
+        });
+        // The paper preset diverges (SPEC): compare its first 0.4 s without the divergence
+        // stop of the in-process run.
+        let mut scenario = Scenario {
+            stop_time: seconds,
+            divergence_position: f64::INFINITY,
+            divergence_tilt: f64::INFINITY,
+            ..Scenario::default()
+        };
+        if preset == 2 {
+            scenario.controller =
+                aerial_arm_control::ControllerConfig::preset(aerial_arm_control::Preset::Paper);
+        }
+        let run = simulate(&scenario).expect("valid scenario");
+        assert_eq!(run.outcome, Outcome::Completed, "preset {preset}");
+        let sim: Vec<Vec<f64>> = run
+            .samples
+            .iter()
+            .map(|s| {
+                s.rotor_thrust
+                    .iter()
+                    .chain(&s.joint_torque)
+                    .chain(&s.xi)
+                    .copied()
+                    .collect()
+            })
+            .collect();
+        assert_eq!(fmus.len(), sim.len());
+        for (k, (a, b)) in bits(&fmus).iter().zip(bits(&sim)).enumerate() {
+            assert_eq!(
+                a,
+                &b,
+                "preset {preset}: communication point {k} (t = {} s)",
+                k as f64 * 0.004
+            );
+        }
+    }
+}
+
+/// No global mutable state: the plant with noise (open loop) and the controller in closed
+/// loop, each in its own thread, give bit-identical results to running one after the other;
+/// so do two closed loops with different seeds.
+#[test]
+fn parallel_equals_sequential() {
+    let (t, c, p) = (trajectory(), kit(), plant());
+    let (t, c, p) = (&t, &c, &p);
+    let open_plant = move || {
+        let i = p.instantiate();
+        assert_eq!(i.set_integer("noise_seed", 11), Status::Ok);
+        i.init();
+        i.run(400)
+            .into_iter()
+            .map(|r| r.into_iter().map(f64::from_bits).collect::<Vec<_>>())
+            .collect::<Vec<_>>()
+    };
+    let loop_with = move |seed: i32| {
+        move || {
+            closed_loop(t, c, p, 400, |_, _, plant| {
+                assert_eq!(plant.set_integer("noise_seed", seed), Status::Ok);
+            })
+        }
+    };
+    let bits_of = |f: &dyn Fn() -> Vec<Vec<f64>>| bits(&f());
+    let scenarios: [Box<dyn Fn() -> Vec<Vec<u64>> + Sync>; 3] = [
+        Box::new(move || bits_of(&open_plant)),
+        Box::new(move || bits_of(&loop_with(1))),
+        Box::new(move || bits_of(&loop_with(2))),
+    ];
+    checks::parallel_equals_sequential(&scenarios, 2);
+}
