@@ -9,6 +9,11 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export ROOT
 cd "$ROOT"
 
+# Debian packages the build needs: pkg-config and libclang (bindgen, for the `fmi` crate that
+# the harness imports FMUs with); fontconfig, freetype and a font (plotters, for the plots).
+PROJECT_DEBIAN_PACKAGES="pkg-config libclang-dev libfontconfig1-dev libfreetype-dev fonts-dejavu-core"
+export PROJECT_DEBIAN_PACKAGES
+
 log() { printf '\033[1m==> %s\033[0m\n' "$*" >&2; }
 
 ensure_debian_packages() {

@@ -1,0 +1,329 @@
+//! Campaigns: N independent runs over noise seeds and perturbations of the plant's parameters,
+//! in parallel with rayon. The `fmi` crate's instances are not `Send`: every worker loads its own
+//! FMUs and creates its own instances. Run `k` uses seed `base_seed + k` for both the noise and
+//! the perturbation, so any run can be replayed alone (`aerial-arm run SCENARIO --campaign-run k`).
+
+use std::path::Path;
+
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::HarnessError;
+use crate::master::Fmus;
+use crate::report::RunSummary;
+use crate::run::{Outcome, run};
+use crate::scenario::Scenario;
+
+/// The plant-parameter overrides and noise seed of campaign run `k`.
+pub fn perturbation(s: &Scenario, k: usize) -> (u64, Vec<(String, f64)>) {
+    let seed = s.campaign.base_seed + k as u64;
+    let mut rng = Pcg64::seed_from_u64(seed ^ 0x005e_ed0f_ca4a_a1e5);
+    let c = &s.campaign;
+    let mut u = |r: f64| 1.0 + r * (2.0 * rng.random::<f64>() - 1.0);
+    let p = aerial_arm_model::Params::default();
+    let mut o = vec![(
+        "vehicle_mass".to_owned(),
+        p.vehicle_mass * u(c.vehicle_mass),
+    )];
+    // Perturb the vehicle's second moments (a, b, c) with I_x = b + c, I_y = a + c,
+    // I_z = a + b, so that every sample is a physical rigid body (triangle inequality).
+    let i = p.vehicle_inertia;
+    let (a0, b0, c0) = (
+        0.5 * (i[1][1] + i[2][2] - i[0][0]),
+        0.5 * (i[0][0] + i[2][2] - i[1][1]),
+        0.5 * (i[0][0] + i[1][1] - i[2][2]),
+    );
+    let (a, b, cc) = (
+        a0 * u(c.vehicle_inertia),
+        b0 * u(c.vehicle_inertia),
+        c0 * u(c.vehicle_inertia),
+    );
+    o.push(("vehicle_inertia.Ixx".into(), b + cc));
+    o.push(("vehicle_inertia.Iyy".into(), a + cc));
+    o.push(("vehicle_inertia.Izz".into(), a + b));
+    for (n, l) in p.links.iter().enumerate() {
+        o.push((format!("link[{}].mass", n + 1), l.mass * u(c.link_mass)));
+    }
+    (seed, o)
+}
+
+/// One run of a campaign.
+#[derive(Debug, Clone, Serialize)]
+pub struct CampaignRun {
+    /// Index.
+    pub index: usize,
+    /// Noise and perturbation seed.
+    pub seed: u64,
+    /// The plant parameters of the run.
+    pub overrides: Vec<(String, f64)>,
+    /// Its figures.
+    pub summary: Option<RunSummary>,
+    /// Why it could not run, if so.
+    pub error: Option<String>,
+    /// Check verdicts `(id, passed)`.
+    pub checks: Vec<(String, bool)>,
+}
+
+/// Percentiles of one figure over the runs.
+#[derive(Debug, Clone, Serialize)]
+pub struct Percentiles {
+    /// Figure.
+    pub name: String,
+    /// 50th percentile.
+    pub p50: f64,
+    /// 90th percentile.
+    pub p90: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+fn percentiles(name: &str, mut v: Vec<f64>) -> Percentiles {
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v[((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)]
+        }
+    };
+    Percentiles {
+        name: name.into(),
+        p50: q(0.5),
+        p90: q(0.9),
+        p99: q(0.99),
+        max: q(1.0),
+    }
+}
+
+/// The campaign's result.
+#[derive(Debug, Clone, Serialize)]
+pub struct CampaignSummary {
+    /// Scenario.
+    pub scenario: String,
+    /// Number of runs.
+    pub runs: usize,
+    /// Wall time (s).
+    pub wall_time: f64,
+    /// Threads.
+    pub threads: usize,
+    /// Pass rate of each check `(id, passed runs, total)`.
+    pub pass_rates: Vec<(String, usize, usize)>,
+    /// Percentiles of the tracking figures after the transient.
+    pub percentiles: Vec<Percentiles>,
+    /// The worst run (largest max `||e_p||` after the transient; a failed run is worse).
+    pub worst: Option<CampaignRun>,
+    /// Every run.
+    pub all: Vec<CampaignRun>,
+}
+
+/// Decides the checks of one run: `(check id, passed)`.
+pub type RunChecks<'a> =
+    dyn Fn(&crate::run::RunRecord, &RunSummary) -> Vec<(String, bool)> + Sync + 'a;
+
+/// Runs the campaign; `checks` decides the checks of a run (given its plant overrides and
+/// summary). `tick` is called after each run.
+pub fn campaign(
+    s: &Scenario,
+    runs: usize,
+    checks: &RunChecks<'_>,
+    tick: &(dyn Fn() + Sync),
+) -> Result<CampaignSummary, HarnessError> {
+    // Fail early, with the file's name, if the FMUs do not load.
+    drop(Fmus::load(
+        &s.fmus.trajectory,
+        &s.fmus.controller,
+        &s.fmus.plant,
+    )?);
+    let t0 = std::time::Instant::now();
+    let mut all: Vec<CampaignRun> = (0..runs)
+        .into_par_iter()
+        .map_init(
+            || Fmus::load(&s.fmus.trajectory, &s.fmus.controller, &s.fmus.plant),
+            |fmus, k| {
+                let (seed, overrides) = perturbation(s, k);
+                let mut sc = s.clone();
+                sc.plant.seed = Some(seed);
+                let result = match fmus {
+                    Ok(f) => run(&sc, f, None, &overrides, false, &format!("#{k}"), &|_| {}),
+                    Err(e) => Err(HarnessError::Fmu {
+                        path: s.fmus.plant.clone(),
+                        problem: e.to_string(),
+                    }),
+                };
+                tick();
+                match result {
+                    Ok(rec) => {
+                        let summary =
+                            RunSummary::of(&rec, s.experiment.start_time + s.experiment.transient);
+                        let checks = checks(&rec, &summary);
+                        CampaignRun {
+                            index: k,
+                            seed,
+                            overrides,
+                            summary: Some(summary),
+                            error: None,
+                            checks,
+                        }
+                    }
+                    Err(e) => CampaignRun {
+                        index: k,
+                        seed,
+                        overrides,
+                        summary: None,
+                        error: Some(e.to_string()),
+                        checks: Vec::new(),
+                    },
+                }
+            },
+        )
+        .collect();
+    all.sort_by_key(|r| r.index);
+    let mut ids: Vec<String> = Vec::new();
+    for r in &all {
+        for (id, _) in &r.checks {
+            if !ids.contains(id) {
+                ids.push(id.clone());
+            }
+        }
+    }
+    let pass_rates = ids
+        .iter()
+        .map(|id| {
+            let passed = all
+                .iter()
+                .filter(|r| r.checks.iter().any(|(i, p)| i == id && *p))
+                .count();
+            (id.clone(), passed, all.len())
+        })
+        .collect();
+    let done: Vec<&RunSummary> = all.iter().filter_map(|r| r.summary.as_ref()).collect();
+    let pick = |f: fn(&RunSummary) -> f64| done.iter().map(|s| f(s)).collect::<Vec<_>>();
+    let percentiles = vec![
+        percentiles("max ‖e_p‖ (m)", pick(|s| s.after_transient.e_p.max)),
+        percentiles("RMS ‖e_p‖ (m)", pick(|s| s.after_transient.e_p.rms)),
+        percentiles("max ‖e_o‖", pick(|s| s.after_transient.e_o.max)),
+        percentiles("RMS ‖e_o‖", pick(|s| s.after_transient.e_o.rms)),
+        percentiles(
+            "max vehicle position (m)",
+            pick(|s| s.after_transient.vehicle_position.max),
+        ),
+        percentiles(
+            "max vehicle orientation (rad)",
+            pick(|s| s.after_transient.vehicle_orientation.max),
+        ),
+        percentiles("max joints (rad)", pick(|s| s.after_transient.joints.max)),
+    ];
+    let badness = |r: &CampaignRun| match &r.summary {
+        None => f64::INFINITY,
+        Some(s) if s.outcome != Outcome::Completed => 1e9,
+        Some(s) => s.after_transient.e_p.max,
+    };
+    let worst = all
+        .iter()
+        .max_by(|a, b| badness(a).total_cmp(&badness(b)))
+        .cloned();
+    Ok(CampaignSummary {
+        scenario: s.name.clone(),
+        runs,
+        wall_time: t0.elapsed().as_secs_f64(),
+        threads: rayon::current_num_threads(),
+        pass_rates,
+        percentiles,
+        worst,
+        all,
+    })
+}
+
+/// Writes `campaign.json`, `campaign.md` and `runs.csv`.
+pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), HarnessError> {
+    let err = |p: &Path, e: &dyn std::fmt::Display| HarnessError::Output {
+        path: p.to_owned(),
+        problem: e.to_string(),
+    };
+    let json = dir.join("campaign.json");
+    std::fs::write(
+        &json,
+        serde_json::to_string_pretty(c).map_err(|e| err(&json, &e))?,
+    )
+    .map_err(|e| err(&json, &e))?;
+    let mut md = format!(
+        "# Campaign — {}\n\n{} runs in {:.1} s of wall time on {} threads.\n\n## Pass rates\n\n| check | passed | runs |\n|---|---|---|\n",
+        c.scenario, c.runs, c.wall_time, c.threads
+    );
+    for (id, p, n) in &c.pass_rates {
+        md.push_str(&format!("| {id} | {p} | {n} |\n"));
+    }
+    md.push_str("\n## Tracking after the transient\n\n| figure | p50 | p90 | p99 | max |\n|---|---|---|---|---|\n");
+    for p in &c.percentiles {
+        md.push_str(&format!(
+            "| {} | {:.5} | {:.5} | {:.5} | {:.5} |\n",
+            p.name, p.p50, p.p90, p.p99, p.max
+        ));
+    }
+    if let Some(w) = &c.worst {
+        md.push_str(&format!(
+            "\n## Worst run\n\nRun {} (seed {}): {}. Replay: `{replay} --campaign-run {}`.\n\n| plant parameter | value |\n|---|---|\n",
+            w.index,
+            w.seed,
+            match (&w.summary, &w.error) {
+                (Some(s), _) => format!(
+                    "max ‖e_p‖ = {:.5} m, max ‖e_o‖ = {:.5} after the transient, outcome {:?}",
+                    s.after_transient.e_p.max, s.after_transient.e_o.max, s.outcome
+                ),
+                (None, Some(e)) => format!("failed: {e}"),
+                _ => String::new(),
+            },
+            w.index
+        ));
+        for (k, v) in &w.overrides {
+            md.push_str(&format!("| {k} | {v:.6} |\n"));
+        }
+    }
+    let md_path = dir.join("campaign.md");
+    std::fs::write(&md_path, md).map_err(|e| err(&md_path, &e))?;
+    let mut csv = String::from(
+        "\"run\",\"seed\",\"completed\",\"e_p_max\",\"e_p_rms\",\"e_o_max\",\"vehicle_position_max\",\"vehicle_orientation_max\",\"joints_max\"",
+    );
+    if let Some(first) = c.all.first() {
+        for (k, _) in &first.overrides {
+            csv.push_str(&format!(",\"{k}\""));
+        }
+        for (k, _) in &first.checks {
+            csv.push_str(&format!(",\"check.{k}\""));
+        }
+    }
+    csv.push('\n');
+    for r in &c.all {
+        let (done, f) = match &r.summary {
+            Some(s) => (
+                s.outcome == Outcome::Completed,
+                [
+                    s.after_transient.e_p.max,
+                    s.after_transient.e_p.rms,
+                    s.after_transient.e_o.max,
+                    s.after_transient.vehicle_position.max,
+                    s.after_transient.vehicle_orientation.max,
+                    s.after_transient.joints.max,
+                ],
+            ),
+            None => (false, [f64::NAN; 6]),
+        };
+        csv.push_str(&format!("{},{},{}", r.index, r.seed, u8::from(done)));
+        for x in f {
+            csv.push_str(&format!(",{x:?}"));
+        }
+        for (_, v) in &r.overrides {
+            csv.push_str(&format!(",{v:?}"));
+        }
+        for (_, p) in &r.checks {
+            csv.push_str(&format!(",{}", u8::from(*p)));
+        }
+        csv.push('\n');
+    }
+    let csv_path = dir.join("runs.csv");
+    std::fs::write(&csv_path, csv).map_err(|e| err(&csv_path, &e))
+}

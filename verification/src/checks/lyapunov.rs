@@ -1,0 +1,442 @@
+//! Check 4 of SPEC §4: the Lyapunov functions of the two layers.
+//!
+//! **Matrices.** The inner-loop Lyapunov function `V_i = 1/2 z^T Q z + beta/2 chi~^T chi~` (40,
+//! with the factor 1/2 of SPEC §2) has `Q = blockdiag(Q_1..Q_11)`, `Q_i = [[k_P + b k_V, b], [b,
+//! 1]]`, and `P_z = -(Q Omega + Omega^T Q) = blockdiag(diag(2 b k_P, 2 (k_V - b)))`
+//! ([`aerial_arm_control::ChannelGains::q`], [`aerial_arm_control::ChannelGains::p_z`], `b =
+//! lyapunov_b_ratio * k_V`). Both must be positive definite: decided by a Cholesky factorisation
+//! of the 22x22 block-diagonal matrices; the smallest eigenvalues are reported.
+//!
+//! The identity under the update law (37) is `V_i' = -1/2 z^T P_z z` (SPEC writes
+//! `-z^T P_z z`; the factor 1/2 follows from `V_i = 1/2 z^T Q z + ...` and `Q Omega + Omega^T Q =
+//! -P_z`). It is established by the control crate's property test
+//! `control/tests/adaptive.rs::lyapunov_identity` over random `z`, `Lambda`, `chi~`.
+//!
+//! **Series.** Along a run the harness records `V_o` (45) and `V_i` from the Controller FMU's
+//! outputs. [`lyapunov_series`] analyses them over the window after the transient:
+//! - the fraction of steps where each does not increase (a step where both samples are at or
+//!   below the floor `FLOOR_RELATIVE * max + FLOOR_ABSOLUTE` counts as not increasing: round-off
+//!   around zero is not an increase), the largest increase (absolute, and relative to the
+//!   previous value or the floor), the maxima and the final value;
+//! - boundedness: every sample finite, and no growth: the maximum over the last third of the
+//!   window is at most [`GROWTH_FACTOR`] times the maximum over its first two thirds (plus the
+//!   floor). A signal that settles or stays stationary passes; one that keeps growing
+//!   (exponentially at any rate above `ln(GROWTH_FACTOR) / (window / 3)`, or by blowing up at the
+//!   end of a diverging run) fails.
+//!
+//! With the exact model and no noise (`nominal_factor = 1`, noise off) the decrease fractions
+//! are the test of the theory; otherwise only boundedness is claimed. The verdict of the check is
+//! the matrices plus, if series are given, finiteness and boundedness: the theory's `V' <= 0`
+//! holds in continuous time with exact velocities and an attitude that tracks its reference
+//! instantly, while the controller samples at 250 Hz, filters the velocities (0.03 s) and closes
+//! the position loop through the attitude cascade, so a decrease fraction below 1 is reported,
+//! not failed.
+
+use nalgebra::DMatrix;
+use serde::Serialize;
+use serde_json::json;
+
+use aerial_arm_control::ControllerConfig;
+
+use super::CheckResult;
+use super::format::g4;
+use super::hurwitz::CHANNEL_NAMES;
+
+/// Boundedness: the last third's maximum may exceed the first two thirds' by at most this
+/// factor.
+pub const GROWTH_FACTOR: f64 = 2.0;
+/// The floor below which a value is round-off, relative to the window's maximum.
+const FLOOR_RELATIVE: f64 = 1e-9;
+/// ... plus this absolute floor (the units of `V`).
+const FLOOR_ABSOLUTE: f64 = 1e-15;
+/// Windows shorter than this many samples are not split into thirds.
+const MIN_SAMPLES: usize = 6;
+
+/// The figures of `Q` and `P_z`.
+#[derive(Debug, Clone, Serialize)]
+pub struct LyapunovMatrices {
+    /// `Q` positive definite (Cholesky succeeds).
+    pub q_positive_definite: bool,
+    /// `P_z` positive definite.
+    pub p_z_positive_definite: bool,
+    /// Smallest eigenvalue of `Q`, and the channel it belongs to.
+    pub q_min_eigenvalue: (f64, &'static str),
+    /// Smallest eigenvalue of `P_z`, and the channel.
+    pub p_z_min_eigenvalue: (f64, &'static str),
+}
+
+fn block_diagonal(blocks: &[nalgebra::Matrix2<f64>]) -> DMatrix<f64> {
+    let n = 2 * blocks.len();
+    let mut m = DMatrix::zeros(n, n);
+    for (i, b) in blocks.iter().enumerate() {
+        m.view_mut((2 * i, 2 * i), (2, 2)).copy_from(b);
+    }
+    m
+}
+
+fn min_eigenvalue(m: &DMatrix<f64>) -> (f64, &'static str) {
+    if m.iter().any(|v| !v.is_finite()) {
+        return (f64::NAN, "non-finite");
+    }
+    let e = m.clone().symmetric_eigen();
+    let (k, v) = e
+        .eigenvalues
+        .iter()
+        .enumerate()
+        .fold(
+            (0, f64::INFINITY),
+            |(bk, bv), (k, &v)| if v < bv { (k, v) } else { (bk, bv) },
+        );
+    // The eigenvector of a block-diagonal matrix lives in one block: its channel.
+    let col = e.eigenvectors.column(k);
+    let (imax, _) = col
+        .iter()
+        .enumerate()
+        .fold((0, 0.0f64), |(bi, bv), (i, x)| {
+            if x.abs() > bv { (i, x.abs()) } else { (bi, bv) }
+        });
+    (v, CHANNEL_NAMES[imax / 2])
+}
+
+/// `Q`, `P_z` of the 11 channels: positive definiteness and smallest eigenvalues.
+pub fn lyapunov_matrix_figures(cfg: &ControllerConfig) -> LyapunovMatrices {
+    let channels = cfg.gains.channels(cfg.lyapunov_b_ratio);
+    let q = block_diagonal(&channels.iter().map(|c| c.q()).collect::<Vec<_>>());
+    let p_z = block_diagonal(&channels.iter().map(|c| c.p_z()).collect::<Vec<_>>());
+    let finite = |m: &DMatrix<f64>| m.iter().all(|v| v.is_finite());
+    LyapunovMatrices {
+        q_positive_definite: finite(&q) && q.clone().cholesky().is_some(),
+        p_z_positive_definite: finite(&p_z) && p_z.clone().cholesky().is_some(),
+        q_min_eigenvalue: min_eigenvalue(&q),
+        p_z_min_eigenvalue: min_eigenvalue(&p_z),
+    }
+}
+
+/// The analysis of one series.
+#[derive(Debug, Clone, Serialize)]
+pub struct SignalAnalysis {
+    /// `V_o` or `V_i`.
+    pub name: &'static str,
+    /// Samples in the run.
+    pub samples: usize,
+    /// First time of the analysed window (s): the first sample at or after the transient (the
+    /// whole run if that leaves fewer than 6 samples).
+    pub window_start: f64,
+    /// Steps in the window.
+    pub steps: usize,
+    /// Every sample finite.
+    pub finite: bool,
+    /// Fraction of the window's steps where the value does not increase (or stays at the floor).
+    pub decrease_fraction: f64,
+    /// Fraction of the window's steps where both values are at or below the floor.
+    pub floor_fraction: f64,
+    /// The floor (units of `V`).
+    pub floor: f64,
+    /// Largest increase `V_{k+1} - V_k` in the window (0 if none).
+    pub largest_increase: f64,
+    /// Time of the sample after the largest increase (s).
+    pub largest_increase_time: f64,
+    /// Largest relative increase `(V_{k+1} - V_k) / max(V_k, floor)` in the window.
+    pub largest_relative_increase: f64,
+    /// Maximum over the whole run.
+    pub max: f64,
+    /// Maximum over the window.
+    pub max_window: f64,
+    /// Maximum over the first two thirds of the window.
+    pub max_early: f64,
+    /// Maximum over the last third of the window.
+    pub max_late: f64,
+    /// The last value.
+    pub final_value: f64,
+    /// Finite and not growing (module docs).
+    pub bounded: bool,
+}
+
+fn analyse(name: &'static str, time: &[f64], v: &[f64], transient: f64) -> SignalAnalysis {
+    let n = time.len().min(v.len());
+    let (time, v) = (&time[..n], &v[..n]);
+    let finite = v.iter().all(|x| x.is_finite()) && n > 0;
+    let mut start = time.iter().position(|&t| t >= transient).unwrap_or(n);
+    if n - start < MIN_SAMPLES {
+        start = 0;
+    }
+    let w = &v[start..];
+    let tw = &time[start..];
+    let fmax = |s: &[f64]| s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let max_window = fmax(w);
+    let floor = FLOOR_RELATIVE * max_window.abs().max(0.0) + FLOOR_ABSOLUTE;
+    let steps = w.len().saturating_sub(1);
+    let (mut down, mut at_floor) = (0usize, 0usize);
+    let (mut inc, mut inc_t, mut rel) = (0.0f64, f64::NAN, 0.0f64);
+    for k in 0..steps {
+        let (a, b) = (w[k], w[k + 1]);
+        if a <= floor && b <= floor {
+            at_floor += 1;
+            down += 1;
+            continue;
+        }
+        if b <= a {
+            down += 1;
+        } else {
+            let d = b - a;
+            if d > inc {
+                inc = d;
+                inc_t = tw[k + 1];
+            }
+            rel = rel.max(d / a.max(floor));
+        }
+    }
+    let frac = |c: usize| {
+        if steps > 0 {
+            c as f64 / steps as f64
+        } else {
+            f64::NAN
+        }
+    };
+    let (max_early, max_late, bounded) = if w.len() >= MIN_SAMPLES {
+        let (t0, t1) = (tw[0], tw[tw.len() - 1]);
+        let split = t1 - (t1 - t0) / 3.0;
+        let cut = tw
+            .iter()
+            .position(|&t| t >= split)
+            .unwrap_or(tw.len())
+            .max(1);
+        let (early, late) = w.split_at(cut);
+        let (me, ml) = (fmax(early), fmax(late));
+        (me, ml, finite && ml <= GROWTH_FACTOR * me + floor)
+    } else {
+        (max_window, max_window, finite)
+    };
+    SignalAnalysis {
+        name,
+        samples: n,
+        window_start: tw.first().copied().unwrap_or(f64::NAN),
+        steps,
+        finite,
+        decrease_fraction: frac(down),
+        floor_fraction: frac(at_floor),
+        floor,
+        largest_increase: inc,
+        largest_increase_time: inc_t,
+        largest_relative_increase: rel,
+        max: fmax(v),
+        max_window,
+        max_early,
+        max_late,
+        final_value: v.last().copied().unwrap_or(f64::NAN),
+        bounded,
+    }
+}
+
+/// The analysis of `V_o` and `V_i` along a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct LyapunovSeries {
+    /// `V_o` (45).
+    pub v_o: SignalAnalysis,
+    /// `V_i` (40).
+    pub v_i: SignalAnalysis,
+    /// The run used the exact model and no noise: the decrease fractions test the theory.
+    pub exact_and_noise_free: bool,
+    /// The transient excluded from the window (s).
+    pub transient: f64,
+    /// [`GROWTH_FACTOR`].
+    pub growth_factor: f64,
+}
+
+impl LyapunovSeries {
+    /// Both series finite and bounded (the check's verdict on the series).
+    pub fn passed(&self) -> bool {
+        self.v_o.bounded && self.v_i.bounded
+    }
+}
+
+/// Analyses `V_o(t)` and `V_i(t)` sampled at `time` (s) (module docs). `exact_and_noise_free`:
+/// the run had `nominal_factor = 1` and no noise. Samples before `transient` (s) are left out of
+/// the window. Series of different lengths are cut to the shortest.
+pub fn lyapunov_series(
+    time: &[f64],
+    v_o: &[f64],
+    v_i: &[f64],
+    exact_and_noise_free: bool,
+    transient: f64,
+) -> LyapunovSeries {
+    LyapunovSeries {
+        v_o: analyse("V_o", time, v_o, transient),
+        v_i: analyse("V_i", time, v_i, transient),
+        exact_and_noise_free,
+        transient,
+        growth_factor: GROWTH_FACTOR,
+    }
+}
+
+/// The matrix part of check 4 (id `lyapunov`): `Q` and `P_z` positive definite.
+pub fn lyapunov_matrices(cfg: &ControllerConfig) -> CheckResult {
+    lyapunov(cfg, None)
+}
+
+fn series_rows(s: &SignalAnalysis, exact: bool, rows: &mut Vec<(String, String)>) {
+    let n = s.name;
+    if exact {
+        rows.push((
+            format!("{n}: fraction of steps not increasing (theory: 1)"),
+            format!(
+                "{} (fraction of steps at the round-off floor {}: {})",
+                g4(s.decrease_fraction),
+                g4(s.floor),
+                g4(s.floor_fraction)
+            ),
+        ));
+    } else {
+        rows.push((
+            format!("{n}: fraction of steps not increasing"),
+            g4(s.decrease_fraction),
+        ));
+    }
+    rows.push((
+        format!("{n}: largest increase"),
+        if s.largest_increase > 0.0 {
+            format!(
+                "{} at t = {} s (relative {})",
+                g4(s.largest_increase),
+                g4(s.largest_increase_time),
+                g4(s.largest_relative_increase)
+            )
+        } else {
+            "none".to_owned()
+        },
+    ));
+    rows.push((
+        format!("{n}: max (run / window) and final"),
+        format!(
+            "{} / {}, final {}",
+            g4(s.max),
+            g4(s.max_window),
+            g4(s.final_value)
+        ),
+    ));
+    rows.push((
+        format!("{n}: bounded (max last third <= {GROWTH_FACTOR} x max first two thirds)"),
+        format!(
+            "{} ({} vs {}; finite: {})",
+            if s.bounded { "yes" } else { "no" },
+            g4(s.max_late),
+            g4(s.max_early),
+            s.finite
+        ),
+    ));
+}
+
+/// Check 4 of SPEC §4 (id `lyapunov`): passes when `Q` and `P_z` are positive definite and, if
+/// `series` is given (from [`lyapunov_series`]), both series are finite and bounded. The decrease
+/// fractions are reported; with the exact model and no noise they are the test of the theory.
+pub fn lyapunov(cfg: &ControllerConfig, series: Option<&LyapunovSeries>) -> CheckResult {
+    let m = lyapunov_matrix_figures(cfg);
+    let matrices = m.q_positive_definite && m.p_z_positive_definite;
+    let series_ok = series.is_none_or(|s| s.passed());
+    let passed = matrices && series_ok;
+    let mut rows = vec![
+        (
+            "Q positive definite (Cholesky)".to_owned(),
+            format!(
+                "{} (lambda_min = {}, channel {})",
+                if m.q_positive_definite { "yes" } else { "no" },
+                g4(m.q_min_eigenvalue.0),
+                m.q_min_eigenvalue.1
+            ),
+        ),
+        (
+            "P_z positive definite (Cholesky)".to_owned(),
+            format!(
+                "{} (lambda_min = {}, channel {})",
+                if m.p_z_positive_definite { "yes" } else { "no" },
+                g4(m.p_z_min_eigenvalue.0),
+                m.p_z_min_eigenvalue.1
+            ),
+        ),
+    ];
+    let mut notes = vec![
+        format!(
+            "Q = blockdiag([[k_P + b k_V, b], [b, 1]]), P_z = -(Q Omega + Omega^T Q) = \
+             blockdiag(diag(2 b k_P, 2 (k_V - b))) over the 11 channels, b = {} k_V.",
+            g4(cfg.lyapunov_b_ratio)
+        ),
+        "SPEC's V_i' = -z^T P_z z holds as V_i' = -1/2 z^T P_z z (V_i = 1/2 z^T Q z + beta/2 \
+         |chi~|^2 and Q Omega + Omega^T Q = -P_z: the factor 1/2), established under the update \
+         law (37) by the control crate's property test (control/tests/adaptive.rs, \
+         lyapunov_identity)."
+            .to_owned(),
+    ];
+    let mut summary = if matrices {
+        format!(
+            "Q and P_z positive definite (lambda_min {} and {})",
+            g4(m.q_min_eigenvalue.0),
+            g4(m.p_z_min_eigenvalue.0)
+        )
+    } else {
+        format!(
+            "Q or P_z not positive definite (lambda_min {} and {})",
+            g4(m.q_min_eigenvalue.0),
+            g4(m.p_z_min_eigenvalue.0)
+        )
+    };
+    if let Some(s) = series {
+        series_rows(&s.v_o, s.exact_and_noise_free, &mut rows);
+        series_rows(&s.v_i, s.exact_and_noise_free, &mut rows);
+        summary.push_str(&format!(
+            "; V_o {} and V_i {} along the run (not increasing in {} and {} of the steps after \
+             {} s)",
+            if s.v_o.bounded {
+                "bounded"
+            } else {
+                "NOT bounded"
+            },
+            if s.v_i.bounded {
+                "bounded"
+            } else {
+                "NOT bounded"
+            },
+            g4(s.v_o.decrease_fraction),
+            g4(s.v_i.decrease_fraction),
+            g4(s.v_o.window_start)
+        ));
+        notes.push(format!(
+            "Bounded: every sample finite and the maximum over the last third of the window \
+             (after the {} s transient) at most {GROWTH_FACTOR} times the maximum over its first \
+             two thirds (plus a round-off floor of {:e} x max + {:e}).",
+            g4(s.transient),
+            FLOOR_RELATIVE,
+            FLOOR_ABSOLUTE
+        ));
+        if s.exact_and_noise_free {
+            notes.push(
+                "Exact model and no noise: the fractions of non-increasing steps are the test of \
+                 the theory (V_o' <= 0 under (48), V_i' = -1/2 z^T P_z z <= 0). The theory is \
+                 continuous-time with exact velocities and an attitude that tracks its reference; \
+                 the controller samples at the controller period, filters the velocities and \
+                 closes the position loop through the attitude cascade, so fractions below 1 are \
+                 reported, not failed."
+                    .to_owned(),
+            );
+        } else {
+            notes.push(
+                "Model uncertainty or noise: V_o and V_i need not decrease; only their \
+                 boundedness is claimed and decided."
+                    .to_owned(),
+            );
+        }
+    }
+    summary.push('.');
+    CheckResult {
+        id: "lyapunov",
+        title: "Lyapunov: Q, P_z positive definite; V_o, V_i along the run".to_owned(),
+        passed,
+        required: false,
+        summary,
+        notes,
+        rows,
+        details: json!({
+            "matrices": m,
+            "series": series,
+        }),
+    }
+}

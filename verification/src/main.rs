@@ -1,0 +1,360 @@
+//! `aerial-arm`: the verification harness. Imports the three FMUs like any FMI master,
+//! co-simulates the scenario, decides the conditions of SPEC §4 for its gains, and writes a
+//! results folder. Exit status 0 only when every check the scenario requires passes.
+//!
+//! ```text
+//! aerial-arm run scenarios/case-study.toml --out results/case-study
+//! aerial-arm check scenarios/paper.toml
+//! aerial-arm campaign scenarios/case-study.toml --runs 100
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use aerial_arm_verification::campaign::{campaign, perturbation, write as write_campaign};
+use aerial_arm_verification::checks::CheckResult;
+use aerial_arm_verification::master::Fmus;
+use aerial_arm_verification::report::{RunSummary, write_csv, write_reports};
+use aerial_arm_verification::run::{Outcome, RunRecord, run};
+use aerial_arm_verification::scenario::Scenario;
+use aerial_arm_verification::{HarnessError, decide, plots, tracking};
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// The aerial-arm verification harness.
+#[derive(Parser)]
+#[command(version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+    /// Results folder (default: results/<scenario name>[-campaign]).
+    #[arg(long, global = true)]
+    out: Option<PathBuf>,
+    /// No progress bar, no tables on the terminal (for CI).
+    #[arg(long, global = true)]
+    quiet: bool,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Co-simulates the scenario through the FMUs (with and without the adaptive term when the
+    /// scenario compares them), decides every check, writes CSV, JSON, Markdown and PNG.
+    Run {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Replays run K of the scenario's campaign (its seed and plant perturbation).
+        #[arg(long, value_name = "K")]
+        campaign_run: Option<usize>,
+    },
+    /// The checks that need no simulation: Hurwitz, condition (48), the linearisation, the
+    /// Lyapunov matrices, for the gains the Controller FMU runs with.
+    Check {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+    },
+    /// N runs over noise seeds and plant perturbations, in parallel; pass rates, percentiles,
+    /// the worst run with its seed.
+    Campaign {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Number of runs (default: the scenario's).
+        #[arg(long)]
+        runs: Option<usize>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+}
+
+fn out_dir(cli: &Cli, s: &Scenario, suffix: &str) -> PathBuf {
+    cli.out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(format!("{}{suffix}", s.name)))
+}
+
+fn create(dir: &Path) -> Result<(), HarnessError> {
+    std::fs::create_dir_all(dir).map_err(|e| HarnessError::Output {
+        path: dir.to_owned(),
+        problem: e.to_string(),
+    })
+}
+
+fn progress(quiet: bool, len: u64, what: &str) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>20} [{bar:40}] {pos}/{len} {elapsed_precise}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_owned());
+    bar
+}
+
+fn describe(o: &Outcome) -> String {
+    match o {
+        Outcome::Completed => "completed".into(),
+        Outcome::Stopped { time, reason } => format!("STOPPED at {time:.3} s ({reason})"),
+    }
+}
+
+fn print_checks(checks: &[CheckResult]) {
+    for c in checks {
+        println!(
+            "  {:<4} {:<40} {}{}",
+            if c.passed { "pass" } else { "FAIL" },
+            c.title,
+            c.summary,
+            if c.required { "" } else { " (not required)" }
+        );
+    }
+}
+
+fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, HarnessError> {
+    let mut s = Scenario::load(path)?;
+    let fmus = Fmus::load(&s.fmus.trajectory, &s.fmus.controller, &s.fmus.plant)?;
+    let overrides = match campaign_run {
+        Some(k) => {
+            let (seed, o) = perturbation(&s, k);
+            s.plant.seed = Some(seed);
+            o
+        }
+        None => Vec::new(),
+    };
+    let dir = out_dir(cli, &s, "");
+    create(&dir)?;
+    let e = &s.experiment;
+    let total = ((e.stop_time - e.start_time) * 1000.0) as u64;
+    let compare = s.checks.compare_adaptive;
+    let bar = progress(
+        cli.quiet,
+        total * if compare { 2 } else { 1 },
+        "co-simulating",
+    );
+    let start = e.start_time;
+    let advance = |offset: u64| {
+        let bar = bar.clone();
+        move |t: f64| bar.set_position(offset + ((t - start) * 1000.0) as u64)
+    };
+    let on = run(&s, &fmus, None, &overrides, true, "", &advance(0))?;
+    let off: Option<RunRecord> = if compare {
+        Some(run(
+            &s,
+            &fmus,
+            Some(false),
+            &overrides,
+            true,
+            "-no-adaptive",
+            &advance(total),
+        )?)
+    } else {
+        None
+    };
+    bar.finish_and_clear();
+    let transient_end = e.start_time + e.transient;
+    let sum_on = RunSummary::of(&on, transient_end);
+    let sum_off = off.as_ref().map(|r| RunSummary::of(r, transient_end));
+    let mut checks = decide(&s, &on);
+    checks.push(tracking::tracking(
+        &s.checks,
+        e.transient,
+        &sum_on,
+        sum_off.as_ref(),
+    ));
+    for c in &mut checks {
+        c.required = s.requires(c.id);
+    }
+    let passed = checks.iter().all(|c| c.passed || !c.required);
+    let mut files = vec!["signals.csv".to_owned()];
+    write_csv(&on, &dir.join("signals.csv"))?;
+    if let Some(off) = &off {
+        write_csv(off, &dir.join("signals_no_adaptive.csv"))?;
+        files.push("signals_no_adaptive.csv".into());
+    }
+    let plot_files = plots::write_plots(&dir, &on, off.as_ref())?;
+    files.extend(plot_files.iter().cloned());
+    let mut runs = vec![sum_on];
+    runs.extend(sum_off);
+    let written = write_reports(&dir, &s, passed, &checks, runs.clone(), files, &plot_files)?;
+    if !cli.quiet {
+        println!("{} — {}", s.name, if passed { "PASS" } else { "FAIL" });
+        print_checks(&checks);
+        for r in &runs {
+            let figures = if r.simulated_time >= e.transient {
+                format!(
+                    "after {} s: max ||e_p|| {:.4} m, max ||e_o|| {:.4}, vehicle position RMS {:.4} m",
+                    e.transient,
+                    r.after_transient.e_p.max,
+                    r.after_transient.e_o.max,
+                    r.after_transient.vehicle_position.rms
+                )
+            } else {
+                format!("stopped before the {} s transient ended", e.transient)
+            };
+            println!(
+                "  run (adaptive {}): {}, {:.2} s simulated in {:.3} s ({:.0}x real time); {figures}",
+                if r.adaptive { "on" } else { "off" },
+                describe(&r.outcome),
+                r.simulated_time,
+                r.wall_time,
+                r.real_time_factor,
+            );
+        }
+        println!(
+            "  results: {} ({})",
+            dir.display(),
+            written
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    Ok(passed)
+}
+
+fn cmd_check(cli: &Cli, path: &Path) -> Result<bool, HarnessError> {
+    let mut s = Scenario::load(path)?;
+    let fmus = Fmus::load(&s.fmus.trajectory, &s.fmus.controller, &s.fmus.plant)?;
+    // One period through the FMUs reads back the gains and parameters they run with.
+    s.experiment.stop_time = s.experiment.start_time + s.experiment.step;
+    let rec = run(&s, &fmus, None, &[], false, "", &|_| {})?;
+    let mut checks = aerial_arm_verification::decide_static(&s, &rec);
+    for c in &mut checks {
+        c.required = s.requires(c.id);
+    }
+    let passed = checks.iter().all(|c| c.passed || !c.required);
+    let dir = out_dir(cli, &s, "-checks");
+    create(&dir)?;
+    let json = dir.join("checks.json");
+    std::fs::write(
+        &json,
+        serde_json::to_string_pretty(&checks).unwrap_or_default(),
+    )
+    .map_err(|e| HarnessError::Output {
+        path: json.clone(),
+        problem: e.to_string(),
+    })?;
+    if !cli.quiet {
+        println!(
+            "{} — checks {}",
+            s.name,
+            if passed { "PASS" } else { "FAIL" }
+        );
+        print_checks(&checks);
+        println!("  results: {}", json.display());
+    }
+    Ok(passed)
+}
+
+fn cmd_campaign(
+    cli: &Cli,
+    path: &Path,
+    runs: Option<usize>,
+    threads: Option<usize>,
+) -> Result<bool, HarnessError> {
+    let mut s = Scenario::load(path)?;
+    s.checks.compare_adaptive = false;
+    let n = runs.unwrap_or(s.campaign.runs);
+    let dir = out_dir(cli, &s, "-campaign");
+    create(&dir)?;
+    if let Some(t) = threads {
+        // A local pool: the global one may already be built.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build()
+            .map_err(|e| HarnessError::Output {
+                path: dir.clone(),
+                problem: e.to_string(),
+            })?;
+        return pool.install(|| campaign_in(cli, &s, n, &dir, path));
+    }
+    campaign_in(cli, &s, n, &dir, path)
+}
+
+fn campaign_in(
+    cli: &Cli,
+    s: &Scenario,
+    n: usize,
+    dir: &Path,
+    path: &Path,
+) -> Result<bool, HarnessError> {
+    let bar = progress(cli.quiet, n as u64, "campaign runs");
+    let transient = s.experiment.transient;
+    let checks = |rec: &RunRecord, sum: &RunSummary| -> Vec<(String, bool)> {
+        let mut c: Vec<(String, bool)> = aerial_arm_verification::decide_per_run(s, rec)
+            .into_iter()
+            .map(|c| (c.id.to_owned(), c.passed))
+            .collect();
+        let t = tracking::tracking(&s.checks, transient, sum, None);
+        c.push((t.id.to_owned(), t.passed));
+        c
+    };
+    let tick = || bar.inc(1);
+    let summary = campaign(s, n, &checks, &tick)?;
+    bar.finish_and_clear();
+    let replay = format!("aerial-arm run {}", path.display());
+    write_campaign(dir, &summary, &replay)?;
+    let required_ok = summary
+        .pass_rates
+        .iter()
+        .filter(|(id, _, _)| s.requires(id))
+        .all(|(_, p, total)| p == total);
+    if !cli.quiet {
+        println!(
+            "{} — campaign of {} runs in {:.1} s on {} threads: {}",
+            s.name,
+            n,
+            summary.wall_time,
+            summary.threads,
+            if required_ok {
+                "every required check passed in every run"
+            } else {
+                "some runs FAIL"
+            }
+        );
+        for (id, p, total) in &summary.pass_rates {
+            println!("  {id:<14} {p}/{total}");
+        }
+        for p in &summary.percentiles {
+            println!(
+                "  {:<32} p50 {:.5}  p90 {:.5}  p99 {:.5}  max {:.5}",
+                p.name, p.p50, p.p90, p.p99, p.max
+            );
+        }
+        if let Some(w) = &summary.worst {
+            println!(
+                "  worst: run {} (seed {}); replay: {replay} --campaign-run {}",
+                w.index, w.seed, w.index
+            );
+        }
+        println!("  results: {}", dir.display());
+    }
+    Ok(required_ok)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Run {
+            scenario,
+            campaign_run,
+        } => cmd_run(&cli, scenario, *campaign_run),
+        Command::Check { scenario } => cmd_check(&cli, scenario),
+        Command::Campaign {
+            scenario,
+            runs,
+            threads,
+        } => cmd_campaign(&cli, scenario, *runs, *threads),
+    };
+    match result {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,256 @@
+//! The results folder of a run: `signals.csv` (every recorded signal, time first, quoted
+//! headers: the layout fmpy's `read_csv`/`plot_result` and the FMI cross-check tools read),
+//! `report.json`, `report.md` (the tables) and the PNG plots.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::HarnessError;
+use crate::checks::CheckResult;
+use crate::run::{ErrorStats, Outcome, RunRecord, Stat};
+use crate::scenario::Scenario;
+
+fn out_err(path: &Path, e: impl std::fmt::Display) -> HarnessError {
+    HarnessError::Output {
+        path: path.to_owned(),
+        problem: e.to_string(),
+    }
+}
+
+/// Writes the recorded signals as CSV.
+pub fn write_csv(r: &RunRecord, path: &Path) -> Result<(), HarnessError> {
+    let f = std::fs::File::create(path).map_err(|e| out_err(path, e))?;
+    let mut w = std::io::BufWriter::new(f);
+    let header: Vec<String> = r.names.iter().map(|n| format!("\"{n}\"")).collect();
+    writeln!(w, "{}", header.join(",")).map_err(|e| out_err(path, e))?;
+    let rows = r.columns.first().map_or(0, Vec::len);
+    let mut line = String::new();
+    for k in 0..rows {
+        line.clear();
+        for (c, col) in r.columns.iter().enumerate() {
+            if c > 0 {
+                line.push(',');
+            }
+            line.push_str(&format!("{:?}", col[k]));
+        }
+        writeln!(w, "{line}").map_err(|e| out_err(path, e))?;
+    }
+    w.flush().map_err(|e| out_err(path, e))
+}
+
+/// The figures of one run for the reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    /// Adaptive term on.
+    pub adaptive: bool,
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Simulated time (s).
+    pub simulated_time: f64,
+    /// Wall time of the stepping loop (s).
+    pub wall_time: f64,
+    /// Simulated time over wall time.
+    pub real_time_factor: f64,
+    /// Errors over the whole run.
+    pub whole: ErrorStats,
+    /// Errors after the transient.
+    pub after_transient: ErrorStats,
+    /// Fraction of steps with a commanded rotor force below zero.
+    pub negative_thrust_fraction: f64,
+}
+
+impl RunSummary {
+    /// The summary of a run.
+    pub fn of(r: &RunRecord, transient_end: f64) -> Self {
+        let simulated = r.errors.time.last().copied().unwrap_or(0.0)
+            - r.errors.time.first().copied().unwrap_or(0.0);
+        RunSummary {
+            adaptive: r.adaptive,
+            outcome: r.outcome.clone(),
+            simulated_time: simulated,
+            wall_time: r.wall_time,
+            real_time_factor: if r.wall_time > 0.0 {
+                simulated / r.wall_time
+            } else {
+                0.0
+            },
+            whole: r.errors.stats(f64::NEG_INFINITY),
+            after_transient: r.errors.stats(transient_end),
+            negative_thrust_fraction: r.negative_thrust_fraction,
+        }
+    }
+}
+
+/// The JSON report.
+#[derive(Debug, Serialize)]
+pub struct Report<'a> {
+    /// Scenario name.
+    pub scenario: &'a str,
+    /// Scenario description.
+    pub description: &'a str,
+    /// Whether every required check passed.
+    pub passed: bool,
+    /// The checks.
+    pub checks: &'a [CheckResult],
+    /// The runs (adaptive on, and off when compared).
+    pub runs: Vec<RunSummary>,
+    /// Files written.
+    pub files: Vec<String>,
+}
+
+fn stat_cells(s: &Stat) -> String {
+    format!("{:.5} | {:.5}", s.max, s.rms)
+}
+
+fn error_table(
+    md: &mut String,
+    title: &str,
+    runs: &[RunSummary],
+    pick: impl Fn(&RunSummary) -> &ErrorStats,
+) {
+    md.push_str(&format!("\n### {title}\n\n| signal |"));
+    for r in runs {
+        let label = if r.adaptive {
+            "adaptive on"
+        } else {
+            "adaptive off"
+        };
+        md.push_str(&format!(" {label}: max | RMS |"));
+    }
+    md.push_str("\n|---|");
+    for _ in runs {
+        md.push_str("---|---|");
+    }
+    md.push('\n');
+    type Pick = fn(&ErrorStats) -> &Stat;
+    let rows: [(&str, Pick); 5] = [
+        ("‖e_p‖ (m), Fig. 4(a)", |e| &e.e_p),
+        ("‖e_o‖, Fig. 4(b)", |e| &e.e_o),
+        ("vehicle position ‖p_r − p‖ (m), Fig. 5(a)", |e| {
+            &e.vehicle_position
+        }),
+        (
+            "vehicle orientation ‖φ_r − φ‖ (rad), Fig. 5(b)",
+            |e| &e.vehicle_orientation,
+        ),
+        ("joints ‖q_r − q‖ (rad), Fig. 5(c)", |e| &e.joints),
+    ];
+    for (label, f) in rows {
+        md.push_str(&format!("| {label} |"));
+        for r in runs {
+            md.push_str(&format!(" {} |", stat_cells(f(pick(r)))));
+        }
+        md.push('\n');
+    }
+}
+
+/// The Markdown report.
+pub fn markdown(
+    s: &Scenario,
+    passed: bool,
+    checks: &[CheckResult],
+    runs: &[RunSummary],
+    plots: &[String],
+) -> String {
+    let mut md = format!(
+        "# {} — verification report\n\n{}\n\n",
+        s.name, s.description
+    );
+    md.push_str(&format!(
+        "**Verdict: {}** (required checks: {}).\n\n",
+        if passed { "PASS" } else { "FAIL" },
+        s.checks.required.join(", ")
+    ));
+    md.push_str("| check | required | verdict | summary |\n|---|---|---|---|\n");
+    for c in checks {
+        md.push_str(&format!(
+            "| {} | {} | {} | {} |\n",
+            c.title,
+            if c.required { "yes" } else { "no" },
+            if c.passed { "pass" } else { "**FAIL**" },
+            c.summary.replace('|', "\\|")
+        ));
+    }
+    for c in checks {
+        md.push_str(&format!("\n## {}\n\n{}\n", c.title, c.summary));
+        for n in &c.notes {
+            md.push_str(&format!("\n- {n}"));
+        }
+        if !c.notes.is_empty() {
+            md.push('\n');
+        }
+        if !c.rows.is_empty() {
+            md.push_str("\n| quantity | value |\n|---|---|\n");
+            for (k, v) in &c.rows {
+                md.push_str(&format!(
+                    "| {} | {} |\n",
+                    k.replace('|', "\\|"),
+                    v.replace('|', "\\|")
+                ));
+            }
+        }
+    }
+    md.push_str("\n## Runs\n\n| run | outcome | simulated (s) | wall (s) | × real time | negative rotor force |\n|---|---|---|---|---|---|\n");
+    for r in runs {
+        let outcome = match &r.outcome {
+            Outcome::Completed => "completed".to_owned(),
+            Outcome::Stopped { time, reason } => format!("stopped at {time:.3} s: {reason}"),
+        };
+        md.push_str(&format!(
+            "| adaptive {} | {} | {:.2} | {:.3} | {:.0} | {:.1} % of steps |\n",
+            if r.adaptive { "on" } else { "off" },
+            outcome.replace('|', "\\|"),
+            r.simulated_time,
+            r.wall_time,
+            r.real_time_factor,
+            100.0 * r.negative_thrust_fraction
+        ));
+    }
+    error_table(&mut md, "Tracking errors, whole run", runs, |r| &r.whole);
+    error_table(
+        &mut md,
+        &format!(
+            "Tracking errors after the first {} s",
+            s.experiment.transient
+        ),
+        runs,
+        |r| &r.after_transient,
+    );
+    if !plots.is_empty() {
+        md.push_str("\n## Plots\n\n");
+        for p in plots {
+            md.push_str(&format!("![{p}]({p})\n\n"));
+        }
+    }
+    md
+}
+
+/// Writes `report.json` and `report.md`; returns their paths.
+pub fn write_reports(
+    dir: &Path,
+    s: &Scenario,
+    passed: bool,
+    checks: &[CheckResult],
+    runs: Vec<RunSummary>,
+    mut files: Vec<String>,
+    plots: &[String],
+) -> Result<Vec<PathBuf>, HarnessError> {
+    let md_path = dir.join("report.md");
+    let json_path = dir.join("report.json");
+    files.extend(["report.md".to_owned(), "report.json".to_owned()]);
+    std::fs::write(&md_path, markdown(s, passed, checks, &runs, plots))
+        .map_err(|e| out_err(&md_path, e))?;
+    let report = Report {
+        scenario: &s.name,
+        description: &s.description,
+        passed,
+        checks,
+        runs,
+        files,
+    };
+    let json = serde_json::to_string_pretty(&report).map_err(|e| out_err(&json_path, e))?;
+    std::fs::write(&json_path, json).map_err(|e| out_err(&json_path, e))?;
+    Ok(vec![md_path, json_path])
+}

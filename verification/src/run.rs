@@ -1,0 +1,479 @@
+//! One co-simulation run of a scenario through the three FMUs, with the errors of the paper's
+//! Figs. 4-5 computed from the FMUs' outputs: end-effector errors from the trajectory's `p_ed`,
+//! `q_ed` and the plant's true `p_e`, `q_e`; vehicle and joint errors from the controller's
+//! references (`p_r`, `psi_r`, `theta_r`, `phi_r`, `q_r`) and the plant's true state.
+
+use std::time::Instant;
+
+use aerial_arm_control::{CaseStudyParams, ControllerConfig, wrap_angle};
+use aerial_arm_fmus::NamedValue;
+use aerial_arm_sim::PlantConfig;
+use fmi::fmi2::schema::Causality;
+use nalgebra::{UnitQuaternion, Vector3};
+use serde::Serialize;
+
+use crate::HarnessError;
+use crate::master::{CONTROLLER, Fmus, Kind, Loop, PLANT, TRAJECTORY, Value, typed};
+use crate::scenario::Scenario;
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum Outcome {
+    /// Reached the stop time.
+    Completed,
+    /// Stopped early by an FMU error, a non-finite output or divergence.
+    Stopped {
+        /// When (s).
+        time: f64,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Max and RMS of one error signal.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Stat {
+    /// Maximum.
+    pub max: f64,
+    /// Root mean square.
+    pub rms: f64,
+}
+
+fn stat(v: &[f64]) -> Stat {
+    if v.is_empty() {
+        return Stat::default();
+    }
+    Stat {
+        max: v.iter().copied().fold(0.0, f64::max),
+        rms: (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt(),
+    }
+}
+
+/// The error norms of Figs. 4-5 as time series.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Errors {
+    /// Time (s).
+    pub time: Vec<f64>,
+    /// `||p_e,d - p_e||` (m).
+    pub e_p: Vec<f64>,
+    /// `||e_O||` of the true end-effector orientation (quaternion vector part).
+    pub e_o: Vec<f64>,
+    /// `||p_r - p_b||` (m).
+    pub vehicle_position: Vec<f64>,
+    /// `||phi_r - phi_b||` (rad).
+    pub vehicle_orientation: Vec<f64>,
+    /// `||q_r - q||` (rad).
+    pub joints: Vec<f64>,
+    /// `V_o` of the controller.
+    pub v_o: Vec<f64>,
+    /// `V_i` of the controller.
+    pub v_i: Vec<f64>,
+}
+
+/// Max/RMS of every error, over a time window.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct ErrorStats {
+    /// `||e_p||` (m).
+    pub e_p: Stat,
+    /// `||e_o||`.
+    pub e_o: Stat,
+    /// Vehicle position (m).
+    pub vehicle_position: Stat,
+    /// Vehicle orientation (rad).
+    pub vehicle_orientation: Stat,
+    /// Joints (rad).
+    pub joints: Stat,
+}
+
+impl Errors {
+    /// The statistics over `t >= from`.
+    pub fn stats(&self, from: f64) -> ErrorStats {
+        let k0 = self
+            .time
+            .iter()
+            .position(|&t| t >= from - 1e-12)
+            .unwrap_or(self.time.len());
+        ErrorStats {
+            e_p: stat(&self.e_p[k0..]),
+            e_o: stat(&self.e_o[k0..]),
+            vehicle_position: stat(&self.vehicle_position[k0..]),
+            vehicle_orientation: stat(&self.vehicle_orientation[k0..]),
+            joints: stat(&self.joints[k0..]),
+        }
+    }
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct RunRecord {
+    /// Whether the adaptive term was on.
+    pub adaptive: bool,
+    /// Recorded signal names, `time` first (`plant.p_e[1]`, ...).
+    pub names: Vec<String>,
+    /// Recorded columns, parallel to `names` (empty when recording is off).
+    pub columns: Vec<Vec<f64>>,
+    /// The error series.
+    pub errors: Errors,
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Wall time of the stepping loop (s).
+    pub wall_time: f64,
+    /// Fraction of steps with a commanded rotor force below zero (SPEC §2: would hit a limit).
+    pub negative_thrust_fraction: f64,
+    /// The controller configuration the Controller FMU ran with (read back from it).
+    pub controller: ControllerConfig,
+    /// The plant configuration the Plant FMU ran with.
+    pub plant: PlantConfig,
+    /// The trajectory parameters.
+    pub trajectory: CaseStudyParams,
+}
+
+/// Parameters of the three FMUs from the scenario, with the campaign's overrides.
+pub fn parameters(
+    s: &Scenario,
+    fmus: &Fmus,
+    adaptive: Option<bool>,
+    plant_overrides: &[(String, f64)],
+) -> Result<[Vec<(String, Value)>; 3], HarnessError> {
+    let mut traj = Vec::new();
+    for (k, v) in &s.trajectory.parameters {
+        traj.push((k.clone(), typed(&fmus.trajectory, k, v)?));
+    }
+    let mut ctrl = Vec::new();
+    // The preset first: setting it rewrites the gains that are not set explicitly.
+    if let Some(p) = &s.controller.preset {
+        let v = toml::Value::String(p.clone());
+        ctrl.push(("preset".to_owned(), typed(&fmus.controller, "preset", &v)?));
+    }
+    if let Some(a) = adaptive.or(s.controller.adaptive) {
+        ctrl.push(("adaptive_enabled".into(), Value::Boolean(a)));
+    }
+    if let Some(f) = s.controller.nominal_factor {
+        ctrl.push(("nominal_factor".into(), Value::Real(f)));
+    }
+    for (k, v) in &s.controller.parameters {
+        ctrl.push((k.clone(), typed(&fmus.controller, k, v)?));
+    }
+    let mut plant = Vec::new();
+    if let Some(n) = s.plant.noise {
+        plant.push(("noise_enabled".into(), Value::Boolean(n)));
+    }
+    if let Some(seed) = s.plant.seed {
+        let seed = i32::try_from(seed).map_err(|_| HarnessError::Scenario {
+            path: "scenario".into(),
+            problem: format!("plant.seed = {seed} does not fit the FMU's Integer noise_seed"),
+        })?;
+        plant.push(("noise_seed".into(), Value::Integer(seed)));
+    }
+    let i = &s.plant.initial;
+    let arrays: [(&str, Option<&[f64]>); 3] = [
+        ("initial_p_b", i.p_b.as_ref().map(|a| &a[..])),
+        ("initial_phi_b", i.phi_b.as_ref().map(|a| &a[..])),
+        ("initial_q", i.q.as_ref().map(|a| &a[..])),
+    ];
+    for (name, values) in arrays {
+        for (k, x) in values.into_iter().flatten().enumerate() {
+            plant.push((format!("{name}[{}]", k + 1), Value::Real(*x)));
+        }
+    }
+    for (k, v) in &s.plant.parameters {
+        plant.push((k.clone(), typed(&fmus.plant, k, v)?));
+    }
+    for (k, x) in plant_overrides {
+        fmus.plant.require(k)?;
+        plant.push((k.clone(), Value::Real(*x)));
+    }
+    Ok([traj, ctrl, plant])
+}
+
+/// Reads every parameter of a slave back, by name.
+fn read_parameters(
+    lp: &mut Loop,
+    fmus: &Fmus,
+    k: usize,
+) -> Result<Vec<(String, NamedValue)>, HarnessError> {
+    let fmu = [&fmus.trajectory, &fmus.controller, &fmus.plant][k];
+    let mut out = Vec::new();
+    for v in fmu
+        .vars
+        .iter()
+        .filter(|v| v.causality == Causality::Parameter)
+    {
+        let s = &mut lp.slaves[k];
+        let value = match v.kind {
+            Kind::Real => {
+                let mut x = [0.0];
+                s.get_real(&[v.vr], &mut x)?;
+                NamedValue::Real(x[0])
+            }
+            Kind::Integer | Kind::Enumeration(_) => {
+                let mut x = [0];
+                s.get_integer(&[v.vr], &mut x)?;
+                NamedValue::Integer(x[0])
+            }
+            Kind::Boolean => {
+                let mut x = [0];
+                s.get_boolean(&[v.vr], &mut x)?;
+                NamedValue::Boolean(x[0] != 0)
+            }
+            Kind::String => continue,
+        };
+        out.push((v.name.clone(), value));
+    }
+    Ok(out)
+}
+
+struct Probe {
+    vrs: Vec<u32>,
+    values: Vec<f64>,
+}
+
+impl Probe {
+    fn new(fmu: &crate::master::LoadedFmu, names: &[String]) -> Result<Self, HarnessError> {
+        let vrs = names
+            .iter()
+            .map(|n| fmu.require(n).map(|v| v.vr))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Probe {
+            values: vec![0.0; vrs.len()],
+            vrs,
+        })
+    }
+}
+
+fn arr(name: &str, n: usize) -> Vec<String> {
+    (1..=n).map(|k| format!("{name}[{k}]")).collect()
+}
+
+fn real_outputs(fmu: &crate::master::LoadedFmu) -> Vec<String> {
+    fmu.vars
+        .iter()
+        .filter(|v| v.causality == Causality::Output && v.kind == Kind::Real)
+        .map(|v| v.name.clone())
+        .collect()
+}
+
+/// `e_O` between desired and actual orientation (SPEC §2), sign-aligned.
+fn orientation_error(qd: &UnitQuaternion<f64>, qe: &UnitQuaternion<f64>) -> Vector3<f64> {
+    let qe = if qe.coords.dot(&qd.coords) < 0.0 {
+        UnitQuaternion::new_unchecked(-qe.into_inner())
+    } else {
+        *qe
+    };
+    qd.imag() * qe.w - qe.imag() * qd.w - qd.imag().cross(&qe.imag())
+}
+
+fn quat(v: &[f64]) -> UnitQuaternion<f64> {
+    UnitQuaternion::new_normalize(nalgebra::Quaternion::new(v[0], v[1], v[2], v[3]))
+}
+
+/// Runs the scenario through the FMUs. `record`: keep every output of the three FMUs (for the
+/// CSV); otherwise only the error series. `progress` is called with the time now and then.
+pub fn run(
+    s: &Scenario,
+    fmus: &Fmus,
+    adaptive: Option<bool>,
+    plant_overrides: &[(String, f64)],
+    record: bool,
+    tag: &str,
+    progress: &dyn Fn(f64),
+) -> Result<RunRecord, HarnessError> {
+    let e = &s.experiment;
+    let params = parameters(s, fmus, adaptive, plant_overrides)?;
+    let mut lp = Loop::new(
+        fmus,
+        [&params[0], &params[1], &params[2]],
+        e.start_time,
+        e.stop_time,
+        e.step,
+        tag,
+    )?;
+    let read = |lp: &mut Loop, k| read_parameters(lp, fmus, k);
+    let named = [
+        read(&mut lp, TRAJECTORY)?,
+        read(&mut lp, CONTROLLER)?,
+        read(&mut lp, PLANT)?,
+    ];
+    let config_error = |what: &str, e: String| HarnessError::Fmu {
+        path: fmus.controller.path.clone(),
+        problem: format!("{what}: {e}"),
+    };
+    let trajectory = aerial_arm_fmus::trajectory_params(&named[0])
+        .map_err(|e| config_error("trajectory parameters", e))?;
+    let controller = aerial_arm_fmus::controller_config(&named[1])
+        .map_err(|e| config_error("controller parameters", e))?;
+    let plant = aerial_arm_fmus::plant_config(&named[2])
+        .map_err(|e| config_error("plant parameters", e))?;
+
+    // What is read every step: everything when recording, otherwise what the errors need.
+    let (traj_names, ctrl_names, plant_names) = if record {
+        (
+            real_outputs(&fmus.trajectory),
+            real_outputs(&fmus.controller),
+            real_outputs(&fmus.plant),
+        )
+    } else {
+        (
+            [arr("p_ed", 3), arr("q_ed", 4)].concat(),
+            [
+                arr("p_r", 3),
+                vec!["psi_r".into(), "theta_r".into(), "phi_r".into()],
+                arr("q_r", 5),
+                arr("rotor_thrust", 4),
+                vec!["V_o".into(), "V_i".into()],
+            ]
+            .concat(),
+            [
+                arr("p_e", 3),
+                arr("q_e", 4),
+                arr("true_p_b", 3),
+                arr("true_phi_b", 3),
+                arr("true_q", 5),
+            ]
+            .concat(),
+        )
+    };
+    let mut probes = [
+        Probe::new(&fmus.trajectory, &traj_names)?,
+        Probe::new(&fmus.controller, &ctrl_names)?,
+        Probe::new(&fmus.plant, &plant_names)?,
+    ];
+    let idx = |names: &[String], n: &str| names.iter().position(|x| x == n).expect("probed");
+    let ix = |names: &[String], base: &str, n: usize| -> Vec<usize> {
+        (1..=n)
+            .map(|k| idx(names, &format!("{base}[{k}]")))
+            .collect()
+    };
+    let (i_ped, i_qed) = (ix(&traj_names, "p_ed", 3), ix(&traj_names, "q_ed", 4));
+    let (i_pr, i_qr) = (ix(&ctrl_names, "p_r", 3), ix(&ctrl_names, "q_r", 5));
+    let i_att = [
+        idx(&ctrl_names, "psi_r"),
+        idx(&ctrl_names, "theta_r"),
+        idx(&ctrl_names, "phi_r"),
+    ];
+    let i_thrust = ix(&ctrl_names, "rotor_thrust", 4);
+    let (i_vo, i_vi) = (idx(&ctrl_names, "V_o"), idx(&ctrl_names, "V_i"));
+    let (i_pe, i_qe) = (ix(&plant_names, "p_e", 3), ix(&plant_names, "q_e", 4));
+    let (i_pb, i_phib, i_q) = (
+        ix(&plant_names, "true_p_b", 3),
+        ix(&plant_names, "true_phi_b", 3),
+        ix(&plant_names, "true_q", 5),
+    );
+
+    let mut names = vec!["time".to_owned()];
+    for (prefix, list) in [
+        ("trajectory", &traj_names),
+        ("controller", &ctrl_names),
+        ("plant", &plant_names),
+    ] {
+        if record {
+            names.extend(list.iter().map(|n| format!("{prefix}.{n}")));
+        }
+    }
+    let steps = ((e.stop_time - e.start_time) / e.step).round() as usize;
+    let mut columns: Vec<Vec<f64>> = if record {
+        vec![Vec::with_capacity(steps + 1); names.len()]
+    } else {
+        Vec::new()
+    };
+    let mut errors = Errors::default();
+    let mut negative = 0usize;
+    let mut outcome = Outcome::Completed;
+    let wall = Instant::now();
+    for k in 0..=steps {
+        let t = lp.time();
+        let step_result = (|| -> Result<(), HarnessError> {
+            lp.exchange()?;
+            for (j, p) in probes.iter_mut().enumerate() {
+                lp.slaves[j].get_real(&p.vrs, &mut p.values)?;
+            }
+            Ok(())
+        })();
+        if let Err(err) = step_result {
+            outcome = Outcome::Stopped {
+                time: t,
+                reason: err.to_string(),
+            };
+            break;
+        }
+        let [tr, ct, pl] = &probes;
+        let p = |v: &[f64], i: &[usize]| Vector3::new(v[i[0]], v[i[1]], v[i[2]]);
+        let e_p = (p(&tr.values, &i_ped) - p(&pl.values, &i_pe)).norm();
+        let qd = quat(&i_qed.iter().map(|&i| tr.values[i]).collect::<Vec<_>>());
+        let qe = quat(&i_qe.iter().map(|&i| pl.values[i]).collect::<Vec<_>>());
+        let e_o = orientation_error(&qd, &qe).norm();
+        let vp = (p(&ct.values, &i_pr) - p(&pl.values, &i_pb)).norm();
+        let o = Vector3::new(
+            wrap_angle(ct.values[i_att[0]] - pl.values[i_phib[0]]),
+            ct.values[i_att[1]] - pl.values[i_phib[1]],
+            ct.values[i_att[2]] - pl.values[i_phib[2]],
+        );
+        let qerr: f64 = i_qr
+            .iter()
+            .zip(&i_q)
+            .map(|(&a, &b)| (ct.values[a] - pl.values[b]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        errors.time.push(t);
+        errors.e_p.push(e_p);
+        errors.e_o.push(e_o);
+        errors.vehicle_position.push(vp);
+        errors.vehicle_orientation.push(o.norm());
+        errors.joints.push(qerr);
+        errors.v_o.push(ct.values[i_vo]);
+        errors.v_i.push(ct.values[i_vi]);
+        if record {
+            columns[0].push(t);
+            let mut c = 1;
+            for pr in &probes {
+                for &x in &pr.values {
+                    columns[c].push(x);
+                    c += 1;
+                }
+            }
+        }
+        if i_thrust.iter().any(|&i| ct.values[i] < 0.0) {
+            negative += 1;
+        }
+        let tilt = pl.values[i_phib[1]].abs().max(pl.values[i_phib[2]].abs());
+        if e_p > s.checks.divergence_position || tilt > s.checks.divergence_tilt {
+            outcome = Outcome::Stopped {
+                time: t,
+                reason: format!(
+                    "diverged: ||e_p|| = {e_p:.3} m, tilt = {tilt:.3} rad (limits {} m, {} rad)",
+                    s.checks.divergence_position, s.checks.divergence_tilt
+                ),
+            };
+            break;
+        }
+        if k == steps {
+            break;
+        }
+        if k % 2500 == 0 {
+            progress(t);
+        }
+        if let Err(err) = lp.do_step() {
+            outcome = Outcome::Stopped {
+                time: t,
+                reason: err.to_string(),
+            };
+            break;
+        }
+    }
+    let wall_time = wall.elapsed().as_secs_f64();
+    lp.terminate();
+    let n = errors.time.len().max(1);
+    Ok(RunRecord {
+        adaptive: controller.adaptive_enabled,
+        names,
+        columns,
+        errors,
+        outcome,
+        wall_time,
+        negative_thrust_fraction: negative as f64 / n as f64,
+        controller,
+        plant,
+        trajectory,
+    })
+}

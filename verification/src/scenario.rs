@@ -1,0 +1,280 @@
+//! Scenario files (TOML): which FMUs, the experiment, the parameters of each FMU, and what the
+//! checks require. Relative paths are resolved against the scenario file's folder.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::HarnessError;
+
+/// The three FMU files.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FmuPaths {
+    /// `AerialArmTrajectory.fmu`.
+    pub trajectory: PathBuf,
+    /// `AerialArmController.fmu`.
+    pub controller: PathBuf,
+    /// `AerialArmPlant.fmu`.
+    pub plant: PathBuf,
+}
+
+/// Start, stop, step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Experiment {
+    /// Start time (s).
+    pub start_time: f64,
+    /// Stop time (s).
+    pub stop_time: f64,
+    /// Communication step = controller period (s).
+    pub step: f64,
+    /// Figures "after the transient" exclude `[start, start + transient)` (s).
+    pub transient: f64,
+}
+
+impl Default for Experiment {
+    fn default() -> Self {
+        Experiment {
+            start_time: 0.0,
+            stop_time: 60.0,
+            step: 0.004,
+            transient: 2.0,
+        }
+    }
+}
+
+/// The controller: convenience fields for the common switches, and any parameter by name.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerSection {
+    /// `default` or `paper` (the FMU's `preset`).
+    pub preset: Option<String>,
+    /// The FMU's `adaptive_enabled`.
+    pub adaptive: Option<bool>,
+    /// The FMU's `nominal_factor`.
+    pub nominal_factor: Option<f64>,
+    /// Explicit gains and any other parameter, by FMU variable name (`k_thetaP = 100.0`,
+    /// `"K_v[4]" = 5.5`).
+    pub parameters: BTreeMap<String, toml::Value>,
+}
+
+/// The plant's initial state (overrides `initial_*` parameters).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialState {
+    /// Vehicle position (m).
+    pub p_b: Option<[f64; 3]>,
+    /// ZYX angles (rad).
+    pub phi_b: Option<[f64; 3]>,
+    /// Joints (rad).
+    pub q: Option<[f64; 5]>,
+}
+
+/// The plant.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantSection {
+    /// The FMU's `noise_enabled`.
+    pub noise: Option<bool>,
+    /// The FMU's `noise_seed`.
+    pub seed: Option<u64>,
+    /// Initial state.
+    pub initial: InitialState,
+    /// Any parameter by FMU variable name (`vehicle_mass = 2.2`).
+    pub parameters: BTreeMap<String, toml::Value>,
+}
+
+/// The trajectory: parameters by name.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrajectorySection {
+    /// Any parameter by FMU variable name.
+    pub parameters: BTreeMap<String, toml::Value>,
+}
+
+/// What the checks require.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ChecksSection {
+    /// Checks whose failure fails the run: among `hurwitz`, `condition48`, `linearization`,
+    /// `lyapunov`, `tracking`.
+    pub required: Vec<String>,
+    /// Runs the scenario a second time with the adaptive term off, for the comparison of Fig. 5.
+    pub compare_adaptive: bool,
+    /// Tracking limits after the transient: max `||e_p||` (m).
+    pub e_p_max: f64,
+    /// Max `||e_o||`.
+    pub e_o_max: f64,
+    /// Max vehicle position error (m).
+    pub vehicle_position_max: f64,
+    /// Max vehicle orientation error (rad).
+    pub vehicle_orientation_max: f64,
+    /// Max joint error (rad).
+    pub joint_max: f64,
+    /// The run stops as diverged when `||e_p||` exceeds this (m).
+    pub divergence_position: f64,
+    /// ... or when `|theta|` or `|phi|` exceeds this (rad).
+    pub divergence_tilt: f64,
+    /// When set, the Lyapunov check also requires this fraction of decreasing steps of `V_i`
+    /// (meaningful with noise off and the exact model).
+    pub lyapunov_min_decrease_fraction: Option<f64>,
+}
+
+impl Default for ChecksSection {
+    fn default() -> Self {
+        ChecksSection {
+            required: [
+                "hurwitz",
+                "condition48",
+                "linearization",
+                "lyapunov",
+                "tracking",
+            ]
+            .map(String::from)
+            .to_vec(),
+            compare_adaptive: true,
+            e_p_max: 0.015,
+            e_o_max: 0.025,
+            vehicle_position_max: 0.016,
+            vehicle_orientation_max: 0.15,
+            joint_max: 0.08,
+            divergence_position: 1.0,
+            divergence_tilt: 1.2,
+            lyapunov_min_decrease_fraction: None,
+        }
+    }
+}
+
+/// A campaign: runs over noise seeds and perturbations of the plant's parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CampaignSection {
+    /// Number of runs.
+    pub runs: usize,
+    /// Run `k` uses noise seed `base_seed + k` and perturbation seed `base_seed + k`.
+    pub base_seed: u64,
+    /// Relative half-range of the vehicle mass perturbation (0.1: +-10 %).
+    pub vehicle_mass: f64,
+    /// Relative half-range of the vehicle's principal moments of inertia.
+    pub vehicle_inertia: f64,
+    /// Relative half-range of each arm link's mass.
+    pub link_mass: f64,
+}
+
+impl Default for CampaignSection {
+    fn default() -> Self {
+        CampaignSection {
+            runs: 100,
+            base_seed: 1,
+            vehicle_mass: 0.1,
+            vehicle_inertia: 0.1,
+            link_mass: 0.2,
+        }
+    }
+}
+
+/// A scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name, used for the results folder.
+    pub name: String,
+    /// What it is for.
+    #[serde(default)]
+    pub description: String,
+    /// The FMUs.
+    pub fmus: FmuPaths,
+    /// The experiment.
+    #[serde(default)]
+    pub experiment: Experiment,
+    /// The controller.
+    #[serde(default)]
+    pub controller: ControllerSection,
+    /// The plant.
+    #[serde(default)]
+    pub plant: PlantSection,
+    /// The trajectory.
+    #[serde(default)]
+    pub trajectory: TrajectorySection,
+    /// The checks.
+    #[serde(default)]
+    pub checks: ChecksSection,
+    /// The campaign.
+    #[serde(default)]
+    pub campaign: CampaignSection,
+}
+
+impl Scenario {
+    /// Reads a scenario file; relative FMU paths are resolved against its folder.
+    pub fn load(path: &Path) -> Result<Self, HarnessError> {
+        let bad = |problem: String| HarnessError::Scenario {
+            path: path.to_owned(),
+            problem,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+        let mut s: Scenario = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        for p in [
+            &mut s.fmus.trajectory,
+            &mut s.fmus.controller,
+            &mut s.fmus.plant,
+        ] {
+            if p.is_relative() {
+                *p = base.join(&*p);
+            }
+        }
+        s.validate().map_err(bad)?;
+        Ok(s)
+    }
+
+    /// Checks values a master needs before it starts.
+    pub fn validate(&self) -> Result<(), String> {
+        let e = &self.experiment;
+        if !(e.step > 0.0 && e.step.is_finite()) {
+            return Err(format!("experiment.step = {} must be > 0", e.step));
+        }
+        if !(e.stop_time > e.start_time && e.stop_time.is_finite() && e.start_time.is_finite()) {
+            return Err(format!(
+                "experiment.stop_time = {} must be after start_time = {}",
+                e.stop_time, e.start_time
+            ));
+        }
+        if e.transient.is_nan() || e.transient < 0.0 {
+            return Err("experiment.transient must be >= 0".into());
+        }
+        const KNOWN: [&str; 5] = [
+            "hurwitz",
+            "condition48",
+            "linearization",
+            "lyapunov",
+            "tracking",
+        ];
+        if let Some(bad) = self
+            .checks
+            .required
+            .iter()
+            .find(|c| !KNOWN.contains(&c.as_str()))
+        {
+            return Err(format!(
+                "checks.required: unknown check `{bad}` (known: {})",
+                KNOWN.join(", ")
+            ));
+        }
+        if let Some(p) = &self.controller.preset
+            && p != "default"
+            && p != "paper"
+        {
+            return Err(format!(
+                "controller.preset = `{p}`: use `default` or `paper`"
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether a check is required.
+    pub fn requires(&self, id: &str) -> bool {
+        self.checks.required.iter().any(|c| c == id)
+    }
+}

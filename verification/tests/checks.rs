@@ -1,0 +1,288 @@
+//! The stability checks of SPEC §4 on the presets and on deliberately bad gain sets.
+
+use aerial_arm_control::{ControllerConfig, Preset};
+use aerial_arm_sim::PlantConfig;
+use aerial_arm_verification::checks::{
+    self, CheckResult, Linearization, LinearizationOptions, hover_reference, linearize,
+};
+
+fn default_cfg() -> ControllerConfig {
+    ControllerConfig::preset(Preset::Default)
+}
+
+fn paper_cfg() -> ControllerConfig {
+    ControllerConfig::preset(Preset::Paper)
+}
+
+/// The default preset with Table 1's roll/pitch gains `k_P = 2`, `k_V = 1`: an attitude loop
+/// slower than the position loop it serves.
+fn slow_attitude_cfg() -> ControllerConfig {
+    let mut c = default_cfg();
+    c.gains.pitch_p = 2.0;
+    c.gains.pitch_v = 1.0;
+    c.gains.roll_p = 2.0;
+    c.gains.roll_v = 1.0;
+    c
+}
+
+fn lin(cfg: &ControllerConfig) -> Linearization {
+    let plant = PlantConfig::default();
+    let r = hover_reference(&plant, &cfg.params);
+    linearize(cfg, &plant, &r, &LinearizationOptions::default()).expect("linearisation")
+}
+
+fn check_lin(cfg: &ControllerConfig) -> CheckResult {
+    let plant = PlantConfig::default();
+    let r = hover_reference(&plant, &cfg.params);
+    checks::linearization(cfg, &plant, &r)
+}
+
+fn show(r: &CheckResult) {
+    println!("[{}] passed = {}: {}", r.id, r.passed, r.summary);
+    for (k, v) in &r.rows {
+        println!("    {k}: {v}");
+    }
+}
+
+#[test]
+fn default_passes_the_matrix_checks() {
+    let cfg = default_cfg();
+    for r in [
+        checks::hurwitz(&cfg),
+        checks::condition_48(&cfg),
+        checks::lyapunov_matrices(&cfg),
+    ] {
+        show(&r);
+        assert!(r.passed, "{}: {}", r.id, r.summary);
+    }
+    let h = checks::hurwitz(&cfg);
+    assert_eq!(h.id, "hurwitz");
+    assert!(h.details["max_re"].as_f64().unwrap() < 0.0);
+    // The slowest inner channel of the default preset: the CLIK orientation,
+    // s^2 + 5.5 s + 3.75, roots -0.5 * (5.5 - sqrt(5.5^2 - 15)).
+    let expected = -0.5 * (5.5 - (5.5f64 * 5.5 - 15.0).sqrt());
+    let got = h.details["max_re"].as_f64().unwrap();
+    assert!((got - expected).abs() < 1e-12, "{got} vs {expected}");
+    assert_eq!(h.details["max_re_group"], "clik_orientation");
+}
+
+#[test]
+fn table1_fails_condition_48() {
+    let r = checks::condition_48(&paper_cfg());
+    show(&r);
+    assert!(!r.passed);
+    assert_eq!(r.details["lhs"].as_f64().unwrap(), 0.6);
+    assert!((r.details["rhs"].as_f64().unwrap() - 3.75).abs() < 1e-12);
+    assert!(
+        r.notes
+            .iter()
+            .any(|n| n.contains("Sufficient, not necessary"))
+    );
+    // The paper preset is still Hurwitz: (48) is sufficient, not necessary.
+    assert!(checks::hurwitz(&paper_cfg()).passed);
+}
+
+#[test]
+fn negative_gain_fails_hurwitz() {
+    let mut cfg = default_cfg();
+    cfg.gains.position_p[1] = -1.0;
+    let r = checks::hurwitz(&cfg);
+    show(&r);
+    assert!(!r.passed);
+    assert_eq!(r.details["max_re_channel"], "p_y");
+    assert_eq!(r.details["max_re_group"], "position");
+    // s^2 + 5 s - 1: the positive root.
+    let expected = 0.5 * (-5.0 + (25.0f64 + 4.0).sqrt());
+    assert!((r.details["max_re"].as_f64().unwrap() - expected).abs() < 1e-12);
+    // ... and Q is then indefinite.
+    assert!(!checks::lyapunov_matrices(&cfg).passed);
+}
+
+#[test]
+fn clik_orientation_polynomial() {
+    // [[0, 1/2], [-Kp, -Kv]] has characteristic polynomial s^2 + Kv s + Kp/2.
+    let (kp, kv) = (7.5, 0.6);
+    let a = checks::clik_orientation_matrix(kp, kv);
+    assert!((a.trace() + kv).abs() < 1e-15);
+    assert!((a.determinant() - kp / 2.0).abs() < 1e-15);
+}
+
+#[test]
+fn default_linearization_is_stable_with_margin_and_an_exact_equilibrium() {
+    let cfg = default_cfg();
+    let l = lin(&cfg);
+    println!(
+        "default: n = {}, rho = {:.6}, rate = {:.4} 1/s, residual = {:.3e} (max {:.3e} at {}), \
+         thrust - weight = {:.3e} N, tilt refs = {:?}, {:.1} ms",
+        l.state_labels.len(),
+        l.spectral_radius,
+        l.max_rate,
+        l.equilibrium_residual,
+        l.equilibrium_residual_max.0,
+        l.equilibrium_residual_max.1,
+        l.hover_thrust - l.weight,
+        l.hover_tilt_reference,
+        l.elapsed * 1e3
+    );
+    show(&check_lin(&cfg));
+    assert!(!l.clik_linearised, "Predicted tilt: the CLIK is held");
+    assert!(
+        l.equilibrium_residual < 1e-10,
+        "residual {}",
+        l.equilibrium_residual
+    );
+    assert!((l.hover_thrust - l.weight).abs() < 1e-10 * l.weight);
+    assert!(l.hover_tilt_reference.0.abs() < 1e-12 && l.hover_tilt_reference.1.abs() < 1e-12);
+    assert!(l.stable());
+    assert_eq!(l.structural_count(), 0);
+    // Margin: every mode decays faster than 0.5 1/s.
+    assert!(l.max_rate < -0.5, "max rate {}", l.max_rate);
+    let r = check_lin(&cfg);
+    assert!(r.passed, "{}", r.summary);
+    assert_eq!(r.id, "linearization");
+}
+
+#[test]
+fn slow_attitude_fails_the_linearization() {
+    let cfg = slow_attitude_cfg();
+    let l = lin(&cfg);
+    println!(
+        "slow attitude: rho = {:.6}, rate = {:.4} 1/s, residual = {:.3e}",
+        l.spectral_radius, l.max_rate, l.equilibrium_residual
+    );
+    show(&check_lin(&cfg));
+    assert!(l.equilibrium_residual < 1e-10);
+    assert!(!l.stable(), "rho = {}", l.spectral_radius);
+    assert!(!check_lin(&cfg).passed);
+    // Still Hurwitz channel by channel: only the cascade is unstable.
+    assert!(checks::hurwitz(&cfg).passed);
+}
+
+#[test]
+fn paper_preset_fails_the_linearization() {
+    let cfg = paper_cfg();
+    let l = lin(&cfg);
+    println!(
+        "paper: n = {}, rho = {:.6}, rate = {:.4} 1/s, structural = {}, residual = {:.3e}",
+        l.state_labels.len(),
+        l.spectral_radius,
+        l.max_rate,
+        l.structural_count(),
+        l.equilibrium_residual
+    );
+    show(&check_lin(&cfg));
+    assert!(
+        l.clik_linearised,
+        "Measured tilt: the CLIK is part of the loop"
+    );
+    assert!(l.equilibrium_residual < 1e-10);
+    assert!(!l.stable());
+    assert!(!check_lin(&cfg).passed);
+}
+
+/// The CLIK fed a slowly low-passed measured tilt (1 s) with no posture term: the top layer is
+/// part of the loop and the redundancy's null space (dimension 9 - 6 = 3) is a set of
+/// equilibria. The loop is stable only once those three modes at `lambda = 1` are recognised as
+/// marginal by structure; with the posture term they are gone.
+#[test]
+fn null_space_equilibria_are_marginal_by_structure() {
+    let mut cfg = default_cfg();
+    cfg.clik_tilt = aerial_arm_control::ClikTilt::Filtered { time_constant: 1.0 };
+    cfg.gains.null_space_posture = 0.0;
+    let l = lin(&cfg);
+    println!(
+        "filtered tilt, no posture: rho = {:.6} (all {:.9}), structural = {}",
+        l.spectral_radius,
+        l.spectral_radius_all,
+        l.structural_count()
+    );
+    assert!(l.clik_linearised);
+    assert_eq!(l.structural_count(), 3);
+    assert!(l.equilibrium_directions.iter().all(|d| d.equilibrium));
+    assert!((l.spectral_radius_all - 1.0).abs() < 1e-6);
+    assert!(l.stable(), "rho = {}", l.spectral_radius);
+    assert!(check_lin(&cfg).passed);
+
+    cfg.gains.null_space_posture = 1.0;
+    let l = lin(&cfg);
+    assert_eq!(l.structural_count(), 0);
+    assert!(l.stable());
+}
+
+/// A tilted initial configuration is not a hover equilibrium: the check says so and fails.
+#[test]
+fn tilted_start_is_not_an_equilibrium() {
+    let cfg = default_cfg();
+    let mut plant = PlantConfig::default();
+    plant.initial_xi[4] = 0.1;
+    let r = hover_reference(&plant, &cfg.params);
+    let l = linearize(&cfg, &plant, &r, &LinearizationOptions::default()).expect("linearisation");
+    assert!(!l.is_equilibrium(), "residual {}", l.equilibrium_residual);
+    assert!(!l.stable());
+    let c = checks::linearization(&cfg, &plant, &r);
+    assert!(!c.passed);
+    assert!(c.summary.contains("not an equilibrium"), "{}", c.summary);
+}
+
+#[test]
+fn reports_serialise_to_json() {
+    let cfg = paper_cfg();
+    for r in [
+        checks::hurwitz(&cfg),
+        checks::condition_48(&cfg),
+        check_lin(&cfg),
+        checks::lyapunov_matrices(&cfg),
+    ] {
+        let s = serde_json::to_string(&r).expect("serialises");
+        assert!(s.contains(r.id));
+    }
+}
+
+#[test]
+fn lyapunov_series_decreasing_exponential() {
+    let time: Vec<f64> = (0..=1000).map(|k| k as f64 * 0.01).collect();
+    let v: Vec<f64> = time.iter().map(|t| (-t).exp()).collect();
+    let s = checks::lyapunov_series(&time, &v, &v, true, 1.0);
+    assert_eq!(s.v_o.decrease_fraction, 1.0);
+    assert_eq!(s.v_i.decrease_fraction, 1.0);
+    assert_eq!(s.v_i.largest_increase, 0.0);
+    assert!(s.v_o.bounded && s.v_i.bounded && s.passed());
+    assert!((s.v_i.max - 1.0).abs() < 1e-15);
+    assert!((s.v_i.final_value - (-10.0f64).exp()).abs() < 1e-15);
+    let r = checks::lyapunov(&default_cfg(), Some(&s));
+    show(&r);
+    assert!(r.passed);
+}
+
+#[test]
+fn lyapunov_series_growth_is_not_bounded() {
+    let time: Vec<f64> = (0..=1000).map(|k| k as f64 * 0.01).collect();
+    let decaying: Vec<f64> = time.iter().map(|t| (-t).exp()).collect();
+    let growing: Vec<f64> = time.iter().map(|t| 1e-3 * (0.5 * t).exp()).collect();
+    let s = checks::lyapunov_series(&time, &decaying, &growing, false, 1.0);
+    assert!(s.v_o.bounded);
+    assert!(!s.v_i.bounded);
+    assert_eq!(s.v_i.decrease_fraction, 0.0);
+    assert!(s.v_i.largest_increase > 0.0);
+    assert!(!s.passed());
+    let r = checks::lyapunov(&default_cfg(), Some(&s));
+    show(&r);
+    assert!(!r.passed);
+    // A non-finite sample is not bounded either.
+    let mut nan = decaying.clone();
+    nan[500] = f64::NAN;
+    assert!(!checks::lyapunov_series(&time, &nan, &decaying, false, 1.0).passed());
+}
+
+#[test]
+fn lyapunov_series_noise_is_bounded() {
+    // A stationary oscillation around a floor is bounded, and not monotone.
+    let time: Vec<f64> = (0..=6000).map(|k| k as f64 * 0.01).collect();
+    let v: Vec<f64> = time
+        .iter()
+        .map(|t| 1e-3 * (1.0 + 0.5 * (7.0 * t).sin() * (1.3 * t).cos()))
+        .collect();
+    let s = checks::lyapunov_series(&time, &v, &v, false, 2.0);
+    assert!(s.passed());
+    assert!(s.v_o.decrease_fraction > 0.3 && s.v_o.decrease_fraction < 0.7);
+}

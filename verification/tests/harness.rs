@@ -1,0 +1,242 @@
+//! The harness on the real FMUs (built into target/fmu by scripts/build-fmus, which
+//! scripts/test runs first).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use aerial_arm_verification::master::Fmus;
+use aerial_arm_verification::report::RunSummary;
+use aerial_arm_verification::run::{Outcome, run};
+use aerial_arm_verification::scenario::Scenario;
+use aerial_arm_verification::{campaign, decide, decide_static, tracking};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn scenario(name: &str) -> Scenario {
+    let path = root().join("scenarios").join(format!("{name}.toml"));
+    let s = Scenario::load(&path).expect("the shipped scenarios load");
+    for p in [&s.fmus.trajectory, &s.fmus.controller, &s.fmus.plant] {
+        assert!(
+            p.exists(),
+            "{} is missing: build the FMUs first with scripts/build-fmus (scripts/test does)",
+            p.display()
+        );
+    }
+    s
+}
+
+fn fmus(s: &Scenario) -> Fmus {
+    Fmus::load(&s.fmus.trajectory, &s.fmus.controller, &s.fmus.plant).expect("the FMUs load")
+}
+
+fn set(s: &mut Scenario, name: &str, v: f64) {
+    s.controller
+        .parameters
+        .insert(name.into(), toml::Value::Float(v));
+}
+
+/// The default scenario passes every check (the co-simulation with and without adaptation).
+#[test]
+fn default_scenario_passes_every_check() {
+    let s = scenario("case-study");
+    let f = fmus(&s);
+    let on = run(&s, &f, None, &[], false, "", &|_| {}).unwrap();
+    let off = run(&s, &f, Some(false), &[], false, "-off", &|_| {}).unwrap();
+    assert_eq!(on.outcome, Outcome::Completed);
+    let end = s.experiment.start_time + s.experiment.transient;
+    let (son, soff) = (RunSummary::of(&on, end), RunSummary::of(&off, end));
+    let mut checks = decide(&s, &on);
+    checks.push(tracking::tracking(
+        &s.checks,
+        s.experiment.transient,
+        &son,
+        Some(&soff),
+    ));
+    for c in &checks {
+        assert!(c.passed, "{}: {}", c.id, c.summary);
+    }
+    let ids: Vec<&str> = checks.iter().map(|c| c.id).collect();
+    assert_eq!(
+        ids,
+        [
+            "hurwitz",
+            "condition48",
+            "linearization",
+            "lyapunov",
+            "tracking"
+        ]
+    );
+    assert!(
+        son.after_transient.vehicle_position.rms < 0.8 * soff.after_transient.vehicle_position.rms
+    );
+    eprintln!(
+        "harness run: {:.3} s wall for 60 s ({:.0}x real time)",
+        on.wall_time, son.real_time_factor
+    );
+}
+
+/// A negative gain fails the Hurwitz check (read back from the Controller FMU it was set on).
+#[test]
+fn negative_gain_fails_hurwitz() {
+    let mut s = scenario("case-study");
+    set(&mut s, "K_pP[1]", -1.0);
+    s.experiment.stop_time = s.experiment.step;
+    let rec = run(&s, &fmus(&s), None, &[], false, "", &|_| {}).unwrap();
+    assert_eq!(rec.controller.gains.position_p[0], -1.0);
+    let checks = decide_static(&s, &rec);
+    let h = checks.iter().find(|c| c.id == "hurwitz").unwrap();
+    assert!(!h.passed, "{}", h.summary);
+    let c48 = checks.iter().find(|c| c.id == "condition48").unwrap();
+    assert!(c48.passed);
+}
+
+/// A deliberately slow attitude loop (Table 1's 2 and 1) with otherwise default gains: every
+/// channel is Hurwitz and (48) holds, but the cascade is unstable and the linearisation says so.
+#[test]
+fn slow_attitude_loop_fails_the_linearisation() {
+    let mut s = scenario("case-study");
+    for (n, v) in [
+        ("k_thetaP", 2.0),
+        ("k_thetaV", 1.0),
+        ("k_phiP", 2.0),
+        ("k_phiV", 1.0),
+    ] {
+        set(&mut s, n, v);
+    }
+    s.experiment.stop_time = s.experiment.step;
+    let rec = run(&s, &fmus(&s), None, &[], false, "", &|_| {}).unwrap();
+    assert_eq!(rec.controller.gains.pitch_p, 2.0);
+    let checks = decide_static(&s, &rec);
+    let get = |id: &str| checks.iter().find(|c| c.id == id).unwrap();
+    assert!(get("hurwitz").passed);
+    assert!(get("condition48").passed);
+    assert!(
+        !get("linearization").passed,
+        "{}",
+        get("linearization").summary
+    );
+}
+
+/// The paper preset diverges: the run stops cleanly with the time and reason, values finite.
+#[test]
+fn paper_preset_divergence_stops_the_run_cleanly() {
+    let s = scenario("paper");
+    let rec = run(&s, &fmus(&s), None, &[], true, "", &|_| {}).unwrap();
+    match &rec.outcome {
+        Outcome::Stopped { time, reason } => {
+            assert!(*time > 0.0 && *time < 5.0, "{time}");
+            assert!(reason.contains("diverged"), "{reason}");
+        }
+        o => panic!("expected divergence, got {o:?}"),
+    }
+    assert!(rec.columns.iter().all(|c| c.iter().all(|x| x.is_finite())));
+    assert!(rec.columns[0].len() > 10);
+}
+
+/// The harness's co-simulation through the FMUs reproduces the in-process simulation of the
+/// controller library with the same seed. Same code, same inputs, the same order of operations
+/// and time advanced as t += h on both sides: the agreement is exact; 1e-9 m would still be
+/// far below the 5 mm measurement noise.
+#[test]
+fn harness_agrees_with_the_in_process_simulation() {
+    let s = scenario("case-study");
+    let rec = run(&s, &fmus(&s), None, &[], true, "", &|_| {}).unwrap();
+    let reference = aerial_arm_sim::simulate(&aerial_arm_sim::Scenario::default()).unwrap();
+    assert_eq!(reference.samples.len(), rec.columns[0].len());
+    for k in 1..=3 {
+        let col = rec
+            .names
+            .iter()
+            .position(|n| n == &format!("plant.p_e[{k}]"))
+            .unwrap();
+        let d = rec.columns[col]
+            .iter()
+            .zip(&reference.samples)
+            .map(|(a, b)| (a - b.p_e[k - 1]).abs())
+            .fold(0.0, f64::max);
+        assert!(d <= 1e-9, "p_e[{k}] differs by {d} m");
+    }
+    let e_ref = reference.after_transient.e_p.max;
+    let e = rec.errors.stats(2.0).e_p.max;
+    assert!((e - e_ref).abs() <= 1e-9, "{e} vs {e_ref}");
+}
+
+/// The same campaign twice gives the same summary (runs are independent and seeded).
+#[test]
+fn campaign_is_reproducible() {
+    let mut s = scenario("case-study");
+    s.experiment.stop_time = 4.0;
+    s.experiment.transient = 1.0;
+    let checks = |_: &aerial_arm_verification::run::RunRecord, _: &RunSummary| Vec::new();
+    let a = campaign::campaign(&s, 6, &checks, &|| {}).unwrap();
+    let b = campaign::campaign(&s, 6, &checks, &|| {}).unwrap();
+    let strip = |c: &campaign::CampaignSummary| {
+        let mut v = serde_json::to_value(c).unwrap();
+        v["wall_time"] = 0.into();
+        for r in v["all"].as_array_mut().unwrap() {
+            r["summary"]["wall_time"] = 0.into();
+            r["summary"]["real_time_factor"] = 0.into();
+        }
+        v["worst"]["summary"]["wall_time"] = 0.into();
+        v["worst"]["summary"]["real_time_factor"] = 0.into();
+        v
+    };
+    assert_eq!(strip(&a), strip(&b));
+    // Different seeds and perturbations give different runs.
+    let e: Vec<f64> = a
+        .all
+        .iter()
+        .map(|r| r.summary.as_ref().unwrap().after_transient.e_p.max)
+        .collect();
+    assert!(e.windows(2).any(|w| w[0] != w[1]));
+    assert!(a.all.iter().all(|r| r.error.is_none()));
+}
+
+/// The binary: exit status 0 only when every required check passes; a malformed scenario gives
+/// a message naming the file.
+#[test]
+fn exit_status_and_messages() {
+    let bin = env!("CARGO_BIN_EXE_aerial-arm");
+    let dir = std::env::temp_dir().join(format!("aerial-arm-test-{}", std::process::id()));
+    let ok = Command::new(bin)
+        .args(["--quiet", "check"])
+        .arg(root().join("scenarios/case-study.toml"))
+        .arg("--out")
+        .arg(&dir)
+        .status()
+        .unwrap();
+    assert_eq!(ok.code(), Some(0));
+    let fail = Command::new(bin)
+        .args(["--quiet", "check"])
+        .arg(root().join("scenarios/paper.toml"))
+        .arg("--out")
+        .arg(&dir)
+        .status()
+        .unwrap();
+    assert_eq!(fail.code(), Some(1));
+    let bad = dir.join("bad.toml");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(&bad, "name = \"x\"\n[fmus]\ntrajectory = \"a.fmu\"\ncontroller = \"b.fmu\"\nplant = \"c.fmu\"\n[experiment]\nstep = -1.0\n").unwrap();
+    let out = Command::new(bin)
+        .args(["check"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(msg.contains("bad.toml") && msg.contains("step"), "{msg}");
+    std::fs::write(&bad, "name = \"x\"\n[fmus]\ntrajectory = \"missing.fmu\"\ncontroller = \"b.fmu\"\nplant = \"c.fmu\"\n").unwrap();
+    let out = Command::new(bin)
+        .args(["check"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        msg.contains("missing.fmu") && msg.contains("no such file"),
+        "{msg}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
