@@ -11,7 +11,7 @@
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use crate::error::ModelError;
-use crate::kinematics::{Pose, dh_fixed, euler_rate_matrix, rot_x, rot_y, rot_z, rotation_zyx};
+use crate::kinematics::{Pose, dh_fixed, rot_x, rot_y, rot_z};
 use crate::params::{ARM_DOF, Params, matrix3};
 use crate::spatial::{Force, Motion, SpatialInertia};
 
@@ -79,8 +79,24 @@ pub struct Model {
     links: [LocalBody; ARM_DOF],
     arm_base: Pose,
     dh: [Pose; ARM_DOF],
+    /// `(sin alpha_i, cos alpha_i)` of each DH row, for the fast `R Rx(alpha)` of the chain.
+    dh_alpha: [(f64, f64); ARM_DOF],
     theta_offset: [f64; ARM_DOF],
     gravity: f64,
+}
+
+/// `R Rz(q)` from `(sin q, cos q)`: a combination of the first two columns.
+#[inline]
+fn mul_rot_z(r: &Matrix3<f64>, (s, c): (f64, f64)) -> Matrix3<f64> {
+    let (c0, c1) = (r.column(0), r.column(1));
+    Matrix3::from_columns(&[c0 * c + c1 * s, c1 * c - c0 * s, r.column(2).into_owned()])
+}
+
+/// `R Rx(alpha)` from `(sin alpha, cos alpha)`: a combination of the last two columns.
+#[inline]
+fn mul_rot_x(r: &Matrix3<f64>, (s, c): (f64, f64)) -> Matrix3<f64> {
+    let (c1, c2) = (r.column(1), r.column(2));
+    Matrix3::from_columns(&[r.column(0).into_owned(), c1 * c + c2 * s, c2 * c - c1 * s])
 }
 
 /// Returns an error naming the first non-finite element of `v`.
@@ -110,6 +126,7 @@ impl Model {
         };
         let mut links = [vehicle; ARM_DOF];
         let mut dh = [Pose::identity(); ARM_DOF];
+        let mut dh_alpha = [(0.0, 1.0); ARM_DOF];
         let mut theta_offset = [0.0; ARM_DOF];
         for (k, l) in params.links.iter().enumerate() {
             // Frame i = (joint frame after Rz(q_i)) * Tz(d) Tx(a) Rx(alpha): move the link's
@@ -122,6 +139,7 @@ impl Model {
                 inertia: fixed.rotation * i_local * fixed.rotation.transpose(),
             };
             dh[k] = fixed;
+            dh_alpha[k] = l.dh.alpha.sin_cos();
             theta_offset[k] = l.dh.theta_offset;
         }
         let [roll, pitch, yaw] = params.arm_base_rpy;
@@ -136,6 +154,7 @@ impl Model {
             links,
             arm_base,
             dh,
+            dh_alpha,
             theta_offset,
         })
     }
@@ -149,6 +168,12 @@ impl Model {
     /// need at this configuration, computed once. Fails on non-finite `xi` or at the Euler
     /// singularity (`|cos theta| <= MIN_COS_PITCH`).
     pub fn kinematics(&self, xi: &Vector11) -> Result<Kinematics, ModelError> {
+        Self::validate(xi)?;
+        Ok(self.kinematics_unchecked(xi))
+    }
+
+    /// The checks of [`Model::kinematics`]: finite, away from the Euler singularity.
+    fn validate(xi: &Vector11) -> Result<(), ModelError> {
         check_finite("xi", xi)?;
         let theta = xi[index::THETA];
         let cos_theta = theta.cos().abs();
@@ -159,13 +184,26 @@ impl Model {
                 limit: MIN_COS_PITCH,
             });
         }
-        Ok(self.kinematics_unchecked(xi))
+        Ok(())
     }
 
+    #[inline]
     fn kinematics_unchecked(&self, xi: &Vector11) -> Kinematics {
-        let phi_b = Vector3::new(xi[3], xi[4], xi[5]);
-        let r_b = rotation_zyx(&phi_b);
-        let t = euler_rate_matrix(&phi_b);
+        // Eq. (1) and eq. (8) from one evaluation of the Euler angles' sines and cosines.
+        let (sps, cps) = xi[3].sin_cos();
+        let (sth, cth) = xi[4].sin_cos();
+        let (sph, cph) = xi[5].sin_cos();
+        let r_b = Matrix3::new(
+            cps * cth,
+            cps * sth * sph - sps * cph,
+            cps * sth * cph + sps * sph,
+            sps * cth,
+            sps * sth * sph + cps * cph,
+            sps * sth * cph - cps * sph,
+            -sth,
+            cth * sph,
+            cth * cph,
+        );
         let mut s = [Motion::ZERO; NDOF];
         for (k, axis) in [Vector3::x(), Vector3::y(), Vector3::z()]
             .iter()
@@ -177,9 +215,14 @@ impl Model {
             };
         }
         // Eq. (8): the Euler joints' world axes are the columns of T(phi); they pass through p_b.
-        for k in 0..3 {
+        let t_axes = [
+            Vector3::new(0.0, 0.0, 1.0),
+            Vector3::new(-sps, cps, 0.0),
+            Vector3::new(cps * cth, sps * cth, -sth),
+        ];
+        for (k, axis) in t_axes.iter().enumerate() {
             s[3 + k] = Motion {
-                ang: t.column(k).into_owned(),
+                ang: *axis,
                 lin: Vector3::zeros(),
             };
         }
@@ -203,7 +246,10 @@ impl Model {
                 lin: frame.translation.cross(&axis),
             };
             let joint = Pose {
-                rotation: frame.rotation * rot_z(xi[6 + k] + self.theta_offset[k]),
+                rotation: mul_rot_z(
+                    &frame.rotation,
+                    (xi[6 + k] + self.theta_offset[k]).sin_cos(),
+                ),
                 translation: frame.translation,
             };
             let body = &self.links[k];
@@ -212,7 +258,11 @@ impl Model {
                 &joint.transform_point(&body.com),
                 &(joint.rotation * body.inertia * joint.rotation.transpose()),
             );
-            frame = joint.compose(&self.dh[k]);
+            // Frame i = joint frame * Tz(d) Tx(a) Rx(alpha).
+            frame = Pose {
+                rotation: mul_rot_x(&joint.rotation, self.dh_alpha[k]),
+                translation: joint.transform_point(&self.dh[k].translation),
+            };
             frames[k + 1] = frame;
         }
         let mut composite = [SpatialInertia::ZERO; NBODY];
@@ -233,12 +283,14 @@ impl Model {
 
     /// Mass matrix `M(xi)` of eq. (10), by CRBA (kg, kg m, kg m^2 by block).
     pub fn mass_matrix(&self, xi: &Vector11) -> Result<Matrix11, ModelError> {
-        Ok(self.kinematics(xi)?.mass_matrix())
+        Self::validate(xi)?;
+        Ok(self.kinematics_unchecked(xi).mass_matrix())
     }
 
     /// `C(xi, xi') xi' + g(xi)` of eq. (10) by RNEA with zero acceleration (N, N m).
     pub fn bias_forces(&self, xi: &Vector11, xi_dot: &Vector11) -> Result<Vector11, ModelError> {
-        self.kinematics(xi)?.bias_forces(xi_dot)
+        Self::validate(xi)?;
+        self.kinematics_unchecked(xi).bias_forces(xi_dot)
     }
 
     /// Gravity vector `g(xi)` of eq. (10) (N, N m).
@@ -265,7 +317,10 @@ impl Model {
         u: &Vector11,
         d: &Vector11,
     ) -> Result<Vector11, ModelError> {
-        self.kinematics(xi)?.forward_dynamics(xi_dot, u, d)
+        // Validate, then build the (large) kinematic snapshot in place rather than moving it
+        // through a Result: this is the plant's inner loop.
+        Self::validate(xi)?;
+        self.kinematics_unchecked(xi).forward_dynamics(xi_dot, u, d)
     }
 
     /// Arm direct kinematics in the body frame: the poses of DH frames 0..5 relative to the
