@@ -300,8 +300,9 @@ fn campaign_in(
     let required_ok = summary
         .pass_rates
         .iter()
-        .filter(|(id, _, _)| s.requires(id))
-        .all(|(_, p, total)| p == total);
+        .filter(|(id, _, _)| s.campaign.required.contains(id))
+        .all(|(_, p, total)| p == total)
+        && summary.all.iter().all(|r| r.error.is_none());
     if !cli.quiet {
         println!(
             "{} — campaign of {} runs in {:.1} s on {} threads: {}",
@@ -316,7 +317,12 @@ fn campaign_in(
             }
         );
         for (id, p, total) in &summary.pass_rates {
-            println!("  {id:<14} {p}/{total}");
+            let req = if s.campaign.required.contains(id) {
+                ""
+            } else {
+                " (reported, not required)"
+            };
+            println!("  {id:<14} {p}/{total}{req}");
         }
         for p in &summary.percentiles {
             println!(

@@ -209,19 +209,33 @@ fn null_space_equilibria_are_marginal_by_structure() {
     assert!(l.stable());
 }
 
-/// A tilted initial configuration is not a hover equilibrium: the check says so and fails.
+/// A tilted initial configuration is not a hover equilibrium: the equilibrium search finds the
+/// loop's equilibrium nearby (the vehicle levels itself), linearises there and reports how far it
+/// moved.
 #[test]
-fn tilted_start_is_not_an_equilibrium() {
+fn tilted_start_moves_to_the_nearby_equilibrium() {
     let cfg = default_cfg();
     let mut plant = PlantConfig::default();
     plant.initial_xi[4] = 0.1;
     let r = hover_reference(&plant, &cfg.params);
     let l = linearize(&cfg, &plant, &r, &LinearizationOptions::default()).expect("linearisation");
-    assert!(!l.is_equilibrium(), "residual {}", l.equilibrium_residual);
-    assert!(!l.stable());
-    let c = checks::linearization(&cfg, &plant, &r);
-    assert!(!c.passed);
-    assert!(c.summary.contains("not an equilibrium"), "{}", c.summary);
+    assert!(
+        l.hover_residual > 1e-6,
+        "the tilted start looked like an equilibrium"
+    );
+    assert!(l.newton_iterations > 0);
+    assert!(l.is_equilibrium(), "residual {}", l.equilibrium_residual);
+    let pitch = l
+        .equilibrium_offset
+        .iter()
+        .find(|(k, _)| k == "xi.theta")
+        .map(|(_, d)| *d)
+        .expect("pitch moved");
+    assert!(
+        (pitch + 0.1).abs() < 0.02,
+        "pitch offset {pitch}: the vehicle levels itself"
+    );
+    assert!(l.stable());
 }
 
 #[test]

@@ -192,6 +192,17 @@ fn campaign_is_reproducible() {
         .collect();
     assert!(e.windows(2).any(|w| w[0] != w[1]));
     assert!(a.all.iter().all(|r| r.error.is_none()));
+    // Any run replays alone from its index (`aerial-arm run --campaign-run K`).
+    let (seed, overrides) = campaign::perturbation(&s, 3);
+    let mut replay = s.clone();
+    replay.plant.seed = Some(seed);
+    let r = run(&replay, &fmus(&s), None, &overrides, false, "", &|_| {}).unwrap();
+    let e3 = a.all[3].summary.as_ref().unwrap().after_transient;
+    assert_eq!(
+        r.errors
+            .stats(s.experiment.start_time + s.experiment.transient),
+        e3
+    );
 }
 
 /// The binary: exit status 0 only when every required check passes; a malformed scenario gives

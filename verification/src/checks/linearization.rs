@@ -83,6 +83,8 @@ pub struct LinearizationOptions {
     pub equilibrium_ratio: f64,
     /// How many of the slowest (largest `|lambda|`) modes to report.
     pub slowest: usize,
+    /// Largest number of Newton iterations of the equilibrium search.
+    pub newton_iterations: usize,
     /// `x*` counts as an equilibrium when `||F(x*) - x*||_inf <= equilibrium_tolerance`;
     /// otherwise the check fails (a linearisation about a point that moves means nothing).
     pub equilibrium_tolerance: f64,
@@ -99,6 +101,7 @@ impl Default for LinearizationOptions {
             equilibrium_ratio: 1e-2,
             slowest: 5,
             equilibrium_tolerance: 1e-9,
+            newton_iterations: 12,
         }
     }
 }
@@ -159,6 +162,14 @@ pub struct Linearization {
     pub unread_parts: Vec<&'static str>,
     /// Whether the CLIK's reference state is part of the linearised loop.
     pub clik_linearised: bool,
+    /// `||F(x*) - x*||_inf` at nominal hover, before the equilibrium search: non-zero when the
+    /// controller's model differs from the plant (e.g. in a campaign), whose loop then settles
+    /// at an offset.
+    pub hover_residual: f64,
+    /// Newton iterations that moved `x*` from nominal hover to the loop's equilibrium.
+    pub newton_iterations: usize,
+    /// The largest offsets of the equilibrium from nominal hover `(coordinate, offset)`.
+    pub equilibrium_offset: Vec<(String, f64)>,
     /// `||F(x*) - x*||_2`.
     pub equilibrium_residual: f64,
     /// `||F(x*) - x*||_inf` and the coordinate that attains it.
@@ -616,8 +627,54 @@ pub fn linearize(
         reference: *reference,
         period: h,
     };
-    let x_star = map.pack(&base)?;
-    let n = x_star.len();
+    let x_hover = map.pack(&base)?;
+    let n = x_hover.len();
+    let jacobian = |map: &mut OnePeriodMap, x: &DVector<f64>| -> Result<DMatrix<f64>, String> {
+        // Central differences.
+        let mut jac = DMatrix::<f64>::zeros(n, n);
+        for i in 0..n {
+            let d = options.fd_step * x[i].abs().max(1.0);
+            let mut xp = x.clone();
+            xp[i] += d;
+            let mut xm = x.clone();
+            xm[i] -= d;
+            let fp = map.apply(&xp)?;
+            let fm = map.apply(&xm)?;
+            jac.set_column(i, &((fp - fm) / (2.0 * d)));
+        }
+        Ok(jac)
+    };
+    let inf = |v: &DVector<f64>| v.amax();
+    let hover_residual = inf(&(map.apply(&x_hover)? - &x_hover));
+
+    // The loop's equilibrium near hover: nominal hover itself when the controller's model is
+    // the plant's; otherwise the loop settles at an offset (a sag under a thrust deficit, joint
+    // offsets under a gravity-torque error). Newton on F(x) - x = 0, with minimum-norm steps
+    // (SVD) so that the structural equilibrium directions (singular J - I) do not stall it.
+    let mut x_star = x_hover.clone();
+    let mut newton_iterations = 0;
+    let mut jac = jacobian(&mut map, &x_star)?;
+    while inf(&(map.apply(&x_star)? - &x_star)) > options.equilibrium_tolerance
+        && newton_iterations < options.newton_iterations
+    {
+        let g = map.apply(&x_star)? - &x_star;
+        let a = &jac - DMatrix::<f64>::identity(n, n);
+        let svd = SVD::try_new(a, true, true, f64::EPSILON, 1_000_000)
+            .ok_or("the equilibrium search's SVD did not converge")?;
+        let smax = svd.singular_values.max();
+        let dx = svd
+            .solve(&(-g), smax * 1e-9)
+            .map_err(|e| format!("equilibrium search: {e}"))?;
+        x_star += dx;
+        newton_iterations += 1;
+        jac = jacobian(&mut map, &x_star)?;
+    }
+    let mut offsets: Vec<(String, f64)> = (0..n)
+        .map(|i| (state_labels[i].clone(), x_star[i] - x_hover[i]))
+        .filter(|(_, d)| d.abs() > 1e-12)
+        .collect();
+    offsets.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+    offsets.truncate(5);
 
     let (fx, out) = map.apply_with_output(&x_star)?;
     let res = &fx - &x_star;
@@ -628,18 +685,6 @@ pub fn linearize(
             if v.abs() > bv { (i, v.abs()) } else { (bi, bv) }
         });
 
-    // Jacobian by central differences.
-    let mut jac = DMatrix::<f64>::zeros(n, n);
-    for i in 0..n {
-        let d = options.fd_step * x_star[i].abs().max(1.0);
-        let mut xp = x_star.clone();
-        xp[i] += d;
-        let mut xm = x_star.clone();
-        xm[i] -= d;
-        let fp = map.apply(&xp)?;
-        let fm = map.apply(&xm)?;
-        jac.set_column(i, &((fp - fm) / (2.0 * d)));
-    }
     if jac.iter().any(|v| !v.is_finite()) {
         return Err("the Jacobian is not finite".into());
     }
@@ -741,6 +786,9 @@ pub fn linearize(
         held_parts: held,
         unread_parts: unread.iter().map(|p| p.name()).collect(),
         clik_linearised,
+        hover_residual,
+        newton_iterations,
+        equilibrium_offset: offsets,
         equilibrium_residual: res.norm(),
         equilibrium_residual_max: (rmax, state_labels[imax].clone()),
         hover_thrust: d.thrust,
@@ -869,6 +917,26 @@ pub fn linearization_with(
                 g4(lin.equilibrium_residual),
                 g4(lin.equilibrium_residual_max.0),
                 lin.equilibrium_residual_max.1
+            ),
+        ),
+        (
+            "residual at nominal hover, Newton iterations to the equilibrium".to_owned(),
+            format!(
+                "{}, {}{}",
+                g4(lin.hover_residual),
+                lin.newton_iterations,
+                if lin.equilibrium_offset.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        "; largest offsets from hover: {}",
+                        lin.equilibrium_offset
+                            .iter()
+                            .map(|(k, d)| format!("{k} {}", g4(*d)))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                }
             ),
         ),
         (
