@@ -118,6 +118,24 @@ impl PseudoInverse {
     }
 }
 
+/// The orientation error of SPEC §2 (the paper's (15) has the wrong sign):
+/// `e_O = eta_e eps_d - eta_d eps_e - S(eps_d) eps_e`, the vector part of `q_d q_e^-1`, with the
+/// actual quaternion's sign aligned to the desired one's (`q` and `-q` are the same rotation).
+/// Returns `e_O` and the sign-aligned actual quaternion.
+pub fn orientation_error(
+    qd: &UnitQuaternion<f64>,
+    qe: &UnitQuaternion<f64>,
+) -> (Vector3<f64>, UnitQuaternion<f64>) {
+    let qe = if qe.coords.dot(&qd.coords) < 0.0 {
+        UnitQuaternion::new_unchecked(-qe.into_inner())
+    } else {
+        *qe
+    };
+    let (eta_d, eps_d) = (qd.w, qd.imag());
+    let (eta_e, eps_e) = (qe.w, qe.imag());
+    (eps_d * eta_e - eps_e * eta_d - eps_d.cross(&eps_e), qe)
+}
+
 impl Clik {
     /// A CLIK on `model`'s kinematics, at rest at `zeta0`, which is also the posture the
     /// null-space term pulls the joints back to.
@@ -169,15 +187,7 @@ impl Clik {
         let pose = kin.end_effector_pose();
 
         let e_p = r.position - pose.translation;
-        let qd = r.orientation;
-        let mut qe = pose.quaternion();
-        if qe.coords.dot(&qd.coords) < 0.0 {
-            qe = UnitQuaternion::new_unchecked(-qe.into_inner());
-        }
-        let (eta_d, eps_d) = (qd.w, qd.imag());
-        let (eta_e, eps_e) = (qe.w, qe.imag());
-        // SPEC §2: the paper's (15) has the wrong sign.
-        let e_o = eps_d * eta_e - eps_e * eta_d - eps_d.cross(&eps_e);
+        let (e_o, qe) = orientation_error(&r.orientation, &pose.quaternion());
 
         let v_e = jz * self.zeta_dot + js * tilt.sigma_dot;
         let mut v_d = Vector6::zeros();

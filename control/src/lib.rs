@@ -19,7 +19,7 @@ mod filters;
 mod trajectory;
 
 pub use adaptive::{Adaptive, ChannelGains, RbfConfig, inner_lyapunov};
-pub use clik::{Clik, ClikGains, ClikOutput, Sigma, TiltInput, Zeta};
+pub use clik::{Clik, ClikGains, ClikOutput, Sigma, TiltInput, Zeta, orientation_error};
 pub use config::{AttitudeLaw, ClikTilt, ControllerConfig, Gains, Preset, vehicle_offset};
 pub use controller::{
     Command, Controller, ControllerState, Diagnostics, FilterState, Measurement, Output, Pending,

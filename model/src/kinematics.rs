@@ -28,9 +28,16 @@ pub fn rot_z(a: f64) -> Matrix3<f64> {
 /// Eq. (1): vehicle orientation `R_b = Rz(psi) Ry(theta) Rx(phi)` from the ZYX yaw-pitch-roll
 /// angles `phi_b = [psi, theta, phi]` (rad).
 pub fn rotation_zyx(phi_b: &Vector3<f64>) -> Matrix3<f64> {
-    let (sps, cps) = phi_b[0].sin_cos();
-    let (sth, cth) = phi_b[1].sin_cos();
-    let (sph, cph) = phi_b[2].sin_cos();
+    rotation_zyx_sc(phi_b[0].sin_cos(), phi_b[1].sin_cos(), phi_b[2].sin_cos())
+}
+
+/// Eq. (1) from the `(sin, cos)` of yaw, pitch and roll.
+#[inline]
+pub(crate) fn rotation_zyx_sc(
+    (sps, cps): (f64, f64),
+    (sth, cth): (f64, f64),
+    (sph, cph): (f64, f64),
+) -> Matrix3<f64> {
     Matrix3::new(
         cps * cth,
         cps * sth * sph - sps * cph,

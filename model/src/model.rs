@@ -11,7 +11,7 @@
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use crate::error::ModelError;
-use crate::kinematics::{Pose, dh_fixed, rot_x, rot_y, rot_z};
+use crate::kinematics::{Pose, dh_fixed, rot_x, rot_y, rot_z, rotation_zyx_sc};
 use crate::params::{ARM_DOF, Params, matrix3};
 use crate::spatial::{Force, Motion, SpatialInertia};
 
@@ -193,17 +193,7 @@ impl Model {
         let (sps, cps) = xi[3].sin_cos();
         let (sth, cth) = xi[4].sin_cos();
         let (sph, cph) = xi[5].sin_cos();
-        let r_b = Matrix3::new(
-            cps * cth,
-            cps * sth * sph - sps * cph,
-            cps * sth * cph + sps * sph,
-            sps * cth,
-            sps * sth * sph + cps * cph,
-            sps * sth * cph - cps * sph,
-            -sth,
-            cth * sph,
-            cth * cph,
-        );
+        let r_b = rotation_zyx_sc((sps, cps), (sth, cth), (sph, cph));
         let mut s = [Motion::ZERO; NDOF];
         for (k, axis) in [Vector3::x(), Vector3::y(), Vector3::z()]
             .iter()

@@ -183,14 +183,7 @@ pub enum SetupError {
 
 /// `e_O` between desired and actual orientation (SPEC §2), sign-aligned.
 pub fn orientation_error(qd: &UnitQuaternion<f64>, qe: &UnitQuaternion<f64>) -> Vector3<f64> {
-    let qe = if qe.coords.dot(&qd.coords) < 0.0 {
-        UnitQuaternion::new_unchecked(-qe.into_inner())
-    } else {
-        *qe
-    };
-    let (eta_d, eps_d) = (qd.w, qd.imag());
-    let (eta_e, eps_e) = (qe.w, qe.imag());
-    eps_d * eta_e - eps_e * eta_d - eps_d.cross(&eps_e)
+    aerial_arm_control::orientation_error(qd, qe).0
 }
 
 fn sample(time: f64, plant: &Plant, traj: &CaseStudy, out: &Output) -> Sample {

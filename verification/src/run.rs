@@ -254,16 +254,6 @@ fn real_outputs(fmu: &crate::master::LoadedFmu) -> Vec<String> {
         .collect()
 }
 
-/// `e_O` between desired and actual orientation (SPEC §2), sign-aligned.
-fn orientation_error(qd: &UnitQuaternion<f64>, qe: &UnitQuaternion<f64>) -> Vector3<f64> {
-    let qe = if qe.coords.dot(&qd.coords) < 0.0 {
-        UnitQuaternion::new_unchecked(-qe.into_inner())
-    } else {
-        *qe
-    };
-    qd.imag() * qe.w - qe.imag() * qd.w - qd.imag().cross(&qe.imag())
-}
-
 fn quat(v: &[f64]) -> UnitQuaternion<f64> {
     UnitQuaternion::new_normalize(nalgebra::Quaternion::new(v[0], v[1], v[2], v[3]))
 }
@@ -402,7 +392,7 @@ pub fn run(
         let e_p = (p(&tr.values, &i_ped) - p(&pl.values, &i_pe)).norm();
         let qd = quat(&i_qed.iter().map(|&i| tr.values[i]).collect::<Vec<_>>());
         let qe = quat(&i_qe.iter().map(|&i| pl.values[i]).collect::<Vec<_>>());
-        let e_o = orientation_error(&qd, &qe).norm();
+        let e_o = aerial_arm_control::orientation_error(&qd, &qe).0.norm();
         let vp = (p(&ct.values, &i_pr) - p(&pl.values, &i_pb)).norm();
         let o = Vector3::new(
             wrap_angle(ct.values[i_att[0]] - pl.values[i_phib[0]]),
