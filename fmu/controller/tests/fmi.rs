@@ -292,3 +292,41 @@ fn parallel_equals_sequential() {
     ];
     checks::parallel_equals_sequential(&scenarios, 2);
 }
+
+/// Regression: a forged serialized state (header and checksum valid) with an enumeration out of
+/// its declared range used to be accepted; every settable value is now checked on restore.
+#[test]
+fn forged_state_with_out_of_range_values_is_rejected() {
+    let k = kit();
+    let i = k.instantiate();
+    i.init();
+    let mut s = i.get_state();
+    let bytes = i.serialize(s);
+    let text = std::str::from_utf8(testkit::blob::payload(&bytes)).unwrap();
+    assert!(
+        text.contains("\"integer\":[1,2,3]"),
+        "preset, attitude_law, clik_tilt"
+    );
+    let forged = testkit::blob::forge(&bytes, "\"integer\":[1,2,3]", "\"integer\":[1,2,99]");
+    let (st, p) = i.deserialize(&forged);
+    assert!(p.is_null());
+    i.assert_error(st, &["clik_tilt", "outside"]);
+    assert_eq!(i.free_state(&mut s), Status::Ok);
+}
+
+/// Regression: reading a parameter used to rebuild the model, so in Initialization Mode with an
+/// invalid input (a zero quaternion) `fmi2GetInteger(preset)` failed the instance.
+#[test]
+fn reading_a_parameter_never_fails_on_the_inputs() {
+    let k = kit();
+    let i = k.instantiate();
+    assert_eq!((i.setup(0.0, None), i.enter()), (Status::Ok, Status::Ok));
+    for n in 1..=4 {
+        assert_eq!(i.set_real(&format!("q_ed[{n}]"), 0.0), Status::Ok);
+    }
+    assert_eq!(i.get_integer("preset"), 1);
+    assert!(i.errors().is_empty(), "{:?}", i.errors());
+    // Reading an output does need the model, and says why it cannot be computed.
+    let (s, _) = i.get_reals_vr(&[i.vr("rotor_thrust[1]")]);
+    i.assert_error(s, &["q_ed"]);
+}

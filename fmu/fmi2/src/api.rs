@@ -10,7 +10,7 @@ use aerial_arm_modeldescription::BaseType;
 
 use crate::Status;
 use crate::ffi::*;
-use crate::instance::{Instance, SNAPSHOT_MAGIC, Snapshot};
+use crate::instance::{Instance, Snapshot, snapshot_magic};
 use crate::logger::Logger;
 use crate::slave::{Slave, SlaveError};
 use crate::state::{Function, State};
@@ -40,7 +40,8 @@ pub(crate) unsafe fn guard<M: Slave>(
     let ptr = c.cast::<Instance<M>>();
     let result = catch_unwind(AssertUnwindSafe(|| {
         // SAFETY: per this function's contract `ptr` is a live instance; the importer does not
-        // call one instance from two threads at once (FMI 2.0 §2.1.4).
+        // call one instance from two threads at once, nor from within its logger callback
+        // (FMI 2.0 §2.1.4), so this is the only reference to it.
         let inst = unsafe { &mut *ptr };
         inst.worst = Status::Ok;
         if inst.logger.wants("logCalls") {
@@ -250,7 +251,10 @@ pub unsafe fn instantiate<M: Slave>(
         inst.event(|| format!("instantiated `{name}`"));
         Box::into_raw(Box::new(inst)).cast()
     });
-    result.unwrap_or(std::ptr::null_mut())
+    result.unwrap_or_else(|p| {
+        std::mem::forget(p);
+        std::ptr::null_mut()
+    })
 }
 
 /// `fmi2FreeInstance`: always safe on a live instance, in every state.
@@ -261,10 +265,12 @@ pub unsafe fn free_instance<M: Slave>(c: fmi2Component) {
     if c.is_null() {
         return;
     }
-    let _ = catch_unwind(|| {
+    if let Err(p) = catch_unwind(|| {
         // SAFETY: created by Box::into_raw in `instantiate`, freed once per the contract.
         drop(unsafe { Box::from_raw(c.cast::<Instance<M>>()) });
-    });
+    }) {
+        std::mem::forget(p);
+    }
 }
 
 /// `fmi2SetDebugLogging`.
@@ -531,20 +537,41 @@ pub unsafe fn set_string<M: Slave>(
     }
 }
 
-/// Reads a snapshot pointer, checking that it is one of ours.
+/// Reads a snapshot pointer, checking that it is one of this FMU's before any reference to it
+/// is made (the magic is read as a plain `u64` from the first field).
 ///
 /// # Safety
-/// `s` must be NULL or a pointer from `fmi2GetFMUstate`/`fmi2DeSerializeFMUstate`.
-unsafe fn snapshot<'a>(s: fmi2FMUstate) -> Result<&'a mut Snapshot, SlaveError> {
+/// `s` must be NULL or a pointer from `fmi2GetFMUstate`/`fmi2DeSerializeFMUstate` of one of
+/// these FMUs, not freed.
+unsafe fn check_snapshot(s: fmi2FMUstate, guid: &str) -> Result<*mut Snapshot, SlaveError> {
     if s.is_null() {
         return Err(SlaveError::error("FMUstate is NULL"));
     }
-    // SAFETY: per the contract; the magic field (first, repr(C)) tells a foreign pointer.
-    let snap = unsafe { &mut *s.cast::<Snapshot>() };
-    if snap.magic != SNAPSHOT_MAGIC {
+    // SAFETY: per the contract `s` points to a live Snapshot, whose first field (repr(C)) is
+    // the u64 magic.
+    let magic = unsafe { std::ptr::read(s.cast::<u64>()) };
+    if magic != snapshot_magic(guid) {
         return Err(SlaveError::error("FMUstate was not created by this FMU"));
     }
-    Ok(snap)
+    Ok(s.cast::<Snapshot>())
+}
+
+/// A shared reference to a checked snapshot (the read paths).
+///
+/// # Safety
+/// As [`check_snapshot`].
+unsafe fn snapshot_ref<'a>(s: fmi2FMUstate, guid: &str) -> Result<&'a Snapshot, SlaveError> {
+    // SAFETY: checked above; only read through this reference.
+    Ok(unsafe { &*check_snapshot(s, guid)? })
+}
+
+/// A unique reference to a checked snapshot (overwritten in place).
+///
+/// # Safety
+/// As [`check_snapshot`]; the importer does not use the state elsewhere meanwhile.
+unsafe fn snapshot_mut<'a>(s: fmi2FMUstate, guid: &str) -> Result<&'a mut Snapshot, SlaveError> {
+    // SAFETY: checked above.
+    Ok(unsafe { &mut *check_snapshot(s, guid)? })
 }
 
 /// `fmi2GetFMUstate`: a new state, or the one `*state` points to overwritten.
@@ -561,7 +588,7 @@ pub unsafe fn get_fmu_state<M: Slave>(c: fmi2Component, state: *mut fmi2FMUstate
             if (*state).is_null() {
                 *state = Box::into_raw(Box::new(snap)).cast();
             } else {
-                *snapshot(*state)? = snap;
+                *snapshot_mut(*state, &i.described.guid)? = snap;
             }
             Ok(())
         })
@@ -575,7 +602,7 @@ pub unsafe fn get_fmu_state<M: Slave>(c: fmi2Component, state: *mut fmi2FMUstate
 pub unsafe fn set_fmu_state<M: Slave>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     unsafe {
         guard::<M>(c, Function::SetFMUstate, |i| {
-            let snap = snapshot(state)?.clone();
+            let snap = snapshot_ref(state, &i.described.guid)?.clone();
             i.restore(&snap)
         })
     }
@@ -587,12 +614,14 @@ pub unsafe fn set_fmu_state<M: Slave>(c: fmi2Component, state: fmi2FMUstate) -> 
 /// As [`guard`]; `state` must be a valid pointer to an `fmi2FMUstate`.
 pub unsafe fn free_fmu_state<M: Slave>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     unsafe {
-        guard::<M>(c, Function::FreeFMUstate, |_| {
+        guard::<M>(c, Function::FreeFMUstate, |i| {
             if state.is_null() || (*state).is_null() {
                 return Ok(());
             }
-            snapshot(*state)?;
-            drop(Box::from_raw((*state).cast::<Snapshot>()));
+            let mut snap = Box::from_raw(check_snapshot(*state, &i.described.guid)?);
+            // A dangling copy of the pointer is then told apart from a live state.
+            snap.magic = 0;
+            drop(snap);
             *state = std::ptr::null_mut();
             Ok(())
         })
@@ -613,7 +642,9 @@ pub unsafe fn serialized_fmu_state_size<M: Slave>(
             if size.is_null() {
                 return Err(SlaveError::error("size is NULL"));
             }
-            *size = i.serialize_checked(snapshot(state)?)?.len();
+            *size = i
+                .serialize_checked(snapshot_ref(state, &i.described.guid)?)?
+                .len();
             Ok(())
         })
     }
@@ -631,7 +662,7 @@ pub unsafe fn serialize_fmu_state<M: Slave>(
 ) -> fmi2Status {
     unsafe {
         guard::<M>(c, Function::SerializeFMUstate, |i| {
-            let data = i.serialize_checked(snapshot(state)?)?;
+            let data = i.serialize_checked(snapshot_ref(state, &i.described.guid)?)?;
             if data.len() != size {
                 return Err(SlaveError::error(format!(
                     "size = {size} but the serialized state has {} bytes (fmi2SerializedFMUstateSize)",
@@ -665,7 +696,7 @@ pub unsafe fn deserialize_fmu_state<M: Slave>(
             if (*state).is_null() {
                 *state = Box::into_raw(Box::new(snap)).cast();
             } else {
-                *snapshot(*state)? = snap;
+                *snapshot_mut(*state, &i.described.guid)? = snap;
             }
             Ok(())
         })

@@ -26,8 +26,14 @@ pub struct Instance<M: Slave> {
     pub(crate) worst: Status,
 }
 
-/// Marks a saved state as one of ours (first field of [`Snapshot`]).
-pub(crate) const SNAPSHOT_MAGIC: u64 = 0x4141_524d_5354_4154; // "AARMSTAT"
+/// Marks a saved state as one of this FMU's (first field of [`Snapshot`]): derived from the
+/// GUID, so that a state of another of these FMUs is told apart before it is used.
+pub(crate) fn snapshot_magic(guid: &str) -> u64 {
+    // FNV-1a, 64 bit: stable, and any two GUIDs differ.
+    guid.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
 /// Header of a serialised state.
 const SERIAL_MAGIC: &[u8; 8] = b"AAFMU2S1";
 const SERIAL_VERSION: u32 = 1;
@@ -37,7 +43,7 @@ const HEADER_LEN: usize = 8 + 4 + 8 + 4;
 #[repr(C)]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {
-    #[serde(skip, default = "magic")]
+    #[serde(skip)]
     pub(crate) magic: u64,
     guid: String,
     state: State,
@@ -48,12 +54,24 @@ pub struct Snapshot {
     model: Option<Vec<u8>>,
 }
 
-fn magic() -> u64 {
-    SNAPSHOT_MAGIC
-}
-
 fn err(message: impl Into<String>) -> SlaveError {
     SlaveError::error(message)
+}
+
+/// Whether a value fits its variable: finite and within the declared `[min, max]`. Returns the
+/// reason otherwise, to follow the variable's name and value in a message.
+fn check_value(v: &Variable, x: f64) -> Result<(), String> {
+    if !x.is_finite() {
+        return Err(": the value is not finite".into());
+    }
+    if v.min.is_some_and(|m| x < m) || v.max.is_some_and(|m| x > m) {
+        return Err(format!(
+            " is outside [{}, {}]",
+            v.min.map_or("-inf".into(), |m| m.to_string()),
+            v.max.map_or("inf".into(), |m| m.to_string())
+        ));
+    }
+    Ok(())
 }
 
 fn kind(v: &Variable) -> &'static str {
@@ -230,10 +248,16 @@ impl<M: Slave> Instance<M> {
         out: &mut [T],
         read: impl Fn(&Values, u32) -> T,
     ) -> Result<(), SlaveError> {
+        let mut computed = false;
         for &vr in vrs {
-            self.lookup(t, vr)?;
+            let v = self.lookup(t, vr)?;
+            computed |= !matches!(v.causality, Causality::Parameter | Causality::Input);
         }
-        self.ensure_calculated()?;
+        // Parameters and inputs are read as set: only computed variables need the model (and
+        // reading a parameter must never fail on a model that cannot be built yet).
+        if computed {
+            self.ensure_calculated()?;
+        }
         for (o, &vr) in out.iter_mut().zip(vrs) {
             *o = read(&self.values, vr);
         }
@@ -276,21 +300,7 @@ impl<M: Slave> Instance<M> {
         for (&vr, &x) in vrs.iter().zip(vals) {
             let v = self.lookup(t, vr)?;
             self.may_set(v)?;
-            let f = as_f64(x);
-            if !f.is_finite() {
-                return Err(err(format!(
-                    "`{}` = {x:?}: the value is not finite",
-                    v.name
-                )));
-            }
-            if v.min.is_some_and(|m| f < m) || v.max.is_some_and(|m| f > m) {
-                return Err(err(format!(
-                    "`{}` = {x:?} is outside [{}, {}]",
-                    v.name,
-                    v.min.map_or("-inf".into(), |m| m.to_string()),
-                    v.max.map_or("inf".into(), |m| m.to_string())
-                )));
-            }
+            check_value(v, as_f64(x)).map_err(|why| err(format!("`{}` = {x:?}{why}", v.name)))?;
         }
         let before_init = matches!(self.state, State::Instantiated | State::InitializationMode);
         for (&vr, &x) in vrs.iter().zip(vals) {
@@ -346,7 +356,7 @@ impl<M: Slave> Instance<M> {
 
     pub(crate) fn snapshot(&self) -> Snapshot {
         Snapshot {
-            magic: SNAPSHOT_MAGIC,
+            magic: snapshot_magic(&self.described.guid),
             guid: self.described.guid.clone(),
             state: self.state,
             time: self.time,
@@ -360,7 +370,7 @@ impl<M: Slave> Instance<M> {
     /// Checks that a snapshot belongs to this FMU and rebuilds its model (which validates the
     /// model state); does not change the instance.
     fn rebuild(&self, s: &Snapshot) -> Result<Option<M>, SlaveError> {
-        if s.magic != SNAPSHOT_MAGIC {
+        if s.magic != snapshot_magic(&self.described.guid) {
             return Err(err("not an FMU state of this FMU (bad magic)"));
         }
         if s.guid != self.described.guid {
@@ -388,6 +398,29 @@ impl<M: Slave> Instance<M> {
         }
         if matches!(s.state, State::Fatal) {
             return Err(err("a state saved after a fatal error cannot be restored"));
+        }
+        // Every value the importer could have set must be one it could have set: finite and
+        // within its declared range (enumerations included).
+        for v in &d.variables {
+            if !matches!(v.causality, Causality::Parameter | Causality::Input) {
+                continue;
+            }
+            let vr = v.value_reference as usize;
+            let x = match v.base_type() {
+                BaseType::Real => s.values.real[vr],
+                BaseType::Integer => f64::from(s.values.integer[vr]),
+                BaseType::Boolean => continue,
+            };
+            check_value(v, x)
+                .map_err(|why| err(format!("the FMU state holds `{}` = {x}{why}", v.name)))?;
+        }
+        if let Some(stop) = s.stop_time
+            && !(s.start_time <= s.time && s.time <= stop + 1e-9 * (1.0 + stop.abs()))
+        {
+            return Err(err(format!(
+                "the FMU state's time {} s is outside [{} s, {stop} s]",
+                s.time, s.start_time
+            )));
         }
         match &s.model {
             Some(bytes) => {
@@ -471,8 +504,9 @@ impl<M: Slave> Instance<M> {
         if crc32fast::hash(payload) != crc {
             return Err(err("serialized FMU state is corrupt (checksum mismatch)"));
         }
-        let snapshot: Snapshot = serde_json::from_slice(payload)
+        let mut snapshot: Snapshot = serde_json::from_slice(payload)
             .map_err(|e| err(format!("serialized FMU state does not parse: {e}")))?;
+        snapshot.magic = snapshot_magic(&self.described.guid);
         self.rebuild(&snapshot)?;
         Ok(snapshot)
     }

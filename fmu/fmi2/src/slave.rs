@@ -175,8 +175,9 @@ pub trait Slave: Sized + 'static {
     /// evaluated here).
     fn calculate(&mut self, values: &mut Values, time: f64) -> Result<(), SlaveError>;
 
-    /// Advances the model from `time` by `h` (s), after [`Slave::calculate`] at `time` with the
-    /// current inputs.
+    /// Advances the model from `time` by `h` (s) with the inputs in `values`. For an FMU with
+    /// direct feedthrough, [`Slave::calculate`] has run at `time` with these inputs; otherwise
+    /// it may have run before the inputs were last set (the outputs do not depend on them).
     fn do_step(&mut self, values: &mut Values, time: f64, h: f64) -> Result<(), SlaveError>;
 
     /// Called after the importer set a parameter before initialisation (e.g. a preset that

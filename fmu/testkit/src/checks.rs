@@ -1808,10 +1808,10 @@ pub fn corrupt_states(kit: &Kit, foreign: &Kit) {
         back(&j);
         j.init();
     }
-    // A state pointer made by another FMU.
+    // A state pointer made by another FMU: its magic (derived from the GUID) tells it apart.
     let mut alien_state = f.get_state();
     let s = j.set_state(alien_state);
-    j.assert_error(s, &["belongs to another FMU"]);
+    j.assert_error(s, &["not created by this FMU"]);
     assert_eq!(f.free_state(&mut alien_state), Status::Ok);
 }
 
