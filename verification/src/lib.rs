@@ -7,6 +7,7 @@ use std::path::PathBuf;
 
 pub mod campaign;
 pub mod checks;
+pub mod fmu_log;
 pub mod master;
 pub mod plots;
 pub mod report;
@@ -97,23 +98,27 @@ pub enum HarnessError {
         /// What is wrong.
         problem: String,
     },
-    /// An FMI call that did not return fmi2OK/fmi2Warning.
-    #[error("{component}: {call} returned {status}")]
+    /// An FMI call that did not return fmi2OK/fmi2Warning, with the FMU's logged reason.
+    #[error("{component}: {call} returned {status}{}", message.as_ref().map(|m| format!(": {m}")).unwrap_or_default())]
     Fmi {
         /// `trajectory`, `controller` or `plant`.
         component: String,
-        /// The function.
+        /// The function (and the variable, for a set).
         call: String,
         /// The status.
         status: String,
+        /// What the FMU logged about it.
+        message: Option<String>,
     },
     /// An output that became NaN or infinite.
-    #[error("{component}: output with value reference {vr} is not finite")]
+    #[error("{component}: output `{name}` = {value} is not finite")]
     NonFinite {
         /// The component.
         component: String,
-        /// Its value reference.
-        vr: u32,
+        /// The variable.
+        name: String,
+        /// Its value.
+        value: f64,
     },
     /// Writing results failed.
     #[error("cannot write {}: {problem}", path.display())]

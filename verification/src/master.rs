@@ -367,11 +367,17 @@ pub fn typed(fmu: &LoadedFmu, name: &str, v: &toml::Value) -> Result<Value, Harn
 pub struct Slave {
     /// Component name (`trajectory`, `controller`, `plant`).
     pub name: &'static str,
+    /// Instance name (the component name and the run's tag): the FMU's log target.
+    instance_name: String,
+    /// Whether a call failed (the instance is then only freed, not terminated).
+    failed: bool,
     instance: Instance<CS>,
     /// Inputs: `(own vr, source slave index, index into the source's exported outputs)`.
     inputs: Vec<(u32, usize, usize)>,
     /// The outputs other slaves read.
     pub exported: Vec<u32>,
+    /// Their names.
+    exported_names: Vec<String>,
     /// The last values of `exported`.
     pub exported_values: Vec<f64>,
     input_vrs: Vec<u32>,
@@ -379,27 +385,37 @@ pub struct Slave {
     feedthrough: bool,
 }
 
+/// A call's result as a `HarnessError`, with what the instance logged about it.
 fn fmi_call<T>(
-    name: &str,
+    instance_name: &str,
+    component: &str,
     what: &str,
     r: Result<T, fmi::fmi2::Fmi2Error>,
 ) -> Result<T, HarnessError> {
     r.map_err(|e| HarnessError::Fmi {
-        component: name.to_owned(),
+        component: component.to_owned(),
         call: what.to_owned(),
         status: e.to_string(),
+        message: crate::fmu_log::take(instance_name),
     })
 }
 
 impl Slave {
     /// `fmi2GetReal`.
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), HarnessError> {
-        fmi_call(self.name, "fmi2GetReal", self.instance.get_real(vrs, out)).map(|_| ())
+        fmi_call(
+            &self.instance_name,
+            self.name,
+            "fmi2GetReal",
+            self.instance.get_real(vrs, out),
+        )
+        .map(|_| ())
     }
 
     /// `fmi2GetInteger`.
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), HarnessError> {
         fmi_call(
+            &self.instance_name,
             self.name,
             "fmi2GetInteger",
             self.instance.get_integer(vrs, out),
@@ -410,6 +426,7 @@ impl Slave {
     /// `fmi2GetBoolean`.
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), HarnessError> {
         fmi_call(
+            &self.instance_name,
             self.name,
             "fmi2GetBoolean",
             self.instance.get_boolean(vrs, out),
@@ -417,13 +434,17 @@ impl Slave {
         .map(|_| ())
     }
 
-    fn set(&mut self, vr: u32, v: &Value) -> Result<(), HarnessError> {
-        let r = match v {
-            Value::Real(x) => self.instance.set_real(&[vr], &[*x]),
-            Value::Integer(x) => self.instance.set_integer(&[vr], &[*x]),
-            Value::Boolean(x) => self.instance.set_boolean(&[vr], &[i32::from(*x)]),
+    fn set(&mut self, name: &str, vr: u32, v: &Value) -> Result<(), HarnessError> {
+        let (call, r) = match v {
+            Value::Real(x) => ("fmi2SetReal", self.instance.set_real(&[vr], &[*x])),
+            Value::Integer(x) => ("fmi2SetInteger", self.instance.set_integer(&[vr], &[*x])),
+            Value::Boolean(x) => (
+                "fmi2SetBoolean",
+                self.instance.set_boolean(&[vr], &[i32::from(*x)]),
+            ),
         };
-        fmi_call(self.name, "fmi2Set*", r).map(|_| ())
+        let what = format!("{call} `{name}` = {v:?}");
+        fmi_call(&self.instance_name, self.name, &what, r).map(|_| ())
     }
 }
 
@@ -455,6 +476,7 @@ impl Loop {
         step: f64,
         tag: &str,
     ) -> Result<Self, HarnessError> {
+        crate::fmu_log::install();
         let loaded = [&fmus.trajectory, &fmus.controller, &fmus.plant];
         let names = ["trajectory", "controller", "plant"];
         let mut slaves = Vec::new();
@@ -465,9 +487,12 @@ impl Loop {
                 .map_err(|e| fmu_error(&fmu.path, format!("fmi2Instantiate failed: {e}")))?;
             slaves.push(Slave {
                 name: names[k],
+                instance_name: format!("{}{tag}", names[k]),
+                failed: false,
                 instance,
                 inputs: Vec::new(),
                 exported: Vec::new(),
+                exported_names: Vec::new(),
                 exported_values: Vec::new(),
                 input_vrs: Vec::new(),
                 input_values: Vec::new(),
@@ -485,24 +510,42 @@ impl Loop {
                 .iter()
                 .filter(|v| v.causality == Causality::Input)
             {
-                let (from, src) = sources
+                let found: Vec<(usize, &Var)> = sources
                     .iter()
-                    .find_map(|&s| {
+                    .filter_map(|&s| {
                         loaded[s]
                             .var(&v.name)
                             .filter(|x| x.causality == Causality::Output)
-                            .map(|x| (s, x.vr))
+                            .map(|x| (s, x))
                     })
-                    .ok_or_else(|| {
-                        fmu_error(
+                    .collect();
+                let (from, src_var) = match found.as_slice() {
+                    [one] => *one,
+                    [] => {
+                        return Err(fmu_error(
                             &loaded[to].path,
                             format!("input `{}` has no source", v.name),
-                        )
-                    })?;
+                        ));
+                    }
+                    _ => {
+                        return Err(fmu_error(
+                            &loaded[to].path,
+                            format!("input `{}` has more than one source", v.name),
+                        ));
+                    }
+                };
+                if v.kind != Kind::Real || src_var.kind != Kind::Real {
+                    return Err(fmu_error(
+                        &loaded[to].path,
+                        format!("input `{}` and its source must both be Real", v.name),
+                    ));
+                }
+                let src = src_var.vr;
                 let idx = match slaves[from].exported.iter().position(|&x| x == src) {
                     Some(i) => i,
                     None => {
                         slaves[from].exported.push(src);
+                        slaves[from].exported_names.push(v.name.clone());
                         slaves[from].exported.len() - 1
                     }
                 };
@@ -524,23 +567,26 @@ impl Loop {
         };
         for (k, s) in lp.slaves.iter_mut().enumerate() {
             fmi_call(
+                &s.instance_name,
                 s.name,
                 "fmi2SetupExperiment",
-                s.instance.setup_experiment(None, start, Some(stop + step)),
+                s.instance.setup_experiment(None, start, Some(stop)),
             )?;
             fmi_call(
+                &s.instance_name,
                 s.name,
                 "fmi2EnterInitializationMode",
                 s.instance.enter_initialization_mode(),
             )?;
             for (name, value) in parameters[k] {
                 let vr = loaded[k].require(name)?.vr;
-                s.set(vr, value)?;
+                s.set(name, vr, value)?;
             }
         }
         lp.exchange()?;
         for s in &mut lp.slaves {
             fmi_call(
+                &s.instance_name,
                 s.name,
                 "fmi2ExitInitializationMode",
                 s.instance.exit_initialization_mode(),
@@ -558,6 +604,7 @@ impl Loop {
         let s = &mut self.slaves[i];
         if n > 0 {
             fmi_call(
+                &s.instance_name,
                 s.name,
                 "fmi2SetReal",
                 s.instance.set_real(&s.input_vrs, &s.input_values),
@@ -570,6 +617,7 @@ impl Loop {
         let s = &mut self.slaves[i];
         if !s.exported.is_empty() {
             fmi_call(
+                &s.instance_name,
                 s.name,
                 "fmi2GetReal",
                 s.instance.get_real(&s.exported, &mut s.exported_values),
@@ -577,7 +625,8 @@ impl Loop {
             if let Some(k) = s.exported_values.iter().position(|x| !x.is_finite()) {
                 return Err(HarnessError::NonFinite {
                     component: s.name.to_owned(),
-                    vr: s.exported[k],
+                    name: s.exported_names[k].clone(),
+                    value: s.exported_values[k],
                 });
             }
         }
@@ -608,6 +657,7 @@ impl Loop {
         for &i in &self.order {
             let s = &mut self.slaves[i];
             fmi_call(
+                &s.instance_name,
                 s.name,
                 "fmi2DoStep",
                 s.instance.do_step(self.time, self.step, true),
@@ -622,9 +672,19 @@ impl Loop {
         self.time
     }
 
-    /// Terminates the instances (they are freed on drop).
+    /// Marks the slave an error came from as failed: it is in its error state, where
+    /// fmi2Terminate is not allowed.
+    pub fn mark_failed(&mut self, e: &HarnessError) {
+        if let HarnessError::Fmi { component, .. } | HarnessError::NonFinite { component, .. } = e {
+            for s in self.slaves.iter_mut().filter(|s| s.name == component) {
+                s.failed = true;
+            }
+        }
+    }
+
+    /// Terminates the instances that did not fail (all are freed on drop).
     pub fn terminate(&mut self) {
-        for s in &mut self.slaves {
+        for s in self.slaves.iter_mut().filter(|s| !s.failed) {
             let _ = s.instance.terminate();
         }
     }

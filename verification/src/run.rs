@@ -161,7 +161,7 @@ pub fn parameters(
     }
     if let Some(seed) = s.plant.seed {
         let seed = i32::try_from(seed).map_err(|_| HarnessError::Scenario {
-            path: "scenario".into(),
+            path: s.path.clone(),
             problem: format!("plant.seed = {seed} does not fit the FMU's Integer noise_seed"),
         })?;
         plant.push(("noise_seed".into(), Value::Integer(seed)));
@@ -285,16 +285,27 @@ pub fn run(
         read(&mut lp, CONTROLLER)?,
         read(&mut lp, PLANT)?,
     ];
-    let config_error = |what: &str, e: String| HarnessError::Fmu {
-        path: fmus.controller.path.clone(),
-        problem: format!("{what}: {e}"),
+    let config_error = |fmu: &crate::master::LoadedFmu, e: String| HarnessError::Fmu {
+        path: fmu.path.clone(),
+        problem: format!("its parameters do not describe a configuration: {e}"),
     };
     let trajectory = aerial_arm_fmus::trajectory_params(&named[0])
-        .map_err(|e| config_error("trajectory parameters", e))?;
+        .map_err(|e| config_error(&fmus.trajectory, e))?;
     let controller = aerial_arm_fmus::controller_config(&named[1])
-        .map_err(|e| config_error("controller parameters", e))?;
-    let plant = aerial_arm_fmus::plant_config(&named[2])
-        .map_err(|e| config_error("plant parameters", e))?;
+        .map_err(|e| config_error(&fmus.controller, e))?;
+    let plant =
+        aerial_arm_fmus::plant_config(&named[2]).map_err(|e| config_error(&fmus.plant, e))?;
+    // The controller steps at its own period: a scenario with another step would only fail at
+    // the first fmi2DoStep.
+    if (controller.period - e.step).abs() > 1e-9 * e.step {
+        return Err(HarnessError::Scenario {
+            path: s.path.clone(),
+            problem: format!(
+                "experiment.step = {} s differs from the Controller FMU's period {} s (set its parameter `period` too)",
+                e.step, controller.period
+            ),
+        });
+    }
 
     // What is read every step: everything when recording, otherwise what the errors need.
     let (traj_names, ctrl_names, plant_names) = if record {
@@ -381,6 +392,7 @@ pub fn run(
             Ok(())
         })();
         if let Err(err) = step_result {
+            lp.mark_failed(&err);
             outcome = Outcome::Stopped {
                 time: t,
                 reason: err.to_string(),
@@ -444,6 +456,7 @@ pub fn run(
             progress(t);
         }
         if let Err(err) = lp.do_step() {
+            lp.mark_failed(&err);
             outcome = Outcome::Stopped {
                 time: t,
                 reason: err.to_string(),

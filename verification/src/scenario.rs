@@ -190,6 +190,9 @@ impl Default for CampaignSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
+    /// The file it was read from (for messages).
+    #[serde(skip)]
+    pub path: PathBuf,
     /// Name, used for the results folder.
     pub name: String,
     /// What it is for.
@@ -226,6 +229,7 @@ impl Scenario {
         };
         let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
         let mut s: Scenario = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
+        s.path = path.to_owned();
         let base = path.parent().unwrap_or(Path::new("."));
         for p in [
             &mut s.fmus.trajectory,
@@ -250,6 +254,12 @@ impl Scenario {
             return Err(format!(
                 "experiment.stop_time = {} must be after start_time = {}",
                 e.stop_time, e.start_time
+            ));
+        }
+        let steps = (e.stop_time - e.start_time) / e.step;
+        if (steps - steps.round()).abs() > 1e-9 * steps.max(1.0) {
+            return Err(format!(
+                "experiment: (stop_time - start_time) / step = {steps} must be a whole number of steps"
             ));
         }
         if e.transient.is_nan() || e.transient < 0.0 {

@@ -65,8 +65,8 @@ pub fn tracking(
         notes.push("Fig. 5 of the paper: the adaptive term visibly reduces the vehicle position and attitude errors.".into());
     }
     let passed = completed && within;
-    let summary = if !completed {
-        format!("the run stopped early: {:?}", on.outcome)
+    let summary = if let Outcome::Stopped { time, reason } = &on.outcome {
+        format!("the run stopped at {time:.3} s: {reason}")
     } else {
         format!(
             "after {transient} s: max ‖e_p‖ = {:.4} m (≤ {}), max ‖e_o‖ = {:.4} (≤ {}){}",
