@@ -11,7 +11,7 @@ cd "$ROOT"
 
 # Debian packages the build needs: pkg-config and libclang (bindgen, for the `fmi` crate that
 # the harness imports FMUs with); fontconfig, freetype and a font (plotters, for the plots).
-PROJECT_DEBIAN_PACKAGES="pkg-config libclang-dev libfontconfig1-dev libfreetype-dev fonts-dejavu-core"
+PROJECT_DEBIAN_PACKAGES="pkg-config libclang-dev libfontconfig-dev libfreetype-dev fonts-dejavu-core"
 export PROJECT_DEBIAN_PACKAGES
 
 log() { printf '\033[1m==> %s\033[0m\n' "$*" >&2; }
@@ -25,8 +25,10 @@ ensure_debian_packages() {
     log "installing Debian packages: ${missing[*]}"
     local sudo=""
     [ "$(id -u)" -eq 0 ] || sudo="sudo"
-    DEBIAN_FRONTEND=noninteractive $sudo apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+    # `env` inside sudo: sudo's env_reset would drop DEBIAN_FRONTEND.
+    $sudo env DEBIAN_FRONTEND=noninteractive apt-get update -qq
+    $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+        -o DPkg::Lock::Timeout=120 "${missing[@]}"
 }
 
 ensure_rust_components() {
@@ -43,16 +45,18 @@ ensure_rust_components() {
 ensure_python_venv() {
     local req="$ROOT/tests/requirements.txt" venv="$ROOT/.venv"
     [ -f "$req" ] || return 0
-    if [ ! -x "$venv/bin/python" ]; then
+    local stamp="$venv/.requirements.sha256"
+    # A venv whose interpreter is gone (e.g. after a Python upgrade) is made anew.
+    if ! "$venv/bin/python" -c "" 2>/dev/null; then
         log "creating $venv"
-        if ! python3 -m venv "$venv" 2>/dev/null; then
+        rm -f "$stamp"
+        if ! python3 -m venv --clear "$venv" 2>/dev/null; then
             # Debian's python3 without ensurepip: the venv module is a separate package.
             rm -rf "$venv"
             ensure_debian_packages python3-venv
             python3 -m venv "$venv"
         fi
     fi
-    local stamp="$venv/.requirements.sha256"
     local want
     want="$(sha256sum "$req" | cut -d' ' -f1)"
     if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
