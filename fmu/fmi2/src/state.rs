@@ -57,10 +57,32 @@ pub enum State {
     Fatal = 1 << 6,
 }
 
-/// Every FMI 2.0 Co-Simulation function that takes an instance.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[allow(missing_docs)]
-pub enum Function {
+/// Declares [`Function`] once: the variants, their FMI names (`fmi2` + the variant) and the
+/// list of all of them.
+macro_rules! functions {
+    ($($f:ident),* $(,)?) => {
+        /// Every FMI 2.0 Co-Simulation function that takes an instance.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        #[allow(missing_docs)]
+        pub enum Function {
+            $($f),*
+        }
+
+        impl Function {
+            /// The FMI name, for messages.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(Function::$f => concat!("fmi2", stringify!($f))),*
+                }
+            }
+
+            /// Every function, for exhaustive tests.
+            pub const ALL: [Function; [$(stringify!($f)),*].len()] = [$(Function::$f),*];
+        }
+    };
+}
+
+functions!(
     SetDebugLogging,
     FreeInstance,
     SetupExperiment,
@@ -92,7 +114,7 @@ pub enum Function {
     GetIntegerStatus,
     GetBooleanStatus,
     GetStringStatus,
-}
+);
 
 use State as S;
 
@@ -124,44 +146,6 @@ const INSPECT: u16 = mask(&[
 const STATUS: u16 = mask(&[S::StepComplete, S::StepFailed, S::Terminated]);
 
 impl Function {
-    /// The FMI name, for messages.
-    pub fn name(self) -> &'static str {
-        use Function::*;
-        match self {
-            SetDebugLogging => "fmi2SetDebugLogging",
-            FreeInstance => "fmi2FreeInstance",
-            SetupExperiment => "fmi2SetupExperiment",
-            EnterInitializationMode => "fmi2EnterInitializationMode",
-            ExitInitializationMode => "fmi2ExitInitializationMode",
-            Terminate => "fmi2Terminate",
-            Reset => "fmi2Reset",
-            GetReal => "fmi2GetReal",
-            GetInteger => "fmi2GetInteger",
-            GetBoolean => "fmi2GetBoolean",
-            GetString => "fmi2GetString",
-            SetReal => "fmi2SetReal",
-            SetInteger => "fmi2SetInteger",
-            SetBoolean => "fmi2SetBoolean",
-            SetString => "fmi2SetString",
-            GetFMUstate => "fmi2GetFMUstate",
-            SetFMUstate => "fmi2SetFMUstate",
-            FreeFMUstate => "fmi2FreeFMUstate",
-            SerializedFMUstateSize => "fmi2SerializedFMUstateSize",
-            SerializeFMUstate => "fmi2SerializeFMUstate",
-            DeSerializeFMUstate => "fmi2DeSerializeFMUstate",
-            GetDirectionalDerivative => "fmi2GetDirectionalDerivative",
-            SetRealInputDerivatives => "fmi2SetRealInputDerivatives",
-            GetRealOutputDerivatives => "fmi2GetRealOutputDerivatives",
-            DoStep => "fmi2DoStep",
-            CancelStep => "fmi2CancelStep",
-            GetStatus => "fmi2GetStatus",
-            GetRealStatus => "fmi2GetRealStatus",
-            GetIntegerStatus => "fmi2GetIntegerStatus",
-            GetBooleanStatus => "fmi2GetBooleanStatus",
-            GetStringStatus => "fmi2GetStringStatus",
-        }
-    }
-
     /// THE calling-sequence table: the states in which the function may be called.
     /// `fmi2FreeInstance` is also accepted in `Fatal`, so an instance is always safe to free.
     pub const fn allowed(self) -> u16 {
@@ -203,44 +187,6 @@ impl Function {
     pub fn allowed_in(self, state: State) -> bool {
         self.allowed() & state as u16 != 0
     }
-
-    /// Every function, for exhaustive tests.
-    pub const ALL: [Function; 31] = {
-        use Function::*;
-        [
-            SetDebugLogging,
-            FreeInstance,
-            SetupExperiment,
-            EnterInitializationMode,
-            ExitInitializationMode,
-            Terminate,
-            Reset,
-            GetReal,
-            GetInteger,
-            GetBoolean,
-            GetString,
-            SetReal,
-            SetInteger,
-            SetBoolean,
-            SetString,
-            GetFMUstate,
-            SetFMUstate,
-            FreeFMUstate,
-            SerializedFMUstateSize,
-            SerializeFMUstate,
-            DeSerializeFMUstate,
-            GetDirectionalDerivative,
-            SetRealInputDerivatives,
-            GetRealOutputDerivatives,
-            DoStep,
-            CancelStep,
-            GetStatus,
-            GetRealStatus,
-            GetIntegerStatus,
-            GetBooleanStatus,
-            GetStringStatus,
-        ]
-    };
 }
 
 impl State {
