@@ -111,7 +111,8 @@ pub struct Stat {
 }
 
 impl Stat {
-    fn of(values: impl Iterator<Item = f64>) -> Stat {
+    /// Max and RMS of a series (zeros for an empty one).
+    pub fn of(values: impl Iterator<Item = f64>) -> Stat {
         let (mut max, mut sum, mut n) = (0.0f64, 0.0, 0usize);
         for v in values {
             max = max.max(v);

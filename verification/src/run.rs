@@ -31,23 +31,10 @@ pub enum Outcome {
     },
 }
 
-/// Max and RMS of one error signal.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct Stat {
-    /// Maximum.
-    pub max: f64,
-    /// Root mean square.
-    pub rms: f64,
-}
+pub use aerial_arm_sim::{ErrorStats, Stat};
 
 fn stat(v: &[f64]) -> Stat {
-    if v.is_empty() {
-        return Stat::default();
-    }
-    Stat {
-        max: v.iter().copied().fold(0.0, f64::max),
-        rms: (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt(),
-    }
+    Stat::of(v.iter().copied())
 }
 
 /// The error norms of Figs. 4-5 as time series.
@@ -69,21 +56,6 @@ pub struct Errors {
     pub v_o: Vec<f64>,
     /// `V_i` of the controller.
     pub v_i: Vec<f64>,
-}
-
-/// Max/RMS of every error, over a time window.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct ErrorStats {
-    /// `||e_p||` (m).
-    pub e_p: Stat,
-    /// `||e_o||`.
-    pub e_o: Stat,
-    /// Vehicle position (m).
-    pub vehicle_position: Stat,
-    /// Vehicle orientation (rad).
-    pub vehicle_orientation: Stat,
-    /// Joints (rad).
-    pub joints: Stat,
 }
 
 impl Errors {
