@@ -46,17 +46,18 @@ pub const fmi2LastSuccessfulTime: fmi2StatusKind = 2;
 /// `fmi2Terminated`.
 pub const fmi2Terminated: fmi2StatusKind = 3;
 
-/// `fmi2CallbackLogger`: variadic, called with a `"%s"` format and the message as argument.
-pub type fmi2CallbackLogger = Option<
-    unsafe extern "C" fn(
-        fmi2ComponentEnvironment,
-        fmi2String,
-        fmi2Status,
-        fmi2String,
-        fmi2String,
-        ...
-    ),
->;
+/// The function type of `fmi2CallbackLogger`: variadic, called with a `"%s"` format and the
+/// message as argument.
+pub type fmi2CallbackLoggerFn = unsafe extern "C" fn(
+    fmi2ComponentEnvironment,
+    fmi2String,
+    fmi2Status,
+    fmi2String,
+    fmi2String,
+    ...
+);
+/// `fmi2CallbackLogger` (NULL allowed).
+pub type fmi2CallbackLogger = Option<fmi2CallbackLoggerFn>;
 /// `fmi2CallbackAllocateMemory`.
 pub type fmi2CallbackAllocateMemory = Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>;
 /// `fmi2CallbackFreeMemory`.

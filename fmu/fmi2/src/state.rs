@@ -57,64 +57,7 @@ pub enum State {
     Fatal = 1 << 6,
 }
 
-/// Declares [`Function`] once: the variants, their FMI names (`fmi2` + the variant) and the
-/// list of all of them.
-macro_rules! functions {
-    ($($f:ident),* $(,)?) => {
-        /// Every FMI 2.0 Co-Simulation function that takes an instance.
-        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-        #[allow(missing_docs)]
-        pub enum Function {
-            $($f),*
-        }
-
-        impl Function {
-            /// The FMI name, for messages.
-            pub fn name(self) -> &'static str {
-                match self {
-                    $(Function::$f => concat!("fmi2", stringify!($f))),*
-                }
-            }
-
-            /// Every function, for exhaustive tests.
-            pub const ALL: [Function; [$(stringify!($f)),*].len()] = [$(Function::$f),*];
-        }
-    };
-}
-
-functions!(
-    SetDebugLogging,
-    FreeInstance,
-    SetupExperiment,
-    EnterInitializationMode,
-    ExitInitializationMode,
-    Terminate,
-    Reset,
-    GetReal,
-    GetInteger,
-    GetBoolean,
-    GetString,
-    SetReal,
-    SetInteger,
-    SetBoolean,
-    SetString,
-    GetFMUstate,
-    SetFMUstate,
-    FreeFMUstate,
-    SerializedFMUstateSize,
-    SerializeFMUstate,
-    DeSerializeFMUstate,
-    GetDirectionalDerivative,
-    SetRealInputDerivatives,
-    GetRealOutputDerivatives,
-    DoStep,
-    CancelStep,
-    GetStatus,
-    GetRealStatus,
-    GetIntegerStatus,
-    GetBooleanStatus,
-    GetStringStatus,
-);
+pub use crate::functions::Function;
 
 use State as S;
 

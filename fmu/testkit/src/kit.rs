@@ -63,7 +63,7 @@ impl Kit {
 
     /// The kit of a [`Slave`] through the generic entry points.
     pub fn generic<M: Slave>() -> Self {
-        Kit::new(Api::generic::<M>(), M::described())
+        Kit::new(Api::of::<M>(), M::described())
     }
 
     /// With a function setting inputs at each communication point of a run.

@@ -4,7 +4,7 @@
 //!
 //! - [`Api`]: the 34 FMI 2.0 Co-Simulation functions as C function pointers, from an FMU
 //!   crate ([`api!`]) or, for the partner FMUs of a closed loop, from the generic entry points
-//!   ([`Api::generic`]; two FMU crates cannot share a binary: same C symbols).
+//!   ([`Api::of`]; two FMU crates cannot share a binary: same C symbols).
 //! - [`Logbook`] and the recording logger ([`log`]): every call of the importer's logger with
 //!   its environment pointer, instance name, status, category, format and message.
 //! - [`Kit`] and [`Instance`]: instantiation with the right GUID, get/set by variable name,
@@ -20,6 +20,8 @@
 #![allow(clippy::not_unsafe_ptr_arg_deref)]
 
 mod api;
+#[doc(hidden)]
+pub use aerial_arm_fmi2 as fmi2;
 pub mod blob;
 pub mod checks;
 pub mod closed_loop;

@@ -153,19 +153,7 @@ pub fn logger() -> fmi2CallbackLogger {
     let f: Recorder = record;
     // SAFETY: same size (function pointers); calling it through the variadic type is sound on
     // the supported ABIs as documented in the module header.
-    Some(unsafe {
-        std::mem::transmute::<
-            Recorder,
-            unsafe extern "C" fn(
-                fmi2ComponentEnvironment,
-                fmi2String,
-                fmi2Status,
-                fmi2String,
-                fmi2String,
-                ...
-            ),
-        >(f)
-    })
+    Some(unsafe { std::mem::transmute::<Recorder, fmi2CallbackLoggerFn>(f) })
 }
 
 /// `fmi2CallbackFunctions` with the recording logger (or none) and the environment.

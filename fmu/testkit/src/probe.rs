@@ -1,7 +1,7 @@
 //! `Probe`: a tiny [`Slave`] that can be told to panic or to discard a step, to reach the
 //! states that the three real FMUs never enter through their public API (`Fatal`: no panic is
 //! reachable; `StepFailed`: no step returns `fmi2Discard`) and to check the guard's handling of
-//! panics. It runs through the same generic entry points as the real FMUs ([`crate::Api::generic`]).
+//! panics. It runs through the same generic entry points as the real FMUs ([`crate::Api::of`]).
 //!
 //! Variables: Integer parameter `mode` (0 normal, 1 panic in `fmi2DoStep`, 2 `fmi2Discard` from
 //! `fmi2DoStep`, 3 panic when outputs are calculated, 4 panic while building the model at
