@@ -15,4 +15,4 @@ pub use declaration::{
     SimpleType, Start, Unit, Variability, Variable, standard_log_categories,
 };
 pub use doc::documentation;
-pub use xml::model_description;
+pub use xml::{BaseUnit, model_description};

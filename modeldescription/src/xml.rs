@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use crate::declaration::{Causality, Declaration, Initial, SimpleType, Start, Variability};
+use crate::declaration::{Causality, Declaration, Initial, SimpleType, Start, Unit, Variability};
 
 /// Formats a float in the shortest form that reads back to the same value (`{:?}`: `0.1`,
 /// `2.1e-5`), which is a valid `xs:double`.
@@ -88,8 +88,10 @@ struct UnitXml {
     base: BaseUnit,
 }
 
-#[derive(Serialize)]
-struct BaseUnit {
+/// The attributes of a `BaseUnit` element: the same in FMI 2.0's `modelDescription.xml`
+/// (`BaseUnit`) and SSP 1.0's SSD (`ssc:BaseUnit`), so both writers serialise this one.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BaseUnit {
     #[serde(rename = "@kg", skip_serializing_if = "is_zero")]
     kg: i32,
     #[serde(rename = "@m", skip_serializing_if = "is_zero")]
@@ -98,6 +100,17 @@ struct BaseUnit {
     s: i32,
     #[serde(rename = "@rad", skip_serializing_if = "is_zero")]
     rad: i32,
+}
+
+impl From<&Unit> for BaseUnit {
+    fn from(u: &Unit) -> Self {
+        BaseUnit {
+            kg: u.kg,
+            m: u.m,
+            s: u.s,
+            rad: u.rad,
+        }
+    }
 }
 
 fn is_zero(x: &i32) -> bool {
@@ -357,12 +370,7 @@ pub fn model_description(d: &Declaration) -> String {
                 .iter()
                 .map(|u| UnitXml {
                     name: u.name.clone(),
-                    base: BaseUnit {
-                        kg: u.kg,
-                        m: u.m,
-                        s: u.s,
-                        rad: u.rad,
-                    },
+                    base: u.into(),
                 })
                 .collect(),
         },

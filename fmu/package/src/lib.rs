@@ -10,7 +10,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use aerial_arm_fmus::Package;
-use aerial_arm_modeldescription::{Causality, Declaration, model_description};
+use aerial_arm_modeldescription::{BaseUnit, Causality, Declaration, model_description};
 use serde::Serialize;
 use zip::write::SimpleFileOptions;
 
@@ -97,6 +97,36 @@ fn io(what: &str, path: &Path, e: impl std::fmt::Display) -> PackageError {
     PackageError(format!("{what} {}: {e}", path.display()))
 }
 
+/// A zip archive being written (an `.fmu` or the `.ssp`), with errors naming its path.
+struct Archive {
+    zip: zip::ZipWriter<std::fs::File>,
+    path: PathBuf,
+}
+
+impl Archive {
+    fn create(path: &Path) -> Result<Self, PackageError> {
+        let file = std::fs::File::create(path).map_err(|e| io("cannot create", path, e))?;
+        Ok(Archive {
+            zip: zip::ZipWriter::new(file),
+            path: path.to_owned(),
+        })
+    }
+
+    fn add(&mut self, name: &str, bytes: &[u8]) -> Result<(), PackageError> {
+        self.zip
+            .start_file(name, options())
+            .and_then(|_| self.zip.write_all(bytes).map_err(Into::into))
+            .map_err(|e| io("cannot write", &self.path, e))
+    }
+
+    fn finish(self) -> Result<(), PackageError> {
+        self.zip
+            .finish()
+            .map(drop)
+            .map_err(|e| io("cannot finish", &self.path, e))
+    }
+}
+
 /// Writes one `.fmu` to `out_dir/<modelIdentifier>.fmu` with the binaries found in
 /// `libs` (platform, directory holding cargo's output). Returns the archive's path.
 pub fn write_fmu(
@@ -109,14 +139,8 @@ pub fn write_fmu(
     let lib = crate_library(id).ok_or_else(|| PackageError(format!("no crate for {id}")))?;
     std::fs::create_dir_all(out_dir).map_err(|e| io("cannot create", out_dir, e))?;
     let path = out_dir.join(format!("{id}.fmu"));
-    let file = std::fs::File::create(&path).map_err(|e| io("cannot create", &path, e))?;
-    let mut zip = zip::ZipWriter::new(file);
-    let mut add = |name: &str, bytes: &[u8]| -> Result<(), PackageError> {
-        zip.start_file(name, options())
-            .and_then(|_| zip.write_all(bytes).map_err(Into::into))
-            .map_err(|e| io("cannot write", &path, e))
-    };
-    add("modelDescription.xml", model_description(d).as_bytes())?;
+    let mut archive = Archive::create(&path)?;
+    archive.add("modelDescription.xml", model_description(d).as_bytes())?;
     for (platform, dir) in libs {
         let built = dir.join(platform.built_name(lib));
         let bytes = std::fs::read(&built).map_err(|e| {
@@ -129,13 +153,13 @@ pub fn write_fmu(
                 e,
             )
         })?;
-        add(
+        archive.add(
             &format!("binaries/{}/{}", platform.folder(), platform.fmu_name(id)),
             &bytes,
         )?;
     }
-    add("documentation/index.html", package.documentation.as_bytes())?;
-    zip.finish().map_err(|e| io("cannot finish", &path, e))?;
+    archive.add("documentation/index.html", package.documentation.as_bytes())?;
+    archive.finish()?;
     Ok(path)
 }
 
@@ -246,22 +270,6 @@ struct UnitXml {
 }
 
 #[derive(Serialize)]
-struct BaseUnit {
-    #[serde(rename = "@kg", skip_serializing_if = "is_zero")]
-    kg: i32,
-    #[serde(rename = "@m", skip_serializing_if = "is_zero")]
-    m: i32,
-    #[serde(rename = "@s", skip_serializing_if = "is_zero")]
-    s: i32,
-    #[serde(rename = "@rad", skip_serializing_if = "is_zero")]
-    rad: i32,
-}
-
-fn is_zero(x: &i32) -> bool {
-    *x == 0
-}
-
-#[derive(Serialize)]
 struct Experiment {
     #[serde(rename = "@startTime")]
     start: f64,
@@ -359,12 +367,7 @@ pub fn system_structure(decls: &[&Declaration]) -> String {
             if !units.iter().any(|x| x.name == u.name) {
                 units.push(UnitXml {
                     name: u.name.clone(),
-                    base: BaseUnit {
-                        kg: u.kg,
-                        m: u.m,
-                        s: u.s,
-                        rad: u.rad,
-                    },
+                    base: u.into(),
                 });
             }
         }
@@ -411,19 +414,13 @@ pub fn system_structure(decls: &[&Declaration]) -> String {
 pub fn write_ssp(packages: &[Package], out_dir: &Path) -> Result<PathBuf, PackageError> {
     let decls: Vec<&Declaration> = packages.iter().map(|p| &p.described.declaration).collect();
     let path = out_dir.join("AerialArm.ssp");
-    let file = std::fs::File::create(&path).map_err(|e| io("cannot create", &path, e))?;
-    let mut zip = zip::ZipWriter::new(file);
-    let mut add = |name: &str, bytes: &[u8]| -> Result<(), PackageError> {
-        zip.start_file(name, options())
-            .and_then(|_| zip.write_all(bytes).map_err(Into::into))
-            .map_err(|e| io("cannot write", &path, e))
-    };
-    add("SystemStructure.ssd", system_structure(&decls).as_bytes())?;
+    let mut archive = Archive::create(&path)?;
+    archive.add("SystemStructure.ssd", system_structure(&decls).as_bytes())?;
     for (_, id) in COMPONENTS {
         let fmu = out_dir.join(format!("{id}.fmu"));
         let bytes = std::fs::read(&fmu).map_err(|e| io("cannot read", &fmu, e))?;
-        add(&format!("resources/{id}.fmu"), &bytes)?;
+        archive.add(&format!("resources/{id}.fmu"), &bytes)?;
     }
-    zip.finish().map_err(|e| io("cannot finish", &path, e))?;
+    archive.finish()?;
     Ok(path)
 }
