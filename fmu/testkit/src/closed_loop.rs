@@ -76,18 +76,18 @@ pub fn closed_loop(
             i.errors()
         );
     }
-    assert_eq!(
-        c.set_reals(&r, &t.get_reals(&r)),
-        Status::Ok,
-        "{:?}",
-        c.errors()
-    );
-    assert_eq!(
-        c.set_reals(&m, &p.get_reals(&m)),
-        Status::Ok,
-        "{:?}",
-        c.errors()
-    );
+    // The controller's inputs: the reference and the measurements, as the master connects them.
+    let feed_controller = || {
+        for (names, from) in [(&r, &t), (&m, &p)] {
+            assert_eq!(
+                c.set_reals(names, &from.get_reals(names)),
+                Status::Ok,
+                "{:?}",
+                c.errors()
+            );
+        }
+    };
+    feed_controller();
     assert_eq!(
         p.set_reals(&u, &c.get_reals(&u)),
         Status::Ok,
@@ -101,18 +101,7 @@ pub fn closed_loop(
     let mut time = 0.0;
     let mut rows = Vec::with_capacity(steps + 1);
     for k in 0..=steps {
-        assert_eq!(
-            c.set_reals(&r, &t.get_reals(&r)),
-            Status::Ok,
-            "{:?}",
-            c.errors()
-        );
-        assert_eq!(
-            c.set_reals(&m, &p.get_reals(&m)),
-            Status::Ok,
-            "{:?}",
-            c.errors()
-        );
+        feed_controller();
         let cmd = c.get_reals(&u);
         let mut row = cmd.clone();
         row.extend(p.get_reals(&xi));
