@@ -1,19 +1,17 @@
 //! The in-process closed loop of the case study (paper §5): trajectory -> controller (250 Hz,
-//! sample and hold) -> plant (RK4 between samples, seeded noise), with the errors of Figs. 4-5.
-//!
-//! Errors are measured on the true (noise-free) state: `e_p = p_e,d - p_e`, `e_o` the vector
-//! part of the quaternion error (SPEC §2), vehicle position `||p_r - p_b||`, orientation
-//! `||phi_r - phi_b||` and joints `||q_r - q||` against the controller's references.
+//! sample and hold) -> plant (RK4 between samples, seeded noise), with the errors of Figs. 4-5
+//! ([`ErrorNorms`](crate::ErrorNorms)).
 
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use aerial_arm_control::{
     CaseStudy, CaseStudyParams, ControlError, Controller, ControllerConfig, Diagnostics, Output,
-    wrap_angle,
 };
 use aerial_arm_model::{ModelError, index};
 
+use crate::errors::{ErrorNorms, ErrorStats};
+use crate::outcome::{DivergenceLimits, Outcome};
 use crate::plant::{Plant, PlantConfig};
 
 /// A closed-loop run.
@@ -38,14 +36,25 @@ pub struct Scenario {
 
 impl Default for Scenario {
     fn default() -> Self {
+        let limits = DivergenceLimits::default();
         Scenario {
             controller: ControllerConfig::default(),
             plant: PlantConfig::default(),
             trajectory: CaseStudyParams::default(),
             stop_time: 60.0,
             transient: 2.0,
-            divergence_position: 1.0,
-            divergence_tilt: 1.2,
+            divergence_position: limits.position,
+            divergence_tilt: limits.tilt,
+        }
+    }
+}
+
+impl Scenario {
+    /// The limits past which the run stops as diverged.
+    pub fn divergence(&self) -> DivergenceLimits {
+        DivergenceLimits {
+            position: self.divergence_position,
+            tilt: self.divergence_tilt,
         }
     }
 }
@@ -63,16 +72,8 @@ pub struct Sample {
     pub q_ed: UnitQuaternion<f64>,
     /// True end-effector orientation.
     pub q_e: UnitQuaternion<f64>,
-    /// `||e_p||` on the true pose (m).
-    pub e_p: f64,
-    /// `||e_o||` on the true pose (quaternion vector part, ~ rad / 2).
-    pub e_o: f64,
-    /// `||p_r - p_b||`, true `p_b` (m).
-    pub vehicle_position_error: f64,
-    /// `||phi_r - phi_b||`, true angles (rad).
-    pub vehicle_orientation_error: f64,
-    /// `||q_r - q||`, true joints (rad).
-    pub joint_error: f64,
+    /// The error norms of Figs. 4-5 on the true (noise-free) state.
+    pub errors: ErrorNorms,
     /// True state `xi` (m, rad).
     pub xi: [f64; 11],
     /// Rotor forces commanded (N).
@@ -85,72 +86,6 @@ pub struct Sample {
     pub v_i: f64,
     /// `||chi_hat||`.
     pub chi_norm: f64,
-}
-
-/// Why a run ended.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub enum Outcome {
-    /// Reached the stop time.
-    Completed,
-    /// Stopped early.
-    Diverged {
-        /// When (s).
-        time: f64,
-        /// Why.
-        reason: String,
-    },
-}
-
-/// Max and RMS of one error signal.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Stat {
-    /// Maximum.
-    pub max: f64,
-    /// Root mean square.
-    pub rms: f64,
-}
-
-impl Stat {
-    /// Max and RMS of a series (zeros for an empty one).
-    pub fn of(values: impl Iterator<Item = f64>) -> Stat {
-        let (mut max, mut sum, mut n) = (0.0f64, 0.0, 0usize);
-        for v in values {
-            max = max.max(v);
-            sum += v * v;
-            n += 1;
-        }
-        Stat {
-            max,
-            rms: if n > 0 { (sum / n as f64).sqrt() } else { 0.0 },
-        }
-    }
-}
-
-/// The figures of Figs. 4-5 over a run.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct ErrorStats {
-    /// `||e_p||` (m).
-    pub e_p: Stat,
-    /// `||e_o||`.
-    pub e_o: Stat,
-    /// Vehicle position (m).
-    pub vehicle_position: Stat,
-    /// Vehicle orientation (rad).
-    pub vehicle_orientation: Stat,
-    /// Joints (rad).
-    pub joints: Stat,
-}
-
-impl ErrorStats {
-    fn of<'a>(samples: impl Iterator<Item = &'a Sample> + Clone) -> Self {
-        ErrorStats {
-            e_p: Stat::of(samples.clone().map(|s| s.e_p)),
-            e_o: Stat::of(samples.clone().map(|s| s.e_o)),
-            vehicle_position: Stat::of(samples.clone().map(|s| s.vehicle_position_error)),
-            vehicle_orientation: Stat::of(samples.clone().map(|s| s.vehicle_orientation_error)),
-            joints: Stat::of(samples.map(|s| s.joint_error)),
-        }
-    }
 }
 
 /// A finished run.
@@ -182,35 +117,27 @@ pub enum SetupError {
     Trajectory,
 }
 
-/// `e_O` between desired and actual orientation (SPEC §2), sign-aligned.
-pub fn orientation_error(qd: &UnitQuaternion<f64>, qe: &UnitQuaternion<f64>) -> Vector3<f64> {
-    aerial_arm_control::orientation_error(qd, qe).0
-}
-
 fn sample(time: f64, plant: &Plant, traj: &CaseStudy, out: &Output) -> Sample {
     let r = traj.at(time);
     let pose = plant.end_effector_pose();
     let q_e = pose.quaternion();
     let xi = plant.state().xi;
     let d: &Diagnostics = &out.diagnostics;
-    let p_err = d.xi_r.fixed_rows::<3>(0) - xi.fixed_rows::<3>(0);
-    let o_err = Vector3::new(
-        wrap_angle(d.xi_r[index::PSI] - xi[index::PSI]),
-        d.xi_r[index::THETA] - xi[index::THETA],
-        d.xi_r[index::PHI] - xi[index::PHI],
+    let errors = ErrorNorms::new(
+        &r.position,
+        &r.orientation,
+        &pose.translation,
+        &q_e,
+        &d.xi_r,
+        &xi,
     );
-    let q_err = d.xi_r.fixed_rows::<5>(6) - xi.fixed_rows::<5>(6);
     Sample {
         time,
         p_ed: r.position,
         p_e: pose.translation,
         q_ed: r.orientation,
         q_e,
-        e_p: (r.position - pose.translation).norm(),
-        e_o: orientation_error(&r.orientation, &q_e).norm(),
-        vehicle_position_error: p_err.norm(),
-        vehicle_orientation_error: o_err.norm(),
-        joint_error: q_err.norm(),
+        errors,
         xi: xi.into(),
         rotor_thrust: out.command.rotor_thrust.into(),
         joint_torque: out.command.joint_torque.into(),
@@ -231,6 +158,7 @@ pub fn simulate(s: &Scenario) -> Result<Run, SetupError> {
     let mut samples = Vec::with_capacity(steps + 1);
     let mut outcome = Outcome::Completed;
     let mut negative = 0usize;
+    let limits = s.divergence();
     // Time advances by repeated addition of the step, as in an FMI master (t_{k+1} = t_k + h)
     // and inside the FMUs, so that a co-simulation of the FMUs can reproduce this run exactly.
     let mut t = 0.0;
@@ -247,16 +175,11 @@ pub fn simulate(s: &Scenario) -> Result<Run, SetupError> {
             }
         };
         let smp = sample(t, &plant, &traj, &out);
-        let tilt = smp.xi[index::THETA].abs().max(smp.xi[index::PHI].abs());
-        if smp.e_p > s.divergence_position || tilt > s.divergence_tilt {
+        if let Some(reason) =
+            limits.exceeded(smp.errors.e_p, smp.xi[index::THETA], smp.xi[index::PHI])
+        {
             samples.push(smp);
-            outcome = Outcome::Diverged {
-                time: t,
-                reason: format!(
-                    "||e_p|| = {:.3} m, max tilt = {:.3} rad (limits {} m, {} rad)",
-                    smp.e_p, tilt, s.divergence_position, s.divergence_tilt
-                ),
-            };
+            outcome = Outcome::Stopped { time: t, reason };
             break;
         }
         samples.push(smp);
@@ -265,15 +188,16 @@ pub fn simulate(s: &Scenario) -> Result<Run, SetupError> {
         }
         negative += usize::from(out.command.rotor_thrust.iter().any(|f| *f < 0.0));
         if let Err(e) = plant.step(&out.command.rotor_thrust, &out.command.joint_torque, h) {
-            outcome = Outcome::Diverged {
+            outcome = Outcome::Stopped {
                 time: t,
                 reason: format!("plant: {e}"),
             };
             break;
         }
     }
-    let whole = ErrorStats::of(samples.iter());
-    let after_transient = ErrorStats::of(samples.iter().filter(|x| x.time >= s.transient));
+    let whole = ErrorStats::of(samples.iter().map(|x| x.errors));
+    let after_transient =
+        ErrorStats::after(s.transient, samples.iter().map(|x| (x.time, x.errors)));
     let n = samples.len().max(1);
     Ok(Run {
         negative_thrust_fraction: negative as f64 / n as f64,
@@ -285,7 +209,7 @@ pub fn simulate(s: &Scenario) -> Result<Run, SetupError> {
 }
 
 fn diverged(t: f64, e: &ControlError) -> Outcome {
-    Outcome::Diverged {
+    Outcome::Stopped {
         time: t,
         reason: format!("controller: {e}"),
     }
@@ -332,12 +256,13 @@ impl Sample {
         r.extend(self.p_e.iter());
         r.extend(q(&self.q_ed));
         r.extend(q(&self.q_e));
+        let e = &self.errors;
         r.extend([
-            self.e_p,
-            self.e_o,
-            self.vehicle_position_error,
-            self.vehicle_orientation_error,
-            self.joint_error,
+            e.e_p,
+            e.e_o,
+            e.vehicle_position,
+            e.vehicle_orientation,
+            e.joints,
         ]);
         r.extend(self.xi);
         r.extend(self.rotor_thrust);

@@ -108,7 +108,7 @@ fn paper_preset_divergence_is_detected_and_reported() {
     };
     let r = simulate(&s).unwrap();
     match &r.outcome {
-        Outcome::Diverged { time, reason } => {
+        Outcome::Stopped { time, reason } => {
             eprintln!("paper preset diverged at t = {time} s: {reason}");
             assert!(*time > 0.0 && *time < 60.0);
             assert!((r.samples.last().unwrap().time - time).abs() < 1e-9);

@@ -5,7 +5,7 @@
 
 use std::time::Instant;
 
-use aerial_arm_control::{CaseStudyParams, ControllerConfig, wrap_angle};
+use aerial_arm_control::{CaseStudyParams, ControllerConfig};
 use aerial_arm_fmus::NamedValue;
 use aerial_arm_sim::PlantConfig;
 use fmi::fmi2::schema::Causality;
@@ -16,26 +16,8 @@ use crate::HarnessError;
 use crate::master::{CONTROLLER, Fmus, Kind, Loop, PLANT, TRAJECTORY, Value, typed};
 use crate::scenario::Scenario;
 
-/// How a run ended.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "outcome", rename_all = "snake_case")]
-pub enum Outcome {
-    /// Reached the stop time.
-    Completed,
-    /// Stopped early by an FMU error, a non-finite output or divergence.
-    Stopped {
-        /// When (s).
-        time: f64,
-        /// Why.
-        reason: String,
-    },
-}
-
-pub use aerial_arm_sim::{ErrorStats, Stat};
-
-fn stat(v: &[f64]) -> Stat {
-    Stat::of(v.iter().copied())
-}
+use aerial_arm_sim::ErrorNorms;
+pub use aerial_arm_sim::{ErrorStats, Outcome, Stat};
 
 /// The error norms of Figs. 4-5 as time series.
 #[derive(Debug, Clone, Default, Serialize)]
@@ -59,20 +41,34 @@ pub struct Errors {
 }
 
 impl Errors {
-    /// The statistics over `t >= from`.
-    pub fn stats(&self, from: f64) -> ErrorStats {
-        let k0 = self
-            .time
-            .iter()
-            .position(|&t| t >= from - 1e-12)
-            .unwrap_or(self.time.len());
-        ErrorStats {
-            e_p: stat(&self.e_p[k0..]),
-            e_o: stat(&self.e_o[k0..]),
-            vehicle_position: stat(&self.vehicle_position[k0..]),
-            vehicle_orientation: stat(&self.vehicle_orientation[k0..]),
-            joints: stat(&self.joints[k0..]),
+    /// The norms at sample `k`.
+    fn norms(&self, k: usize) -> ErrorNorms {
+        ErrorNorms {
+            e_p: self.e_p[k],
+            e_o: self.e_o[k],
+            vehicle_position: self.vehicle_position[k],
+            vehicle_orientation: self.vehicle_orientation[k],
+            joints: self.joints[k],
         }
+    }
+
+    /// Appends the norms at time `t` (s).
+    fn push(&mut self, t: f64, n: &ErrorNorms) {
+        self.time.push(t);
+        self.e_p.push(n.e_p);
+        self.e_o.push(n.e_o);
+        self.vehicle_position.push(n.vehicle_position);
+        self.vehicle_orientation.push(n.vehicle_orientation);
+        self.joints.push(n.joints);
+    }
+
+    /// The statistics over the samples after the transient that ends at `from` (s)
+    /// ([`aerial_arm_sim::after_transient`]).
+    pub fn stats(&self, from: f64) -> ErrorStats {
+        ErrorStats::after(
+            from,
+            (0..self.time.len()).map(|k| (self.time[k], self.norms(k))),
+        )
     }
 }
 
@@ -226,6 +222,16 @@ fn real_outputs(fmu: &crate::master::LoadedFmu) -> Vec<String> {
         .collect()
 }
 
+/// Eleven probed values in the layout of `xi`: position (3), angles `[psi, theta, phi]` (3),
+/// joints (5), each part given by its indices into `values`.
+fn gather(values: &[f64], parts: [&[usize]; 3]) -> [f64; 11] {
+    let mut xi = [0.0; 11];
+    for (x, &i) in xi.iter_mut().zip(parts.iter().flat_map(|p| p.iter())) {
+        *x = values[i];
+    }
+    xi
+}
+
 fn quat(v: &[f64]) -> UnitQuaternion<f64> {
     UnitQuaternion::new_normalize(nalgebra::Quaternion::new(v[0], v[1], v[2], v[3]))
 }
@@ -373,28 +379,19 @@ pub fn run(
         }
         let [tr, ct, pl] = &probes;
         let p = |v: &[f64], i: &[usize]| Vector3::new(v[i[0]], v[i[1]], v[i[2]]);
-        let e_p = (p(&tr.values, &i_ped) - p(&pl.values, &i_pe)).norm();
         let qd = quat(&i_qed.iter().map(|&i| tr.values[i]).collect::<Vec<_>>());
         let qe = quat(&i_qe.iter().map(|&i| pl.values[i]).collect::<Vec<_>>());
-        let e_o = aerial_arm_control::orientation_error(&qd, &qe).0.norm();
-        let vp = (p(&ct.values, &i_pr) - p(&pl.values, &i_pb)).norm();
-        let o = Vector3::new(
-            wrap_angle(ct.values[i_att[0]] - pl.values[i_phib[0]]),
-            ct.values[i_att[1]] - pl.values[i_phib[1]],
-            ct.values[i_att[2]] - pl.values[i_phib[2]],
+        let xi_r = gather(&ct.values, [&i_pr, &i_att, &i_qr]);
+        let xi = gather(&pl.values, [&i_pb, &i_phib, &i_q]);
+        let norms = ErrorNorms::new(
+            &p(&tr.values, &i_ped),
+            &qd,
+            &p(&pl.values, &i_pe),
+            &qe,
+            &xi_r.into(),
+            &xi.into(),
         );
-        let qerr: f64 = i_qr
-            .iter()
-            .zip(&i_q)
-            .map(|(&a, &b)| (ct.values[a] - pl.values[b]).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        errors.time.push(t);
-        errors.e_p.push(e_p);
-        errors.e_o.push(e_o);
-        errors.vehicle_position.push(vp);
-        errors.vehicle_orientation.push(o.norm());
-        errors.joints.push(qerr);
+        errors.push(t, &norms);
         errors.v_o.push(ct.values[i_vo]);
         errors.v_i.push(ct.values[i_vi]);
         if record {
@@ -410,15 +407,9 @@ pub fn run(
         if i_thrust.iter().any(|&i| ct.values[i] < 0.0) {
             negative += 1;
         }
-        let tilt = pl.values[i_phib[1]].abs().max(pl.values[i_phib[2]].abs());
-        if e_p > s.checks.divergence_position || tilt > s.checks.divergence_tilt {
-            outcome = Outcome::Stopped {
-                time: t,
-                reason: format!(
-                    "diverged: ||e_p|| = {e_p:.3} m, tilt = {tilt:.3} rad (limits {} m, {} rad)",
-                    s.checks.divergence_position, s.checks.divergence_tilt
-                ),
-            };
+        let (theta, phi) = (pl.values[i_phib[1]], pl.values[i_phib[2]]);
+        if let Some(reason) = s.checks.divergence().exceeded(norms.e_p, theta, phi) {
+            outcome = Outcome::Stopped { time: t, reason };
             break;
         }
         if k == steps {

@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use aerial_arm_sim::DivergenceLimits;
 use serde::{Deserialize, Serialize};
 
 use crate::HarnessError;
@@ -124,6 +125,7 @@ pub struct ChecksSection {
 
 impl Default for ChecksSection {
     fn default() -> Self {
+        let limits = DivergenceLimits::default();
         ChecksSection {
             required: [
                 "hurwitz",
@@ -140,9 +142,19 @@ impl Default for ChecksSection {
             vehicle_position_max: 0.016,
             vehicle_orientation_max: 0.15,
             joint_max: 0.08,
-            divergence_position: 1.0,
-            divergence_tilt: 1.2,
+            divergence_position: limits.position,
+            divergence_tilt: limits.tilt,
             lyapunov_min_decrease_fraction: None,
+        }
+    }
+}
+
+impl ChecksSection {
+    /// The limits past which a run stops as diverged.
+    pub fn divergence(&self) -> DivergenceLimits {
+        DivergenceLimits {
+            position: self.divergence_position,
+            tilt: self.divergence_tilt,
         }
     }
 }

@@ -139,8 +139,8 @@ fn main() -> ExitCode {
     );
     match run.outcome {
         Outcome::Completed => ExitCode::SUCCESS,
-        Outcome::Diverged { time, reason } => {
-            println!("DIVERGED at t = {time} s: {reason}");
+        Outcome::Stopped { time, reason } => {
+            println!("STOPPED at t = {time} s: {reason}");
             ExitCode::from(1)
         }
     }
