@@ -13,22 +13,61 @@ pub mod plots;
 pub mod report;
 pub mod run;
 pub mod scenario;
-pub mod tracking;
 
-use checks::CheckResult;
+use checks::{Check, CheckResult};
+use report::RunSummary;
 use run::RunRecord;
 use scenario::Scenario;
 
-/// The checks that need no simulation, for the configuration a run read back from the FMUs:
-/// Hurwitz, condition (48), the linearisation about hover at the plant's initial state, and the
-/// Lyapunov matrices.
-pub fn decide_static(_s: &Scenario, rec: &RunRecord) -> Vec<CheckResult> {
-    vec![
-        checks::hurwitz(&rec.controller),
-        checks::condition_48(&rec.controller),
-        linearization_of(rec),
-        checks::lyapunov(&rec.controller, None),
-    ]
+/// The figures a run gives the checks that need them ([`Check::needs_run`]).
+#[derive(Debug, Clone, Copy)]
+struct Figures<'a> {
+    /// The run with the adaptive term on.
+    on: &'a RunSummary,
+    /// The run with it off, when the scenario compares them.
+    off: Option<&'a RunSummary>,
+}
+
+/// Decides one check for the configuration a run read back from the FMUs; `simulated`: `rec`
+/// is a simulated run (its `V_o`, `V_i` series are analysed); `None` when the check needs
+/// figures that are not given.
+fn decide_check(
+    check: Check,
+    s: &Scenario,
+    rec: &RunRecord,
+    simulated: bool,
+    figures: Option<Figures<'_>>,
+) -> Option<CheckResult> {
+    Some(match check {
+        Check::Hurwitz => checks::hurwitz(&rec.controller),
+        Check::Condition48 => checks::condition_48(&rec.controller),
+        Check::Linearization => linearization_of(rec),
+        Check::Lyapunov if simulated => lyapunov_along_the_run(s, rec),
+        Check::Lyapunov => checks::lyapunov(&rec.controller, None),
+        Check::Tracking => {
+            let f = figures?;
+            checks::tracking(&s.checks, s.experiment.transient, f.on, f.off)
+        }
+    })
+}
+
+/// Every check of [`Check::ALL`] that the evidence allows, in order, marked required as the
+/// scenario says.
+fn decide_all(
+    s: &Scenario,
+    rec: &RunRecord,
+    simulated: bool,
+    figures: Option<Figures<'_>>,
+) -> Vec<CheckResult> {
+    Check::ALL
+        .into_iter()
+        .filter(|c| figures.is_some() || !c.needs_run())
+        .filter_map(|c| decide_check(c, s, rec, simulated, figures))
+        .map(|mut c| {
+            c.required = s.requires(c.id);
+            c
+        })
+        .collect()
 }
 
 fn linearization_of(rec: &RunRecord) -> CheckResult {
@@ -36,9 +75,9 @@ fn linearization_of(rec: &RunRecord) -> CheckResult {
     checks::linearization(&rec.controller, &rec.plant, &reference)
 }
 
-/// Every check but tracking for a simulated run: the static ones, with the Lyapunov check
-/// analysing the run's `V_o(t)`, `V_i(t)`.
-pub fn decide(s: &Scenario, rec: &RunRecord) -> Vec<CheckResult> {
+/// The Lyapunov check with the run's `V_o(t)`, `V_i(t)` after the transient, and the
+/// scenario's required decrease fraction of `V_i` when it sets one.
+fn lyapunov_along_the_run(s: &Scenario, rec: &RunRecord) -> CheckResult {
     let e = &rec.errors;
     let exact = rec.controller.nominal_factor == 1.0 && !rec.plant.noise.enabled;
     let series = checks::lyapunov_series(
@@ -65,17 +104,37 @@ pub fn decide(s: &Scenario, rec: &RunRecord) -> Vec<CheckResult> {
             );
         }
     }
-    vec![
-        checks::hurwitz(&rec.controller),
-        checks::condition_48(&rec.controller),
-        linearization_of(rec),
-        lyap,
-    ]
+    lyap
 }
 
-/// The checks of one campaign run (the plant is perturbed, so the linearisation is redone).
-pub fn decide_per_run(s: &Scenario, rec: &RunRecord) -> Vec<CheckResult> {
-    decide(s, rec)
+/// The checks that need no simulation, for the configuration a run read back from the FMUs:
+/// Hurwitz, condition (48), the linearisation about hover at the plant's initial state, and the
+/// Lyapunov matrices.
+pub fn decide_static(s: &Scenario, rec: &RunRecord) -> Vec<CheckResult> {
+    decide_all(s, rec, false, None)
+}
+
+/// Every check but those on the run's figures (tracking) for a simulated run: the static ones,
+/// with the Lyapunov check analysing the run's `V_o(t)`, `V_i(t)`.
+pub fn decide(s: &Scenario, rec: &RunRecord) -> Vec<CheckResult> {
+    decide_all(s, rec, true, None)
+}
+
+/// Every check for a simulated run with its figures `on` (adaptive term on) and, when the
+/// scenario compares them, `off`.
+pub fn decide_run(
+    s: &Scenario,
+    rec: &RunRecord,
+    on: &RunSummary,
+    off: Option<&RunSummary>,
+) -> Vec<CheckResult> {
+    decide_all(s, rec, true, Some(Figures { on, off }))
+}
+
+/// The checks of one campaign run (the plant is perturbed, so the linearisation is redone; no
+/// run without the adaptive term to compare with).
+pub fn decide_per_run(s: &Scenario, rec: &RunRecord, summary: &RunSummary) -> Vec<CheckResult> {
+    decide_run(s, rec, summary, None)
 }
 
 /// What stops the harness, always naming the file, FMU or call at fault.

@@ -17,7 +17,7 @@ use aerial_arm_verification::master::Fmus;
 use aerial_arm_verification::report::{RunSummary, write_csv, write_reports};
 use aerial_arm_verification::run::{Outcome, RunRecord, run};
 use aerial_arm_verification::scenario::Scenario;
-use aerial_arm_verification::{HarnessError, decide, plots, tracking};
+use aerial_arm_verification::{HarnessError, decide_per_run, decide_run, decide_static, plots};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -156,16 +156,7 @@ fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, 
     let transient_end = e.start_time + e.transient;
     let sum_on = RunSummary::of(&on, transient_end);
     let sum_off = off.as_ref().map(|r| RunSummary::of(r, transient_end));
-    let mut checks = decide(&s, &on);
-    checks.push(tracking::tracking(
-        &s.checks,
-        e.transient,
-        &sum_on,
-        sum_off.as_ref(),
-    ));
-    for c in &mut checks {
-        c.required = s.requires(c.id);
-    }
+    let checks = decide_run(&s, &on, &sum_on, sum_off.as_ref());
     let passed = checks.iter().all(|c| c.passed || !c.required);
     let mut files = vec!["signals.csv".to_owned()];
     write_csv(&on, &dir.join("signals.csv"))?;
@@ -221,10 +212,7 @@ fn cmd_check(cli: &Cli, path: &Path) -> Result<bool, HarnessError> {
     // One period through the FMUs reads back the gains and parameters they run with.
     s.experiment.stop_time = s.experiment.start_time + s.experiment.step;
     let rec = run(&s, &fmus, None, &[], false, "", &|_| {})?;
-    let mut checks = aerial_arm_verification::decide_static(&s, &rec);
-    for c in &mut checks {
-        c.required = s.requires(c.id);
-    }
+    let checks = decide_static(&s, &rec);
     let passed = checks.iter().all(|c| c.passed || !c.required);
     let dir = out_dir(cli, &s, "-checks");
     create(&dir)?;
@@ -282,15 +270,11 @@ fn campaign_in(
     path: &Path,
 ) -> Result<bool, HarnessError> {
     let bar = progress(cli.quiet, n as u64, "campaign runs");
-    let transient = s.experiment.transient;
     let checks = |rec: &RunRecord, sum: &RunSummary| -> Vec<(String, bool)> {
-        let mut c: Vec<(String, bool)> = aerial_arm_verification::decide_per_run(s, rec)
+        decide_per_run(s, rec, sum)
             .into_iter()
             .map(|c| (c.id.to_owned(), c.passed))
-            .collect();
-        let t = tracking::tracking(&s.checks, transient, sum, None);
-        c.push((t.id.to_owned(), t.passed));
-        c
+            .collect()
     };
     let tick = || bar.inc(1);
     let summary = campaign(s, n, &checks, &tick)?;

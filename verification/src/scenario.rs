@@ -8,6 +8,7 @@ use aerial_arm_sim::DivergenceLimits;
 use serde::{Deserialize, Serialize};
 
 use crate::HarnessError;
+use crate::checks::Check;
 
 /// The three FMU files.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -99,8 +100,7 @@ pub struct TrajectorySection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ChecksSection {
-    /// Checks whose failure fails the run: among `hurwitz`, `condition48`, `linearization`,
-    /// `lyapunov`, `tracking`.
+    /// Checks whose failure fails the run, by [`Check::id`] (by default every check).
     pub required: Vec<String>,
     /// Runs the scenario a second time with the adaptive term off, for the comparison of Fig. 5.
     pub compare_adaptive: bool,
@@ -127,15 +127,7 @@ impl Default for ChecksSection {
     fn default() -> Self {
         let limits = DivergenceLimits::default();
         ChecksSection {
-            required: [
-                "hurwitz",
-                "condition48",
-                "linearization",
-                "lyapunov",
-                "tracking",
-            ]
-            .map(String::from)
-            .to_vec(),
+            required: Check::ids(Check::ALL),
             compare_adaptive: true,
             e_p_max: 0.015,
             e_o_max: 0.025,
@@ -173,8 +165,8 @@ pub struct CampaignSection {
     pub vehicle_inertia: f64,
     /// Relative half-range of each arm link's mass.
     pub link_mass: f64,
-    /// Checks whose failure in any run fails the campaign. By default the stability checks:
-    /// the plant differs from the controller's model in every run, so tracking is reported (its
+    /// Checks whose failure in any run fails the campaign, by [`Check::id`]. By default the
+    /// stability checks (those not on the run's figures, [`Check::needs_run`]): the plant differs from the controller's model in every run, so tracking is reported (its
     /// pass rate and percentiles) but not required.
     pub required: Vec<String>,
 }
@@ -191,9 +183,7 @@ impl Default for CampaignSection {
             vehicle_mass: 0.02,
             vehicle_inertia: 0.1,
             link_mass: 0.05,
-            required: ["hurwitz", "condition48", "linearization", "lyapunov"]
-                .map(String::from)
-                .to_vec(),
+            required: Check::ids(Check::ALL.into_iter().filter(|c| !c.needs_run())),
         }
     }
 }
@@ -277,22 +267,15 @@ impl Scenario {
         if e.transient.is_nan() || e.transient < 0.0 {
             return Err("experiment.transient must be >= 0".into());
         }
-        const KNOWN: [&str; 5] = [
-            "hurwitz",
-            "condition48",
-            "linearization",
-            "lyapunov",
-            "tracking",
-        ];
         if let Some(bad) = self
             .checks
             .required
             .iter()
-            .find(|c| !KNOWN.contains(&c.as_str()))
+            .find(|c| Check::from_id(c).is_none())
         {
             return Err(format!(
                 "checks.required: unknown check `{bad}` (known: {})",
-                KNOWN.join(", ")
+                Check::ids(Check::ALL).join(", ")
             ));
         }
         if let Some(p) = &self.controller.preset

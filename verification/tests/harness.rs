@@ -8,7 +8,7 @@ use aerial_arm_verification::master::Fmus;
 use aerial_arm_verification::report::RunSummary;
 use aerial_arm_verification::run::{Outcome, run};
 use aerial_arm_verification::scenario::Scenario;
-use aerial_arm_verification::{campaign, decide, decide_static, tracking};
+use aerial_arm_verification::{campaign, checks, decide, decide_static};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -48,7 +48,7 @@ fn default_scenario_passes_every_check() {
     let end = s.experiment.start_time + s.experiment.transient;
     let (son, soff) = (RunSummary::of(&on, end), RunSummary::of(&off, end));
     let mut checks = decide(&s, &on);
-    checks.push(tracking::tracking(
+    checks.push(checks::tracking(
         &s.checks,
         s.experiment.transient,
         &son,

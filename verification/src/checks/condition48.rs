@@ -12,8 +12,8 @@ use serde_json::json;
 
 use aerial_arm_control::ControllerConfig;
 
-use super::CheckResult;
 use super::format::g4;
+use super::{Check, CheckResult};
 
 /// Check 2 of SPEC §4 (id `condition48`): both sides of (48) and the verdict. Fails, with a note,
 /// when `K_p,O` is not positive definite (the right-hand side is then undefined).
@@ -68,10 +68,7 @@ pub fn condition_48(cfg: &ControllerConfig) -> CheckResult {
         notes.push("K_p,O must be positive definite for (48) to be defined.".to_owned());
     }
     CheckResult {
-        id: "condition48",
-        title: "Condition (48) on the CLIK orientation gains".to_owned(),
         passed,
-        required: false,
         summary,
         notes,
         rows: vec![
@@ -92,5 +89,6 @@ pub fn condition_48(cfg: &ControllerConfig) -> CheckResult {
             "kv_o": kv,
             "sufficient_not_necessary": true,
         }),
+        ..CheckResult::new(Check::Condition48)
     }
 }

@@ -28,8 +28,8 @@ use serde_json::json;
 
 use aerial_arm_control::ControllerConfig;
 
-use super::CheckResult;
 use super::format::g4;
+use super::{Check, CheckResult};
 
 /// Names of the inner-loop channels in `xi` order.
 pub(crate) const CHANNEL_NAMES: [&str; 11] = [
@@ -203,10 +203,7 @@ pub fn hurwitz(cfg: &ControllerConfig) -> CheckResult {
         )
     };
     CheckResult {
-        id: "hurwitz",
-        title: "Hurwitz: inner-loop channels and CLIK error dynamics".to_owned(),
         passed,
-        required: false,
         summary,
         notes: vec![
             "Inner loop per channel (SPEC §2, corrected (38)-(39)): Omega = [[0, 1], [-k_P, -k_V]], \
@@ -231,5 +228,6 @@ pub fn hurwitz(cfg: &ControllerConfig) -> CheckResult {
             "groups": per_group,
             "channels": all,
         }),
+        ..CheckResult::new(Check::Hurwitz)
     }
 }

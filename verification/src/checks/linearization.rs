@@ -64,9 +64,9 @@ use aerial_arm_control::{
 use aerial_arm_model::{Model, ModelError, Params, Vector11, index};
 use aerial_arm_sim::{Plant, PlantConfig, PlantState};
 
-use super::CheckResult;
 use super::format::g4;
 use super::hurwitz::CHANNEL_NAMES;
+use super::{Check, CheckResult};
 
 /// The numerical settings of the linearisation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -849,19 +849,13 @@ pub fn linearization_with(
     reference: &Reference,
     options: &LinearizationOptions,
 ) -> CheckResult {
-    let title = "Linearised closed loop about hover (one controller period)".to_owned();
     let lin = match linearize(cfg, plant, reference, options) {
         Ok(l) => l,
         Err(e) => {
             return CheckResult {
-                id: "linearization",
-                title,
-                passed: false,
-                required: false,
                 summary: format!("The linearisation could not be computed: {e}."),
-                notes: vec![],
-                rows: vec![],
                 details: json!({ "error": e }),
+                ..CheckResult::new(Check::Linearization)
             };
         }
     };
@@ -1053,13 +1047,11 @@ pub fn linearization_with(
         "elapsed_s": lin.elapsed,
     });
     CheckResult {
-        id: "linearization",
-        title,
         passed,
-        required: false,
         summary,
         notes,
         rows,
         details,
+        ..CheckResult::new(Check::Linearization)
     }
 }

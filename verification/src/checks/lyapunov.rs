@@ -38,9 +38,9 @@ use serde_json::json;
 
 use aerial_arm_control::ControllerConfig;
 
-use super::CheckResult;
 use super::format::g4;
 use super::hurwitz::CHANNEL_NAMES;
+use super::{Check, CheckResult};
 
 /// Boundedness: the last third's maximum may exceed the first two thirds' by at most this
 /// factor.
@@ -427,10 +427,7 @@ pub fn lyapunov(cfg: &ControllerConfig, series: Option<&LyapunovSeries>) -> Chec
     }
     summary.push('.');
     CheckResult {
-        id: "lyapunov",
-        title: "Lyapunov: Q, P_z positive definite; V_o, V_i along the run".to_owned(),
         passed,
-        required: false,
         summary,
         notes,
         rows,
@@ -438,5 +435,6 @@ pub fn lyapunov(cfg: &ControllerConfig, series: Option<&LyapunovSeries>) -> Chec
             "matrices": m,
             "series": series,
         }),
+        ..CheckResult::new(Check::Lyapunov)
     }
 }

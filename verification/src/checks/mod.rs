@@ -1,11 +1,17 @@
-//! The conditions of SPEC §4, each decided for a gain set with its numbers.
+//! The conditions of SPEC §4, each decided for a gain set with its numbers, one file each, and
+//! their registry [`Check`].
 //!
-//! Pure functions of configurations, on the model and controller libraries (never the FMUs):
+//! Pure functions of configurations and run figures, on the model and controller libraries
+//! (never the FMUs):
 //! - [`hurwitz`]: check 1, every inner-loop channel's `Omega` and the CLIK error dynamics;
 //! - [`condition_48`]: check 2, the sufficient condition (48) on the CLIK orientation gains;
 //! - [`linearization`]: check 3, the closed loop linearised about hover (one controller period);
 //! - [`lyapunov`]: check 4, `Q`, `P_z` positive definite and the `V_o`, `V_i` series of a run
-//!   ([`lyapunov_matrices`], [`lyapunov_series`]).
+//!   ([`lyapunov_matrices`], [`lyapunov_series`]);
+//! - [`tracking`]: check 5, the error figures of a run (Figs. 4-5) against the scenario's limits.
+//!
+//! Adding a check: its file here, its line in [`checks!`](checks) below, and its decide call in
+//! the crate's `decide_check`.
 
 use serde::Serialize;
 
@@ -14,6 +20,7 @@ mod format;
 mod hurwitz;
 mod linearization;
 mod lyapunov;
+mod tracking;
 
 pub use condition48::condition_48;
 pub use hurwitz::{ChannelEigen, clik_orientation_matrix, hurwitz, hurwitz_channels};
@@ -25,17 +32,84 @@ pub use lyapunov::{
     GROWTH_FACTOR, LyapunovMatrices, LyapunovSeries, SignalAnalysis, lyapunov, lyapunov_matrices,
     lyapunov_matrix_figures, lyapunov_series,
 };
+pub use tracking::tracking;
+
+/// Declares [`Check`] once: each check's variant, id (scenario files, JSON), report title, and
+/// whether it is decided on a simulated run's figures.
+macro_rules! checks {
+    ($($(#[$doc:meta])* $check:ident($id:literal, $title:literal, run: $run:literal);)*) => {
+        /// The checks of SPEC §4, in report order.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum Check {
+            $($(#[$doc])* $check),*
+        }
+
+        impl Check {
+            /// Every check, in report order.
+            pub const ALL: [Check; [$($id),*].len()] = [$(Check::$check),*];
+
+            /// The identifier of scenario files and reports (`hurwitz`, ...).
+            pub fn id(self) -> &'static str {
+                match self {
+                    $(Check::$check => $id),*
+                }
+            }
+
+            /// The title of reports.
+            pub fn title(self) -> &'static str {
+                match self {
+                    $(Check::$check => $title),*
+                }
+            }
+
+            /// Whether the check is decided on the figures of a simulated run (so `aerial-arm
+            /// check`, which only reads the configuration back, leaves it out).
+            pub fn needs_run(self) -> bool {
+                match self {
+                    $(Check::$check => $run),*
+                }
+            }
+        }
+    };
+}
+
+checks! {
+    /// Check 1 ([`hurwitz`]).
+    Hurwitz("hurwitz", "Hurwitz: inner-loop channels and CLIK error dynamics", run: false);
+    /// Check 2 ([`condition_48`]).
+    Condition48("condition48", "Condition (48) on the CLIK orientation gains", run: false);
+    /// Check 3 ([`linearization`]).
+    Linearization(
+        "linearization", "Linearised closed loop about hover (one controller period)", run: false
+    );
+    /// Check 4 ([`lyapunov`]).
+    Lyapunov("lyapunov", "Lyapunov: Q, P_z positive definite; V_o, V_i along the run", run: false);
+    /// Check 5 ([`tracking`]).
+    Tracking("tracking", "5. Tracking (Figs. 4-5)", run: true);
+}
+
+impl Check {
+    /// The check with this id.
+    pub fn from_id(id: &str) -> Option<Check> {
+        Check::ALL.into_iter().find(|c| c.id() == id)
+    }
+
+    /// The ids of `checks`, in order.
+    pub fn ids(checks: impl IntoIterator<Item = Check>) -> Vec<String> {
+        checks.into_iter().map(|c| c.id().to_owned()).collect()
+    }
+}
 
 /// The verdict of one check, with its figures.
 #[derive(Debug, Clone, Serialize)]
 pub struct CheckResult {
-    /// Short identifier: `hurwitz`, `condition48`, `linearization`, `lyapunov`, `tracking`.
+    /// The check's [`Check::id`].
     pub id: &'static str,
-    /// Title for reports.
+    /// Its [`Check::title`].
     pub title: String,
     /// Whether the condition holds.
     pub passed: bool,
-    /// Whether the scenario requires it (set by the caller).
+    /// Whether the scenario requires it (set when decided for a scenario).
     pub required: bool,
     /// One-sentence verdict with the key figure(s).
     pub summary: String,
@@ -45,4 +119,21 @@ pub struct CheckResult {
     pub rows: Vec<(String, String)>,
     /// Machine-readable figures for the JSON report.
     pub details: serde_json::Value,
+}
+
+impl CheckResult {
+    /// A failed, not required verdict of `check` with its id and title and nothing else: the
+    /// base the checks fill in (`CheckResult { passed, .., ..CheckResult::new(check) }`).
+    pub fn new(check: Check) -> Self {
+        CheckResult {
+            id: check.id(),
+            title: check.title().to_owned(),
+            passed: false,
+            required: false,
+            summary: String::new(),
+            notes: Vec::new(),
+            rows: Vec::new(),
+            details: serde_json::Value::Null,
+        }
+    }
 }

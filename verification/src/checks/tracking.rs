@@ -1,7 +1,7 @@
 //! Check 5 of SPEC §4: the case study with and without the adaptive term, max and RMS of every
 //! error norm of Figs. 4-5, after and including the transient, against the scenario's limits.
 
-use crate::checks::CheckResult;
+use crate::checks::{Check, CheckResult};
 use crate::report::RunSummary;
 use crate::run::Outcome;
 use crate::scenario::ChecksSection;
@@ -78,13 +78,11 @@ pub fn tracking(
         )
     };
     CheckResult {
-        id: "tracking",
-        title: "5. Tracking (Figs. 4-5)".into(),
         passed,
-        required: false,
         summary,
         notes,
         rows,
         details: serde_json::json!({ "adaptive_on": on, "adaptive_off": off }),
+        ..CheckResult::new(Check::Tracking)
     }
 }
