@@ -10,7 +10,7 @@
 //!   ([`lyapunov_matrices`], [`lyapunov_series`]);
 //! - [`tracking`]: check 5, the error figures of a run (Figs. 4-5) against the scenario's limits.
 //!
-//! Adding a check: its file here, its line in [`checks!`](checks) below, and its decide call in
+//! Adding a check: its file here, its line in the `checks!` table below, and its decide call in
 //! the crate's `decide_check`.
 
 use serde::Serialize;
