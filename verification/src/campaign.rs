@@ -157,8 +157,7 @@ pub fn campaign(
                 tick();
                 match result {
                     Ok(rec) => {
-                        let summary =
-                            RunSummary::of(&rec, s.experiment.start_time + s.experiment.transient);
+                        let summary = RunSummary::of(&rec, s.experiment.transient_end());
                         let checks = checks(&rec, &summary);
                         CampaignRun {
                             index: k,

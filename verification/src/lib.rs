@@ -80,13 +80,8 @@ fn linearization_of(rec: &RunRecord) -> CheckResult {
 fn lyapunov_along_the_run(s: &Scenario, rec: &RunRecord) -> CheckResult {
     let e = &rec.errors;
     let exact = rec.controller.nominal_factor == 1.0 && !rec.plant.noise.enabled;
-    let series = checks::lyapunov_series(
-        &e.time,
-        &e.v_o,
-        &e.v_i,
-        exact,
-        s.experiment.start_time + s.experiment.transient,
-    );
+    let series =
+        checks::lyapunov_series(&e.time, &e.v_o, &e.v_i, exact, s.experiment.transient_end());
     let mut lyap = checks::lyapunov(&rec.controller, Some(&series));
     if let Some(min) = s.checks.lyapunov_min_decrease_fraction {
         let frac = series.v_i.decrease_fraction;

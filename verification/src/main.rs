@@ -153,7 +153,7 @@ fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, 
         None
     };
     bar.finish_and_clear();
-    let transient_end = e.start_time + e.transient;
+    let transient_end = e.transient_end();
     let sum_on = RunSummary::of(&on, transient_end);
     let sum_off = off.as_ref().map(|r| RunSummary::of(r, transient_end));
     let checks = decide_run(&s, &on, &sum_on, sum_off.as_ref());

@@ -36,6 +36,14 @@ pub struct Experiment {
     pub transient: f64,
 }
 
+impl Experiment {
+    /// The end of the transient, where the window of the figures "after the transient" starts
+    /// (s): `start_time + transient`.
+    pub fn transient_end(&self) -> f64 {
+        self.start_time + self.transient
+    }
+}
+
 impl Default for Experiment {
     fn default() -> Self {
         Experiment {

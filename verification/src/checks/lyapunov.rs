@@ -37,6 +37,7 @@ use serde::Serialize;
 use serde_json::json;
 
 use aerial_arm_control::ControllerConfig;
+use aerial_arm_sim::after_transient;
 
 use super::format::g4;
 use super::hurwitz::CHANNEL_NAMES;
@@ -119,8 +120,8 @@ pub struct SignalAnalysis {
     pub name: &'static str,
     /// Samples in the run.
     pub samples: usize,
-    /// First time of the analysed window (s): the first sample at or after the transient (the
-    /// whole run if that leaves fewer than 6 samples).
+    /// First time of the analysed window (s): the first sample after the transient
+    /// ([`after_transient`]; the whole run if that leaves fewer than 6 samples).
     pub window_start: f64,
     /// Steps in the window.
     pub steps: usize,
@@ -156,7 +157,10 @@ fn analyse(name: &'static str, time: &[f64], v: &[f64], transient: f64) -> Signa
     let n = time.len().min(v.len());
     let (time, v) = (&time[..n], &v[..n]);
     let finite = v.iter().all(|x| x.is_finite()) && n > 0;
-    let mut start = time.iter().position(|&t| t >= transient).unwrap_or(n);
+    let mut start = time
+        .iter()
+        .position(|&t| after_transient(t, transient))
+        .unwrap_or(n);
     if n - start < MIN_SAMPLES {
         start = 0;
     }
