@@ -4,9 +4,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use aerial_arm_sim::DivergenceLimits;
 use serde::{Deserialize, Serialize};
 
 use crate::HarnessError;
+use crate::checks::Check;
 
 /// The three FMU files.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -32,6 +34,14 @@ pub struct Experiment {
     pub step: f64,
     /// Figures "after the transient" exclude `[start, start + transient)` (s).
     pub transient: f64,
+}
+
+impl Experiment {
+    /// The end of the transient, where the window of the figures "after the transient" starts
+    /// (s): `start_time + transient`.
+    pub fn transient_end(&self) -> f64 {
+        self.start_time + self.transient
+    }
 }
 
 impl Default for Experiment {
@@ -98,8 +108,7 @@ pub struct TrajectorySection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ChecksSection {
-    /// Checks whose failure fails the run: among `hurwitz`, `condition48`, `linearization`,
-    /// `lyapunov`, `tracking`.
+    /// Checks whose failure fails the run, by [`Check::id`] (by default every check).
     pub required: Vec<String>,
     /// Runs the scenario a second time with the adaptive term off, for the comparison of Fig. 5.
     pub compare_adaptive: bool,
@@ -124,25 +133,28 @@ pub struct ChecksSection {
 
 impl Default for ChecksSection {
     fn default() -> Self {
+        let limits = DivergenceLimits::default();
         ChecksSection {
-            required: [
-                "hurwitz",
-                "condition48",
-                "linearization",
-                "lyapunov",
-                "tracking",
-            ]
-            .map(String::from)
-            .to_vec(),
+            required: Check::ids(Check::ALL),
             compare_adaptive: true,
             e_p_max: 0.015,
             e_o_max: 0.025,
             vehicle_position_max: 0.016,
             vehicle_orientation_max: 0.15,
             joint_max: 0.08,
-            divergence_position: 1.0,
-            divergence_tilt: 1.2,
+            divergence_position: limits.position,
+            divergence_tilt: limits.tilt,
             lyapunov_min_decrease_fraction: None,
+        }
+    }
+}
+
+impl ChecksSection {
+    /// The limits past which a run stops as diverged.
+    pub fn divergence(&self) -> DivergenceLimits {
+        DivergenceLimits {
+            position: self.divergence_position,
+            tilt: self.divergence_tilt,
         }
     }
 }
@@ -161,8 +173,8 @@ pub struct CampaignSection {
     pub vehicle_inertia: f64,
     /// Relative half-range of each arm link's mass.
     pub link_mass: f64,
-    /// Checks whose failure in any run fails the campaign. By default the stability checks:
-    /// the plant differs from the controller's model in every run, so tracking is reported (its
+    /// Checks whose failure in any run fails the campaign, by [`Check::id`]. By default the
+    /// stability checks (those not on the run's figures, [`Check::needs_run`]): the plant differs from the controller's model in every run, so tracking is reported (its
     /// pass rate and percentiles) but not required.
     pub required: Vec<String>,
 }
@@ -179,9 +191,7 @@ impl Default for CampaignSection {
             vehicle_mass: 0.02,
             vehicle_inertia: 0.1,
             link_mass: 0.05,
-            required: ["hurwitz", "condition48", "linearization", "lyapunov"]
-                .map(String::from)
-                .to_vec(),
+            required: Check::ids(Check::ALL.into_iter().filter(|c| !c.needs_run())),
         }
     }
 }
@@ -265,22 +275,15 @@ impl Scenario {
         if e.transient.is_nan() || e.transient < 0.0 {
             return Err("experiment.transient must be >= 0".into());
         }
-        const KNOWN: [&str; 5] = [
-            "hurwitz",
-            "condition48",
-            "linearization",
-            "lyapunov",
-            "tracking",
-        ];
         if let Some(bad) = self
             .checks
             .required
             .iter()
-            .find(|c| !KNOWN.contains(&c.as_str()))
+            .find(|c| Check::from_id(c).is_none())
         {
             return Err(format!(
                 "checks.required: unknown check `{bad}` (known: {})",
-                KNOWN.join(", ")
+                Check::ids(Check::ALL).join(", ")
             ));
         }
         if let Some(p) = &self.controller.preset
