@@ -5,7 +5,9 @@
 //! Coordinates are the paper's `xi = [p_b, phi_b, q]` (eq. 10): vehicle position (m), ZYX
 //! yaw-pitch-roll `phi_b = [psi, theta, phi]` (rad, eq. 1), arm joints (rad). The dynamics
 //! `M xi'' + C xi' + g + d = u` are computed exactly by treating the system as a fixed-base chain
-//! of 11 one-DOF joints and running CRBA and RNEA ([`Kinematics`]).
+//! of 11 one-DOF joints and running CRBA and RNEA ([`Kinematics`]). The same bodies on a
+//! free-flyer base ([`FloatingState`], [`Model::free_flyer_kinematics`]) are what the plant
+//! integrates: no attitude is singular there.
 //!
 //! This crate knows nothing of FMI: it is plain math on nalgebra.
 //!
@@ -21,7 +23,9 @@
 //! ```
 
 mod allocation;
+mod dopri;
 mod error;
+mod floating;
 mod integrate;
 mod kinematics;
 mod model;
@@ -29,7 +33,9 @@ mod params;
 mod spatial;
 
 pub use allocation::{RotorAllocation, Wrench, generalised_input};
+pub use dopri::{Dopri5, IntegrationError, Stats as IntegrationStats, Tolerance};
 pub use error::ModelError;
+pub use floating::{FloatingState, FloatingVector, NX, free_flyer_input, nu_index};
 pub use integrate::State;
 pub use kinematics::{
     Pose, dh_fixed, dh_transform, euler_rate_matrix, euler_rate_matrix_dot, rot_x, rot_y, rot_z,
@@ -39,4 +45,4 @@ pub use model::{
     Jacobian, JacobianSigma, JacobianZeta, Kinematics, MIN_COS_PITCH, Matrix11, Model, NDOF, NZETA,
     Vector11, index, split_jacobian, xi_from_zeta_sigma, zeta_sigma_from_xi,
 };
-pub use params::{ARM_DOF, DhParams, LinkParams, Params, Q0};
+pub use params::{ARM_DOF, DhParams, LinkParams, Params, Payload, Q0};

@@ -59,16 +59,37 @@ pub const MIN_COS_PITCH: f64 = 1e-3;
 /// Number of bodies with mass: the vehicle (on joint `phi`) and the 5 arm links.
 const NBODY: usize = 1 + ARM_DOF;
 /// Joint index carrying body 0 (the vehicle).
-const FIRST_BODY_JOINT: usize = 5;
+pub(crate) const FIRST_BODY_JOINT: usize = 5;
+
+/// How the vehicle is attached to the world: the first six columns of the chain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Base {
+    /// The paper's coordinates: prismatic world x, y, z and revolute ZYX Euler joints, each
+    /// moving the next (`xi' = [p_b', phi_b', q']`).
+    Euler,
+    /// A free-flyer (Pinocchio's `JointModelFreeFlyer`): the body twist `[v_b; omega_b]` in
+    /// vehicle axes, all six axes fixed in the vehicle (`nu = [v_b, omega_b, q']`).
+    FreeFlyer,
+}
+
+impl Base {
+    /// Whether column `j` is a free-flyer axis: fixed in the vehicle, so its contribution to
+    /// the spatial acceleration is `S_j nu_j'` with no velocity-product term
+    /// (`d/dt (X V^b) = X V^b' + V x V = X V^b'`).
+    #[inline]
+    fn fixed_axes(self, j: usize) -> bool {
+        self == Base::FreeFlyer && j <= FIRST_BODY_JOINT
+    }
+}
 
 /// Mass properties of one body in the frame of the joint that carries it.
 #[derive(Debug, Clone, Copy)]
-struct LocalBody {
-    mass: f64,
+pub(crate) struct LocalBody {
+    pub(crate) mass: f64,
     /// Centre of mass in the joint frame (m).
-    com: Vector3<f64>,
+    pub(crate) com: Vector3<f64>,
     /// Inertia about the centre of mass, joint-frame axes (kg m^2).
-    inertia: Matrix3<f64>,
+    pub(crate) inertia: Matrix3<f64>,
 }
 
 /// The rigid-body model. Build it once from validated [`Params`]; every evaluation is pure.
@@ -76,9 +97,9 @@ struct LocalBody {
 pub struct Model {
     params: Params,
     vehicle: LocalBody,
-    links: [LocalBody; ARM_DOF],
+    pub(crate) links: [LocalBody; ARM_DOF],
     arm_base: Pose,
-    dh: [Pose; ARM_DOF],
+    pub(crate) dh: [Pose; ARM_DOF],
     /// `(sin alpha_i, cos alpha_i)` of each DH row, for the fast `R Rx(alpha)` of the chain.
     dh_alpha: [(f64, f64); ARM_DOF],
     theta_offset: [f64; ARM_DOF],
@@ -216,6 +237,23 @@ impl Model {
                 lin: Vector3::zeros(),
             };
         }
+        let p_b = Vector3::new(xi[0], xi[1], xi[2]);
+        let q = SVector::<f64, ARM_DOF>::from_fn(|k, _| xi[6 + k]);
+        self.chain(Base::Euler, p_b, r_b, s, &q)
+    }
+
+    /// The kinematic snapshot for a base whose first six motion subspaces `s[0..6]` are given
+    /// (the Euler chain's joints, or the free-flyer's body axes): the vehicle's and the links'
+    /// spatial inertias, the arm's joint axes and frames, the composite inertias.
+    #[inline]
+    pub(crate) fn chain(
+        &self,
+        base: Base,
+        p_b: Vector3<f64>,
+        r_b: Matrix3<f64>,
+        mut s: [Motion; NDOF],
+        q: &SVector<f64, ARM_DOF>,
+    ) -> Kinematics {
         let mut inertia = [SpatialInertia::ZERO; NBODY];
         inertia[0] = SpatialInertia::from_body(
             self.vehicle.mass,
@@ -236,10 +274,7 @@ impl Model {
                 lin: frame.translation.cross(&axis),
             };
             let joint = Pose {
-                rotation: mul_rot_z(
-                    &frame.rotation,
-                    (xi[6 + k] + self.theta_offset[k]).sin_cos(),
-                ),
+                rotation: mul_rot_z(&frame.rotation, (q[k] + self.theta_offset[k]).sin_cos()),
                 translation: frame.translation,
             };
             let body = &self.links[k];
@@ -261,7 +296,8 @@ impl Model {
             composite[b] = composite[b + 1].add(&inertia[b]);
         }
         Kinematics {
-            p_b: Vector3::new(xi[0], xi[1], xi[2]),
+            base,
+            p_b,
             r_b,
             s,
             inertia,
@@ -346,17 +382,18 @@ impl Model {
 /// at that configuration are methods here, so that one configuration is evaluated once.
 #[derive(Debug, Clone)]
 pub struct Kinematics {
-    p_b: Vector3<f64>,
-    r_b: Matrix3<f64>,
+    pub(crate) base: Base,
+    pub(crate) p_b: Vector3<f64>,
+    pub(crate) r_b: Matrix3<f64>,
     /// Joint motion subspaces (world axes, about p_b).
-    s: [Motion; NDOF],
+    pub(crate) s: [Motion; NDOF],
     /// Body spatial inertias about p_b: vehicle, links 1..5.
-    inertia: [SpatialInertia; NBODY],
+    pub(crate) inertia: [SpatialInertia; NBODY],
     /// Composite inertias: `composite[b]` = sum of bodies `b..`.
-    composite: [SpatialInertia; NBODY],
+    pub(crate) composite: [SpatialInertia; NBODY],
     /// Arm DH frames 0..5 relative to p_b, world axes.
-    frames: [Pose; ARM_DOF + 1],
-    gravity: f64,
+    pub(crate) frames: [Pose; ARM_DOF + 1],
+    pub(crate) gravity: f64,
 }
 
 impl Kinematics {
@@ -407,7 +444,11 @@ impl Kinematics {
         for j in 0..NDOF {
             let vj = self.s[j].scale(qd[j]);
             v = v.add(&vj);
-            a = a.add(&self.s[j].scale(qdd[j])).add(&v.cross_motion(&vj));
+            a = a.add(&self.s[j].scale(qdd[j]));
+            if !self.base.fixed_axes(j) {
+                // S_j' q_j' = v_j x S_j q_j (Featherstone 2008, eq. 2.39 and §5.3).
+                a = a.add(&v.cross_motion(&vj));
+            }
             if j >= FIRST_BODY_JOINT {
                 let b = j - FIRST_BODY_JOINT;
                 let inertia = &self.inertia[b];
@@ -554,6 +595,11 @@ impl Kinematics {
         for k in 0..NDOF {
             v = v.add(&self.s[k].scale(xi_dot[k]));
             vel[k] = v;
+        }
+        if let Base::FreeFlyer = self.base {
+            // The free-flyer's axes are fixed in the vehicle: they all move with its velocity.
+            let vehicle = vel[FIRST_BODY_JOINT];
+            vel[..FIRST_BODY_JOINT].fill(vehicle);
         }
         let pe_dot = v.lin + v.ang.cross(&r_e);
         let mut jd = Jacobian::zeros();

@@ -186,6 +186,30 @@ pub(crate) fn matrix3(a: &[[f64; 3]; 3]) -> Matrix3<f64> {
     )
 }
 
+/// A rigid payload held by the end effector (SPEC §1 "The plant is a simulator"): its mass, its
+/// centre of mass in the end-effector frame (DH frame 5) and its inertia about that centre of
+/// mass in end-effector axes. The plant attaches it to link 5; the controller is not told.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Payload {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Centre of mass in the end-effector frame (m).
+    pub com: [f64; 3],
+    /// Inertia tensor about the centre of mass, end-effector axes, row-major (kg m^2).
+    pub inertia: [[f64; 3]; 3],
+}
+
+impl Payload {
+    /// Validates the payload: positive mass, finite centre of mass, a physical inertia tensor.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        check_positive("payload_mass", self.mass)?;
+        check_finite("payload_com", &self.com)?;
+        check_inertia("payload_inertia", &self.inertia)?;
+        Ok(())
+    }
+}
+
 impl Params {
     /// Validates the parameter set: finite values, positive masses, lengths and gravity,
     /// symmetric positive-definite, physically realisable inertia tensors.
