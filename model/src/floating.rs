@@ -20,6 +20,7 @@
 use nalgebra::{Matrix3, Quaternion, Rotation3, SVector, UnitQuaternion, Vector3};
 
 use crate::allocation::Wrench;
+use crate::dopri::{Dopri5, IntegrationError, Tolerance};
 use crate::error::ModelError;
 use crate::kinematics::{euler_rate_matrix, rotation_zyx, zyx_from_rotation};
 use crate::model::{Base, Kinematics, LocalBody, Model, NDOF, Vector11, check_finite, index};
@@ -156,6 +157,16 @@ impl FloatingState {
     }
 }
 
+/// The integrator's tolerance for the floating-base state at relative tolerance `relative`: the
+/// absolute floor is one unit of every component (1 m, 1 (quaternion), 1 rad, 1 m/s, 1 rad/s),
+/// so a component smaller than one unit is held to `relative` in absolute terms.
+pub fn floating_tolerance(relative: f64) -> Tolerance<NX> {
+    Tolerance {
+        relative,
+        floor: FloatingVector::repeat(1.0),
+    }
+}
+
 /// The generalised force of the floating base `[f_b^b; mu_b^b; tau]` (N, N m) from the rotor
 /// wrench (thrust along body z and body torques, eq. 12), the joint torques `tau` and an external
 /// force `force_world` acting at `p_b` in world axes (drag, wind; N), at attitude `r_b`.
@@ -222,6 +233,34 @@ impl Model {
             .copy_from(&x.nu.fixed_rows::<ARM_DOF>(6));
         d.fixed_rows_mut::<NDOF>(7 + ARM_DOF).copy_from(&nu_dot);
         Ok(d)
+    }
+
+    /// Integrates the floating-base system from `t0` to `t1` (s) with `integrator` at tolerance
+    /// `tol`, the generalised force `forces(x)` ([`free_flyer_input`]) a function of the state
+    /// (held inputs, state-dependent drag). The quaternion is renormalised once at `t1` (its
+    /// norm drifts only by the local error in between, and every evaluation normalises it).
+    pub fn free_flyer_integrate<F>(
+        &self,
+        integrator: &mut Dopri5<NX>,
+        t0: f64,
+        t1: f64,
+        x: &mut FloatingState,
+        tol: &Tolerance<NX>,
+        forces: F,
+    ) -> Result<(), IntegrationError<ModelError>>
+    where
+        F: Fn(&FloatingState) -> Vector11,
+    {
+        let mut y = x.to_vector();
+        integrator.integrate(t0, t1, &mut y, tol, |_, y| {
+            let s = FloatingState::from_vector(y)?;
+            self.free_flyer_derivative(&s, &forces(&s))
+        })?;
+        *x = FloatingState::from_vector(&y).map_err(|source| IntegrationError::Rhs {
+            time: t1,
+            source,
+        })?;
+        Ok(())
     }
 
     /// The same bodies with `payload` rigidly attached to the end effector: link 5's mass

@@ -35,7 +35,9 @@ mod spatial;
 pub use allocation::{RotorAllocation, Wrench, generalised_input};
 pub use dopri::{Dopri5, IntegrationError, Stats as IntegrationStats, Tolerance};
 pub use error::ModelError;
-pub use floating::{FloatingState, FloatingVector, NX, free_flyer_input, nu_index};
+pub use floating::{
+    FloatingState, FloatingVector, NX, floating_tolerance, free_flyer_input, nu_index,
+};
 pub use integrate::State;
 pub use kinematics::{
     Pose, dh_fixed, dh_transform, euler_rate_matrix, euler_rate_matrix_dot, rot_x, rot_y, rot_z,

@@ -46,7 +46,7 @@ pub struct LinkParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
-    /// Gravitational acceleration `g0`, acting along world -z (m/s^2).
+    /// Gravitational acceleration `g0`, acting along world -z (m/s^2); `>= 0`.
     pub gravity: f64,
     /// Vehicle mass `m_b` (kg).
     pub vehicle_mass: f64,
@@ -133,6 +133,19 @@ fn check_finite(name: &str, values: &[f64]) -> Result<(), ModelError> {
     }
 }
 
+/// Gravity may be zero (a system in free space: the conservation tests use it), not negative.
+fn check_non_negative(name: &str, value: f64) -> Result<(), ModelError> {
+    check_finite(name, &[value])?;
+    if value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidParameter {
+            name: name.to_owned(),
+            reason: format!("must be >= 0, got {value}"),
+        })
+    }
+}
+
 fn check_positive(name: &str, value: f64) -> Result<(), ModelError> {
     check_finite(name, &[value])?;
     if value > 0.0 {
@@ -214,7 +227,7 @@ impl Params {
     /// Validates the parameter set: finite values, positive masses, lengths and gravity,
     /// symmetric positive-definite, physically realisable inertia tensors.
     pub fn validate(&self) -> Result<(), ModelError> {
-        check_positive("gravity", self.gravity)?;
+        check_non_negative("gravity", self.gravity)?;
         check_positive("vehicle_mass", self.vehicle_mass)?;
         check_inertia("vehicle_inertia", &self.vehicle_inertia)?;
         check_positive("rotor_arm", self.rotor_arm)?;

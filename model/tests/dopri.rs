@@ -1,0 +1,128 @@
+//! The Dormand-Prince 5(4) integrator against closed-form solutions: it lands exactly on the
+//! end of the interval, its global error follows the tolerance (halving the tolerance's exponent
+//! shrinks the error in proportion), it is fifth order with a fixed step, and it reports a
+//! failing right-hand side or an unreachable tolerance instead of returning a wrong state.
+
+use aerial_arm_model::{Dopri5, IntegrationError, Tolerance};
+use nalgebra::{SVector, Vector2};
+
+/// y'' = -w^2 y as a first-order system: y(t) = (cos wt, -w sin wt) from (1, 0).
+fn oscillator(w: f64) -> impl FnMut(f64, &Vector2<f64>) -> Result<Vector2<f64>, ()> {
+    move |_, y| Ok(Vector2::new(y[1], -w * w * y[0]))
+}
+
+fn tol(relative: f64) -> Tolerance<2> {
+    Tolerance {
+        relative,
+        floor: SVector::repeat(1.0),
+    }
+}
+
+/// Global error at t = 10 s over 50 calls of 0.2 s each (as a master's communication steps).
+fn error_at(relative: f64) -> (f64, usize) {
+    let w = 3.0;
+    let mut y = Vector2::new(1.0, 0.0);
+    let mut integrator = Dopri5::new(1.0, 10_000);
+    let mut t = 0.0;
+    for k in 1..=50 {
+        let t1 = 0.2 * k as f64;
+        integrator
+            .integrate(t, t1, &mut y, &tol(relative), oscillator(w))
+            .unwrap();
+        t = t1;
+    }
+    let exact = Vector2::new((w * t).cos(), -w * (w * t).sin());
+    ((y - exact).amax(), integrator.stats.evaluations)
+}
+
+#[test]
+fn global_error_follows_the_tolerance() {
+    let (e6, n6) = error_at(1e-6);
+    let (e9, n9) = error_at(1e-9);
+    // The global error is a modest multiple of the tolerance (30 periods: error accumulates).
+    assert!(e6 < 1e-6 * 100.0, "tol 1e-6: error {e6:e}");
+    assert!(e9 < 1e-9 * 100.0, "tol 1e-9: error {e9:e}");
+    // Tolerance proportionality: 1000 times tighter gives at least 100 times smaller errors,
+    // and costs more evaluations (a step controller that ignores the tolerance fails both).
+    assert!(e9 < e6 / 100.0, "errors {e6:e} -> {e9:e}");
+    assert!(n9 > n6, "evaluations {n6} -> {n9}");
+}
+
+#[test]
+fn lands_exactly_on_the_end_point() {
+    let mut y = Vector2::new(1.0, 0.0);
+    let mut integrator = Dopri5::new(1.0, 10_000);
+    let mut seen = Vec::new();
+    let t1 = 0.3;
+    integrator
+        .integrate(0.0, t1, &mut y, &tol(1e-8), |t, y| {
+            seen.push(t);
+            oscillator(2.0)(t, y)
+        })
+        .unwrap();
+    assert!(seen.iter().all(|&t| (0.0..=t1).contains(&t)), "{seen:?}");
+    assert_eq!(seen.iter().cloned().fold(0.0, f64::max), t1);
+}
+
+/// With the error control made inactive (huge tolerance) and a fixed maximum step, halving the
+/// step divides the error by ~2^5: the pair's propagated solution is fifth order.
+#[test]
+fn fifth_order_with_fixed_steps() {
+    let run = |h: f64| {
+        let mut y = Vector2::new(1.0, 0.0);
+        let mut integrator = Dopri5::new(h, 1_000_000);
+        integrator.next_step = h;
+        integrator
+            .integrate(0.0, 2.0, &mut y, &tol(1e3), oscillator(3.0))
+            .unwrap();
+        (y - Vector2::new(6.0f64.cos(), -3.0 * 6.0f64.sin())).amax()
+    };
+    let (e1, e2) = (run(0.02), run(0.01));
+    let order = (e1 / e2).log2();
+    assert!(
+        (4.6..5.6).contains(&order),
+        "observed order {order} ({e1:e}, {e2:e})"
+    );
+}
+
+#[test]
+fn rhs_errors_are_reported_with_the_time() {
+    let mut y = Vector2::new(1.0, 0.0);
+    let mut integrator = Dopri5::new(1.0, 10_000);
+    let r = integrator.integrate(0.0, 1.0, &mut y, &tol(1e-8), |t, y| {
+        if t > 0.5 {
+            Err("boom")
+        } else {
+            oscillator(1.0)(t, y).map_err(|_| "no")
+        }
+    });
+    match r {
+        Err(IntegrationError::Rhs { time, source }) => {
+            assert!(time > 0.5 && time <= 1.0, "{time}");
+            assert_eq!(source, "boom");
+        }
+        other => panic!("expected an Rhs error, got {other:?}"),
+    }
+}
+
+/// A solution that blows up in finite time (y' = y^2, y(0) = 1, singular at t = 1): the step
+/// controller cannot follow it past the singularity and says so, never returning a value.
+#[test]
+fn finite_time_blow_up_is_an_error() {
+    let mut y = SVector::<f64, 1>::new(1.0);
+    let mut integrator = Dopri5::new(1.0, 100_000);
+    let r = integrator.integrate(
+        0.0,
+        2.0,
+        &mut y,
+        &Tolerance {
+            relative: 1e-8,
+            floor: SVector::repeat(1.0),
+        },
+        |_, y| Ok::<_, ()>(SVector::<f64, 1>::new(y[0] * y[0])),
+    );
+    assert!(
+        matches!(r, Err(IntegrationError::StepTooSmall { time, .. } | IntegrationError::TooManySteps { time, .. }) if time < 1.0 + 1e-6),
+        "{r:?}"
+    );
+}
