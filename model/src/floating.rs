@@ -256,10 +256,8 @@ impl Model {
             let s = FloatingState::from_vector(y)?;
             self.free_flyer_derivative(&s, &forces(&s))
         })?;
-        *x = FloatingState::from_vector(&y).map_err(|source| IntegrationError::Rhs {
-            time: t1,
-            source,
-        })?;
+        *x = FloatingState::from_vector(&y)
+            .map_err(|source| IntegrationError::Rhs { time: t1, source })?;
         Ok(())
     }
 

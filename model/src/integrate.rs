@@ -1,5 +1,7 @@
 //! Time integration of eq. (10) with the input held over the step.
 
+use nalgebra::SVector;
+
 use crate::error::ModelError;
 use crate::model::{Model, Vector11};
 
@@ -74,4 +76,20 @@ impl Model {
             xi_dot: x.xi_dot + (k1.xi_dot + (k2.xi_dot + k3.xi_dot) * 2.0 + k4.xi_dot) * (dt / 6.0),
         })
     }
+}
+
+/// One classical fourth-order Runge-Kutta step of length `h` (s) of `y' = f(t, y)` from `(t, y)`
+/// (Hairer, Norsett, Wanner, "Solving ODEs I", Table II.1.2, left): the fixed-step integrator
+/// for maps that must be smooth in the state (finite-difference linearisation).
+pub fn rk4<const N: usize, E>(
+    t: f64,
+    y: &SVector<f64, N>,
+    h: f64,
+    mut f: impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+) -> Result<SVector<f64, N>, E> {
+    let k1 = f(t, y)?;
+    let k2 = f(t + h / 2.0, &(y + k1 * (h / 2.0)))?;
+    let k3 = f(t + h / 2.0, &(y + k2 * (h / 2.0)))?;
+    let k4 = f(t + h, &(y + k3 * h))?;
+    Ok(y + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0))
 }

@@ -38,7 +38,7 @@ pub use error::ModelError;
 pub use floating::{
     FloatingState, FloatingVector, NX, floating_tolerance, free_flyer_input, nu_index,
 };
-pub use integrate::State;
+pub use integrate::{State, rk4};
 pub use kinematics::{
     Pose, dh_fixed, dh_transform, euler_rate_matrix, euler_rate_matrix_dot, rot_x, rot_y, rot_z,
     rotation_zyx, skew, zyx_from_rotation,

@@ -15,4 +15,7 @@ pub use errors::{
     ErrorNorms, ErrorStats, Stat, WINDOW_TOLERANCE, after_transient, orientation_error,
 };
 pub use outcome::{DivergenceLimits, Outcome};
-pub use plant::{Gaussian, NoiseConfig, Plant, PlantConfig, PlantState, case_study_initial_xi};
+pub use plant::{
+    Gaussian, MAX_STEPS_PER_CALL, NoiseConfig, PayloadConfig, Plant, PlantConfig, PlantError,
+    PlantState, case_study_initial_xi,
+};

@@ -42,8 +42,7 @@ fn noise_has_the_configured_statistics() {
             // The open-loop hover is unstable over minutes: put the body back at the start
             // but keep the noise generator running.
             let mut s = p.save();
-            s.xi = start.xi;
-            s.xi_dot = start.xi_dot;
+            s.floating = start.floating.clone();
             p.restore(&s).unwrap();
         }
         p.step(&f, &tau, 0.004).unwrap();
@@ -122,7 +121,7 @@ fn save_and_restore_replay_bit_for_bit() {
     assert_eq!(first, second);
     // A state with a NaN is refused and leaves the plant as it was.
     let mut bad = saved.clone();
-    bad.xi_dot[3] = f64::NAN;
+    bad.floating[15] = f64::NAN;
     let before = p.save();
     assert!(p.restore(&bad).is_err());
     assert_eq!(p.save(), before);
@@ -138,12 +137,41 @@ fn bad_configuration_and_steps_are_rejected() {
         Plant::new(cfg),
         Err(ModelError::InvalidParameter { .. })
     ));
+    // Pitch +-90 deg is no longer refused (the plant integrates a floating base): it is
+    // simulated, and the Euler rates are reported as undefined there.
     let mut cfg = PlantConfig::default();
     cfg.initial_xi[4] = std::f64::consts::FRAC_PI_2;
-    assert!(matches!(
-        Plant::new(cfg),
-        Err(ModelError::EulerSingularity { .. })
-    ));
+    let upright = Plant::new(cfg).unwrap();
+    assert!(!upright.euler_rates_defined());
+    assert!(upright.state().xi_dot.iter().all(|v| v.is_finite()));
+    for (name, cfg) in [
+        (
+            "tolerance",
+            PlantConfig {
+                tolerance: 0.0,
+                ..PlantConfig::default()
+            },
+        ),
+        (
+            "sensor_period",
+            PlantConfig {
+                sensor_period: -1.0,
+                ..PlantConfig::default()
+            },
+        ),
+        (
+            "rotor_time_constant",
+            PlantConfig {
+                rotor_time_constant: f64::NAN,
+                ..PlantConfig::default()
+            },
+        ),
+    ] {
+        match Plant::new(cfg) {
+            Err(ModelError::InvalidParameter { name: n, .. }) => assert_eq!(n, name),
+            other => panic!("{name}: {other:?}"),
+        }
+    }
     let mut p = Plant::new(PlantConfig::default()).unwrap();
     let before = p.save();
     let tau = SVector::<f64, 5>::zeros();
@@ -177,27 +205,33 @@ fn thrust_limits_clip_when_enabled() {
     assert!(!p.limited());
 }
 
-/// The internal integration is converged: an eight times finer step changes the state after one
-/// second of aggressive open-loop inputs (the vehicle tumbles) by a relative 1e-6.
+/// The internal integration is converged: at the default tolerance the state after one second
+/// of aggressive open-loop inputs (the vehicle tumbles) is within a relative 1e-6 of a
+/// 1e-12-tolerance integration, and the error shrinks with the tolerance.
 #[test]
 fn internal_integration_is_converged() {
     let mut cfg = PlantConfig::default();
     cfg.noise.enabled = false;
-    let mut a = Plant::new(cfg.clone()).unwrap();
-    cfg.max_internal_step = 2.5e-4;
-    let mut b = Plant::new(cfg).unwrap();
-    let (f, tau) = hover_inputs(&a);
-    for k in 0..250 {
-        let wobble = 0.5 * (k as f64 * 0.1).sin();
-        let fk = f + Vector4::new(wobble, -wobble, 0.3 * wobble, 0.0);
-        let tk = tau + SVector::<f64, 5>::repeat(0.002 * wobble);
-        a.step(&fk, &tk, 0.004).unwrap();
-        b.step(&fk, &tk, 0.004).unwrap();
-    }
-    let d = (a.state().xi - b.state().xi).norm();
-    let moved = (b.state().xi - Vector11::from(PlantConfig::default().initial_xi)).norm();
-    eprintln!("default vs 0.25 ms internal step: |d xi| = {d:e}, motion |xi - xi0| = {moved:.3}");
-    // Measured: 2.4e-5 against a motion of 18 (the open-loop vehicle tumbles): 1.3e-6 relative;
-    // RK4's fourth order makes 1 ms 31 times smaller.
-    assert!(d < 1e-5 * moved, "{d} vs motion {moved}");
+    let run = |tolerance: f64| {
+        let mut p = Plant::new(PlantConfig {
+            tolerance,
+            ..cfg.clone()
+        })
+        .unwrap();
+        let (f, tau) = hover_inputs(&p);
+        for k in 0..250 {
+            let wobble = 0.5 * (k as f64 * 0.1).sin();
+            let fk = f + Vector4::new(wobble, -wobble, 0.3 * wobble, 0.0);
+            let tk = tau + SVector::<f64, 5>::repeat(0.002 * wobble);
+            p.step(&fk, &tk, 0.004).unwrap();
+        }
+        p.state().xi
+    };
+    let reference = run(1e-12);
+    let moved = (reference - Vector11::from(PlantConfig::default().initial_xi)).norm();
+    let d8 = (run(1e-8) - reference).norm();
+    let d6 = (run(1e-6) - reference).norm();
+    eprintln!("|d xi| against tolerance 1e-12: {d6:e} (1e-6), {d8:e} (1e-8); motion {moved:.3}");
+    assert!(d8 < 1e-6 * moved, "{d8} vs motion {moved}");
+    assert!(d8 < d6 / 10.0, "tolerance 1e-6 -> 1e-8: {d6:e} -> {d8:e}");
 }

@@ -40,6 +40,9 @@ impl OnePeriodMap {
     ) -> Result<Self, String> {
         let mut plant_cfg = plant.clone();
         plant_cfg.noise.enabled = false;
+        // A fixed-step integrator (RK4, 2 ms): the one-period map must be smooth in the state
+        // for central differences, which step-size control is not (its step choice jumps).
+        plant_cfg.fixed_step = 2e-3;
         plant_cfg.initial_xi_dot = [0.0; 11];
         let plant = Plant::new(plant_cfg).map_err(|e| format!("plant: {e}"))?;
         let template = plant.save();
@@ -94,8 +97,8 @@ impl OnePeriodMap {
             return Err("the controller rejected a perturbed state (non-finite)".into());
         }
         let mut ps = self.template.clone();
-        ps.xi = s.xi.into();
-        ps.xi_dot = s.xi_dot.into();
+        ps.set_euler(&s.xi, &s.xi_dot)
+            .map_err(|e| format!("plant: {e}"))?;
         self.plant.restore(&ps).map_err(|e| format!("plant: {e}"))?;
         let y = Measurement::exact(&s.xi, &s.xi_dot);
         let (out, pending) = self
