@@ -1,0 +1,392 @@
+//! The parameters of `AerialArmController` (SPEC §5): every gain, the preset, the attitude law,
+//! the CLIK's tilt, the adaptive switch, the nominal factor, the RBF set, and the physical
+//! parameters of the controller's internal model, over [`ControllerConfig`].
+
+use aerial_arm_control::{AttitudeLaw, ClikTilt, ControllerConfig, Preset};
+
+use crate::physical::physical;
+use crate::table::{Enumeration, NamedValue, Parameters, Table, Variable};
+
+/// The name of the preset parameter: setting it sets every variable that
+/// [follows the preset](crate::Variable::follows_preset) and was not set explicitly to the
+/// value of [`preset_config`].
+pub const PRESET: &str = "preset";
+
+static PRESET_TYPE: Enumeration = Enumeration {
+    name: "Preset",
+    description: "Gain preset",
+    items: &[
+        (
+            "default",
+            "Table 1 changed only where the stability checks require",
+        ),
+        (
+            "paper",
+            "Table 1 verbatim, the paper's CLIK form (diverges)",
+        ),
+    ],
+};
+
+static ATTITUDE_LAW: Enumeration = Enumeration {
+    name: "AttitudeLaw",
+    description: "Attitude law",
+    items: &[("feed_forward", "Eqs. (26)-(27)"), ("pd", "Eqs. (28)-(29)")],
+};
+
+static CLIK_TILT: Enumeration = Enumeration {
+    name: "ClikTilt",
+    description: "Roll/pitch seen by the CLIK",
+    items: &[
+        ("measured", "The paper's (14)"),
+        ("level", "A level vehicle"),
+        (
+            "predicted",
+            "Tilt predicted from the CLIK's own acceleration reference",
+        ),
+        ("filtered", "Measured, low-passed (clik_tilt_time_constant)"),
+    ],
+};
+
+fn preset_of(value: i32) -> Preset {
+    if value == 2 {
+        Preset::Paper
+    } else {
+        Preset::Default
+    }
+}
+
+/// The configuration of the preset of value `value` of the parameter [`PRESET`].
+pub fn preset_config(value: i32) -> ControllerConfig {
+    ControllerConfig::preset(preset_of(value))
+}
+
+fn attitude_value(a: AttitudeLaw) -> i32 {
+    match a {
+        AttitudeLaw::FeedForward => 1,
+        AttitudeLaw::Pd => 2,
+    }
+}
+
+fn attitude_of(value: i32) -> AttitudeLaw {
+    if value == 1 {
+        AttitudeLaw::FeedForward
+    } else {
+        AttitudeLaw::Pd
+    }
+}
+
+fn tilt_value(t: ClikTilt) -> i32 {
+    match t {
+        ClikTilt::Measured => 1,
+        ClikTilt::Level => 2,
+        ClikTilt::Predicted => 3,
+        ClikTilt::Filtered { .. } => 4,
+    }
+}
+
+fn tilt_of(value: i32, time_constant: f64) -> ClikTilt {
+    match value {
+        1 => ClikTilt::Measured,
+        2 => ClikTilt::Level,
+        3 => ClikTilt::Predicted,
+        _ => ClikTilt::Filtered { time_constant },
+    }
+}
+
+/// The start of `clik_tilt_time_constant` when the tilt is not filtered (s).
+const DEFAULT_TILT_TIME_CONSTANT: f64 = 0.3;
+
+/// The start of `projection_radius` when projection is off (1).
+const PROJECTION_RADIUS_WHEN_OFF: f64 = 5.0;
+
+/// The parameters of the Controller FMU, in declaration order, with the start values of the
+/// `default` preset. The preset comes first: setting it resets the configuration to the
+/// preset's, and the entries after it overwrite what they set.
+pub fn parameters() -> Parameters<ControllerConfig> {
+    let mut f: Table<ControllerConfig> = Table::default();
+    f.enumeration(
+        PRESET,
+        &PRESET_TYPE,
+        "Gain preset; sets every gain and choice below that is not set explicitly",
+        // A configuration does not record its preset: the start is `default`.
+        |_| 1,
+        |c, v| *c = preset_config(v),
+    )
+    .enumeration(
+        "attitude_law",
+        &ATTITUDE_LAW,
+        "Attitude law",
+        |c| attitude_value(c.attitude_law),
+        |c, v| c.attitude_law = attitude_of(v),
+    )
+    .following_preset()
+    .entry(
+        vec![
+            Variable::enumeration(
+                "clik_tilt",
+                &CLIK_TILT,
+                "Roll/pitch seen by the CLIK's kinematics",
+            )
+            .following_preset(),
+            Variable::real(
+                "clik_tilt_time_constant",
+                "s",
+                "Low-pass time constant when clik_tilt = filtered",
+            )
+            .min(0.0),
+        ],
+        |c, out| {
+            out[0] = NamedValue::Integer(tilt_value(c.clik_tilt));
+            out[1] = NamedValue::Real(match c.clik_tilt {
+                ClikTilt::Filtered { time_constant } => time_constant,
+                _ => DEFAULT_TILT_TIME_CONSTANT,
+            });
+        },
+        |c, v| c.clik_tilt = tilt_of(v[0].integer(), v[1].real()),
+    )
+    .boolean(
+        "adaptive_enabled",
+        "Switches the adaptive term (33)-(37) on",
+        |c| c.adaptive_enabled,
+        |c, v| c.adaptive_enabled = v,
+    )
+    .boolean(
+        "projection_enabled",
+        "Keeps each channel's weights in a ball (projection operator)",
+        |c| c.projection_radius.is_some(),
+        |c, v| {
+            c.projection_radius =
+                v.then(|| c.projection_radius.unwrap_or(PROJECTION_RADIUS_WHEN_OFF))
+        },
+    )
+    .boolean(
+        "rbf_bias_term",
+        "Adds a constant basis function to every channel",
+        |c| c.rbf.bias_term,
+        |c, v| c.rbf.bias_term = v,
+    )
+    .embed(config_fields(), |c| c, |c| c)
+    .embed(
+        physical("model."),
+        |c: &ControllerConfig| &c.params,
+        |c| &mut c.params,
+    );
+    Parameters {
+        model: "AerialArmController",
+        table: f,
+        defaults: ControllerConfig::default(),
+    }
+}
+
+/// The gains and settings of [`ControllerConfig`] that a preset sets.
+fn config_fields() -> Table<ControllerConfig> {
+    let mut f: Table<ControllerConfig> = Table::default();
+    f.scalar(
+        "period",
+        "s",
+        "Controller period h; every communication step must equal it",
+        |c| c.period,
+        |c, v| c.period = v,
+    )
+    .min(0.0)
+    .scalar(
+        "nominal_factor",
+        "1",
+        "The controller knows M only as nominal_factor * M (paper: 0.9)",
+        |c| c.nominal_factor,
+        |c, v| c.nominal_factor = v,
+    )
+    .min(0.0)
+    .scalar(
+        "filter_time_constant",
+        "s",
+        "Time constant of the measurement filters (paper: 0.03 s)",
+        |c| c.filter_time_constant,
+        |c, v| c.filter_time_constant = v,
+    )
+    .min(0.0)
+    .scalar(
+        "reference_filter_time_constant",
+        "s",
+        "Time constant of the filters differentiating the roll/pitch references",
+        |c| c.reference_filter_time_constant,
+        |c, v| c.reference_filter_time_constant = v,
+    )
+    .min(0.0)
+    .scalar(
+        "reference_lowpass_time_constant",
+        "s",
+        "Low-pass on the roll/pitch references (0: off)",
+        |c| c.reference_lowpass_time_constant,
+        |c, v| c.reference_lowpass_time_constant = v,
+    )
+    .min(0.0)
+    .array(
+        "K_pP",
+        "1/s2",
+        "Vehicle position proportional gain K_p,P, eq. (18)",
+        |c: &ControllerConfig| c.gains.position_p,
+        |c, v| c.gains.position_p = v,
+    )
+    .array(
+        "K_pV",
+        "1/s",
+        "Vehicle position derivative gain K_p,V, eq. (18)",
+        |c: &ControllerConfig| c.gains.position_v,
+        |c, v| c.gains.position_v = v,
+    )
+    .scalar(
+        "k_psiP",
+        "1/s2",
+        "Yaw proportional gain, eq. (19)",
+        |c| c.gains.yaw_p,
+        |c, v| c.gains.yaw_p = v,
+    )
+    .scalar(
+        "k_psiV",
+        "1/s",
+        "Yaw derivative gain, eq. (19)",
+        |c| c.gains.yaw_v,
+        |c, v| c.gains.yaw_v = v,
+    )
+    .scalar(
+        "k_thetaP",
+        "1/s2",
+        "Pitch proportional gain, eqs. (26)/(28)",
+        |c| c.gains.pitch_p,
+        |c, v| c.gains.pitch_p = v,
+    )
+    .scalar(
+        "k_thetaV",
+        "1/s",
+        "Pitch derivative gain, eqs. (26)/(28)",
+        |c| c.gains.pitch_v,
+        |c, v| c.gains.pitch_v = v,
+    )
+    .scalar(
+        "k_phiP",
+        "1/s2",
+        "Roll proportional gain, eqs. (27)/(29)",
+        |c| c.gains.roll_p,
+        |c, v| c.gains.roll_p = v,
+    )
+    .scalar(
+        "k_phiV",
+        "1/s",
+        "Roll derivative gain, eqs. (27)/(29)",
+        |c| c.gains.roll_v,
+        |c, v| c.gains.roll_v = v,
+    )
+    .array(
+        "K_qP",
+        "1/s2",
+        "Joint proportional gain K_q,P, eq. (17)",
+        |c: &ControllerConfig| c.gains.joint_p,
+        |c, v| c.gains.joint_p = v,
+    )
+    .array(
+        "K_qV",
+        "1/s",
+        "Joint derivative gain K_q,V, eq. (17)",
+        |c: &ControllerConfig| c.gains.joint_v,
+        |c, v| c.gains.joint_v = v,
+    )
+    .array(
+        "K_p",
+        "1/s2",
+        "CLIK gain K_p of eq. (14): position rows, then orientation rows",
+        |c: &ControllerConfig| c.gains.clik_p,
+        |c, v| c.gains.clik_p = v,
+    )
+    .array(
+        "K_v",
+        "1/s",
+        "CLIK gain K_v of eq. (14)",
+        |c: &ControllerConfig| c.gains.clik_v,
+        |c, v| c.gains.clik_v = v,
+    )
+    .scalar(
+        "k_N",
+        "1/s",
+        "Null-space damping of the internal motions",
+        |c| c.gains.null_space_damping,
+        |c, v| c.gains.null_space_damping = v,
+    )
+    .scalar(
+        "k_NP",
+        "1/s2",
+        "Null-space pull of the joints toward their initial configuration",
+        |c| c.gains.null_space_posture,
+        |c, v| c.gains.null_space_posture = v,
+    )
+    .scalar(
+        "beta",
+        "1",
+        "Gain beta of the update law (37)",
+        |c| c.gains.beta,
+        |c, v| c.gains.beta = v,
+    )
+    .min(0.0)
+    .scalar(
+        "lyapunov_b_ratio",
+        "1",
+        "b / k_V in each channel's Q = [[k_P + b k_V, b], [b, 1]], in (0, 1)",
+        |c| c.lyapunov_b_ratio,
+        |c, v| c.lyapunov_b_ratio = v,
+    )
+    .min(0.0)
+    .scalar(
+        "projection_radius",
+        "1",
+        "Radius of the projection ball of each channel's weights (when projection_enabled)",
+        // Applied after `projection_enabled` (table order): sets the radius only when on.
+        |c| c.projection_radius.unwrap_or(PROJECTION_RADIUS_WHEN_OFF),
+        |c, v| {
+            if let Some(r) = &mut c.projection_radius {
+                *r = v;
+            }
+        },
+    )
+    .min(0.0)
+    .scalar(
+        "min_thrust",
+        "N",
+        "||u_f|| below this is a vanishing-thrust error (Remark 1)",
+        |c| c.min_thrust,
+        |c, v| c.min_thrust = v,
+    )
+    .min(0.0)
+    .scalar(
+        "dls_threshold",
+        "1",
+        "Smallest singular value of J_zeta below which its inverse is damped",
+        |c| c.dls_threshold,
+        |c, v| c.dls_threshold = v,
+    )
+    .min(0.0)
+    .scalar(
+        "rbf_width",
+        "m",
+        "Width sigma of the RBFs (36)",
+        |c| c.rbf.width,
+        |c, v| c.rbf.width = v,
+    )
+    .min(0.0);
+    let n = ControllerConfig::default().rbf.centres.len();
+    for h in 0..n {
+        for k in 0..3 {
+            f.scalar(
+                format!("rbf_centre[{},{}]", h + 1, k + 1),
+                "m",
+                format!(
+                    "Centre {} of the RBFs (36), vehicle-position coordinate {}",
+                    h + 1,
+                    k + 1
+                ),
+                move |c| c.rbf.centres[h][k],
+                move |c, v| c.rbf.centres[h][k] = v,
+            );
+        }
+    }
+    f.all_following_preset()
+}
