@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use aerial_arm_control::{CaseStudyParams, ControllerConfig, wrap_angle};
-use aerial_arm_fmus::NamedValue;
+use aerial_arm_params::NamedValue;
 use aerial_arm_sim::PlantConfig;
 use fmi::fmi2::schema::Causality;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -261,12 +261,12 @@ pub fn run(
         path: fmu.path.clone(),
         problem: format!("its parameters do not describe a configuration: {e}"),
     };
-    let trajectory = aerial_arm_fmus::trajectory_params(&named[0])
+    let trajectory = aerial_arm_params::trajectory_params(&named[0])
         .map_err(|e| config_error(&fmus.trajectory, e))?;
-    let controller = aerial_arm_fmus::controller_config(&named[1])
+    let controller = aerial_arm_params::controller_config(&named[1])
         .map_err(|e| config_error(&fmus.controller, e))?;
     let plant =
-        aerial_arm_fmus::plant_config(&named[2]).map_err(|e| config_error(&fmus.plant, e))?;
+        aerial_arm_params::plant_config(&named[2]).map_err(|e| config_error(&fmus.plant, e))?;
     // The controller steps at its own period: a scenario with another step would only fail at
     // the first fmi2DoStep.
     if (controller.period - e.step).abs() > 1e-9 * e.step {
