@@ -1,0 +1,297 @@
+//! A [`Table`] declared in an FMU ([`Bound`]): each entry of the table is one signal or
+//! parameter, its declaration, and how it is read from or written to the FMU's [`Values`].
+//! An output can only be declared with the function that computes it, and [`Bound::write`]
+//! writes every output of the table, so no output is left unwritten; [`Bound::check`] makes the
+//! declaration fail loudly when a variable does not come from a table or is named differently
+//! by the builder.
+
+use aerial_arm_fmi2::Values;
+use aerial_arm_modeldescription::{BaseType, Builder, Causality, Declaration};
+use aerial_arm_params::{Kind, NamedValue, Parameters, Table, Variable};
+
+/// A table whose variables an FMU declares: the value reference of each variable, in table
+/// order, and for parameters and inputs the value that reading starts from.
+pub struct Bound<T> {
+    table: Table<T>,
+    vrs: Vec<(BaseType, u32)>,
+    start: Option<T>,
+}
+
+fn base_type(k: &Kind) -> BaseType {
+    match k {
+        Kind::Real { .. } => BaseType::Real,
+        Kind::Integer { .. } | Kind::Enumeration(_) => BaseType::Integer,
+        Kind::Boolean => BaseType::Boolean,
+    }
+}
+
+fn real(v: NamedValue) -> f64 {
+    match v {
+        NamedValue::Real(x) => x,
+        v => panic!("a Real start value was expected, got {v:?}"),
+    }
+}
+
+/// The unit of the real variables of an entry.
+fn unit(vars: &[Variable]) -> Option<&'static str> {
+    match vars.first()?.kind {
+        Kind::Real { unit, .. } => Some(unit),
+        _ => None,
+    }
+}
+
+fn settable<T: 'static>(table: &Table<T>, what: &str) {
+    for e in table.entries() {
+        assert!(
+            e.settable(),
+            "{what} `{}` is read-only: it cannot be read from the FMU's values",
+            e.variables()[0].name
+        );
+    }
+}
+
+impl<T: 'static> Bound<T> {
+    /// Declares every variable of `p` as a fixed parameter, with its value in `p.defaults` as
+    /// start value, after the enumeration types it uses.
+    pub fn parameters(b: &mut Builder, p: Parameters<T>) -> Self {
+        let Parameters {
+            table, defaults, ..
+        } = p;
+        settable(&table, "parameter");
+        let mut declared: Vec<&str> = Vec::new();
+        for v in table.variables() {
+            if let Kind::Enumeration(e) = v.kind
+                && !declared.contains(&e.name)
+            {
+                b.enumeration(e.name, e.description, e.items);
+                declared.push(e.name);
+            }
+        }
+        let starts = table.get(&defaults);
+        let vrs = table
+            .variables()
+            .zip(starts)
+            .map(|(v, s)| {
+                let (n, d) = (v.name.as_str(), v.description.as_str());
+                let vr = match (v.kind, s) {
+                    (Kind::Real { unit, min }, NamedValue::Real(x)) => {
+                        b.parameter_in(n, unit, x, min, None, d)
+                    }
+                    (Kind::Integer { min, max }, NamedValue::Integer(x)) => {
+                        b.int_parameter(n, x, min, max, d)
+                    }
+                    (Kind::Enumeration(e), NamedValue::Integer(x)) => {
+                        b.enum_parameter(n, e.name, x, d)
+                    }
+                    (Kind::Boolean, NamedValue::Boolean(x)) => b.bool_parameter(n, x, d),
+                    (k, s) => panic!("parameter `{n}` of kind {k:?} has the start {s:?}"),
+                };
+                (base_type(&v.kind), vr)
+            })
+            .collect();
+        Bound {
+            table,
+            vrs,
+            start: Some(defaults),
+        }
+    }
+
+    /// Declares every entry of `table` as `Real` inputs `name[1..=N]`, with their values in
+    /// `start` as start values. Panics on an entry that is not a real array.
+    pub fn inputs(b: &mut Builder, table: Table<T>, start: T) -> Self {
+        settable(&table, "input");
+        let starts = table.get(&start);
+        let mut vrs = Vec::new();
+        for e in table.entries() {
+            let (Some((name, description)), Some(unit)) = (e.array(), unit(e.variables())) else {
+                panic!("input `{}` is not a real array", e.variables()[0].name);
+            };
+            let s: Vec<f64> = starts[vrs.len()..vrs.len() + e.variables().len()]
+                .iter()
+                .map(|&v| real(v))
+                .collect();
+            let declared = b.inputs(name, unit, &s, description);
+            vrs.extend(declared.into_iter().map(|vr| (BaseType::Real, vr)));
+        }
+        Bound {
+            table,
+            vrs,
+            start: Some(start),
+        }
+    }
+
+    /// Declares every entry of `table` as outputs (`Real` scalars and arrays, `Boolean`
+    /// scalars), with direct feedthrough or not.
+    pub fn outputs(b: &mut Builder, table: Table<T>, feedthrough: bool) -> Self {
+        let mut vrs = Vec::new();
+        for e in table.entries() {
+            let v = &e.variables()[0];
+            let (n, d) = (v.name.as_str(), v.description.as_str());
+            match (e.array(), v.kind) {
+                (Some((name, description)), Kind::Real { unit, .. }) => {
+                    let k = e.variables().len();
+                    let declared = b.outputs(name, k, unit, feedthrough, description);
+                    vrs.extend(declared.into_iter().map(|vr| (BaseType::Real, vr)));
+                }
+                (None, Kind::Real { unit, .. }) => {
+                    vrs.push((BaseType::Real, b.output(n, unit, feedthrough, d)));
+                }
+                (None, Kind::Boolean) => {
+                    vrs.push((BaseType::Boolean, b.bool_output(n, feedthrough, d)));
+                }
+                (_, k) => panic!("output `{n}` of kind {k:?} cannot be declared"),
+            }
+        }
+        Bound {
+            table,
+            vrs,
+            start: None,
+        }
+    }
+
+    /// Checks the declaration against the table: every variable of the table is declared under
+    /// its name with its value reference. Panics otherwise (a programming error that the FMU
+    /// crates' tests catch).
+    pub fn check(&self, d: &Declaration) {
+        for (v, &(t, vr)) in self.table.variables().zip(&self.vrs) {
+            let declared = d
+                .variable(&v.name)
+                .unwrap_or_else(|| panic!("`{}` is not declared under its name", v.name));
+            assert!(
+                declared.base_type() == t && declared.value_reference == vr,
+                "`{}` is declared as {t:?} {vr}, found {:?} {}",
+                v.name,
+                declared.base_type(),
+                declared.value_reference
+            );
+        }
+    }
+
+    /// Checks that the declaration has no output besides the variables of this table, so that
+    /// [`Bound::write`] writes every output. Panics otherwise.
+    pub fn check_all_outputs(&self, d: &Declaration) {
+        self.check(d);
+        for v in d
+            .variables
+            .iter()
+            .filter(|v| v.causality == Causality::Output)
+        {
+            assert!(
+                self.vrs.contains(&(v.base_type(), v.value_reference)),
+                "output `{}` of {} is not computed by its output table",
+                v.name,
+                d.model_name
+            );
+        }
+    }
+
+    fn values(&self, values: &Values) -> Vec<NamedValue> {
+        self.vrs
+            .iter()
+            .map(|&(t, vr)| match t {
+                BaseType::Real => NamedValue::Real(values.real(vr)),
+                BaseType::Integer => NamedValue::Integer(values.integer(vr)),
+                BaseType::Boolean => NamedValue::Boolean(values.boolean(vr)),
+            })
+            .collect()
+    }
+
+    /// The start value with the variables' values written into it. Panics for outputs.
+    pub fn read(&self, values: &Values) -> T
+    where
+        T: Clone,
+    {
+        let start = self.start.as_ref().expect("outputs are written, not read");
+        self.table.with(start, &self.values(values))
+    }
+
+    /// Writes the variables of `t` into `values` where `only` holds and, if `unset`, the
+    /// importer has not set them.
+    fn store(&self, t: &T, values: &mut Values, only: impl Fn(&Variable) -> bool, unset: bool) {
+        let vars = self.table.variables();
+        for ((v, &(ty, vr)), x) in vars.zip(&self.vrs).zip(self.table.get(t)) {
+            if !only(v) || (unset && values.was_set(ty, vr)) {
+                continue;
+            }
+            let vr = vr as usize;
+            match x {
+                NamedValue::Real(x) => values.real[vr] = x,
+                NamedValue::Integer(x) => values.integer[vr] = x,
+                NamedValue::Boolean(x) => values.boolean[vr] = x,
+            }
+        }
+    }
+
+    /// Writes every variable of `t` into `values` (the outputs at a communication point).
+    pub fn write(&self, t: &T, values: &mut Values) {
+        self.store(t, values, |_| true, false);
+    }
+
+    /// Writes the variables of `t` for which `only` holds into `values`, where the importer has
+    /// not set them itself.
+    pub fn write_unset(&self, t: &T, values: &mut Values, only: impl Fn(&Variable) -> bool) {
+        self.store(t, values, only, true);
+    }
+
+    /// The value reference of the variable `name`. Panics if there is none.
+    pub fn vr(&self, name: &str) -> u32 {
+        let k = self
+            .table
+            .variables()
+            .position(|v| v.name == name)
+            .unwrap_or_else(|| panic!("`{name}` is not in the table"));
+        self.vrs[k].1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use aerial_arm_fmi2::Values;
+    use aerial_arm_modeldescription::Builder;
+    use aerial_arm_params::Table;
+
+    use super::Bound;
+
+    fn outputs() -> Table<f64> {
+        let mut t = Table::default();
+        t.scalar_out("y", "m", "Y", |x: &f64| 2.0 * x)
+            .array_out("z", "m/s", "Z", |x: &f64| [*x, -x])
+            .boolean_out("big", "Big", |x: &f64| *x > 1.0);
+        t
+    }
+
+    #[test]
+    fn every_output_of_the_table_is_written() {
+        let mut b = Builder::new("M", "M", "");
+        let out = Bound::outputs(&mut b, outputs(), false);
+        let d = b.finish();
+        out.check_all_outputs(&d);
+        let mut values = Values::start(&d);
+        out.write(&3.0, &mut values);
+        assert_eq!(values.real, [6.0, 3.0, -3.0]);
+        assert_eq!(values.boolean, [true]);
+    }
+
+    #[test]
+    #[should_panic(expected = "output `w` of M is not computed by its output table")]
+    fn an_output_declared_outside_the_table_fails_loudly() {
+        let mut b = Builder::new("M", "M", "");
+        let out = Bound::outputs(&mut b, outputs(), false);
+        b.output("w", "m", false, "Declared by hand, never written");
+        out.check_all_outputs(&b.finish());
+    }
+
+    #[test]
+    fn inputs_are_read_into_their_start() {
+        let mut t: Table<[f64; 3]> = Table::default();
+        t.array("u", "N", "U", |u: &[f64; 3]| *u, |u, v| *u = v);
+        let mut b = Builder::new("M", "M", "");
+        let input = Bound::inputs(&mut b, t, [1.0, 2.0, 3.0]);
+        let d = b.finish();
+        input.check(&d);
+        let mut values = Values::start(&d);
+        assert_eq!(input.read(&values), [1.0, 2.0, 3.0]);
+        values.real[1] = 5.0;
+        assert_eq!(input.read(&values), [1.0, 5.0, 3.0]);
+    }
+}
