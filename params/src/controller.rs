@@ -4,6 +4,7 @@
 
 use aerial_arm_control::{AttitudeLaw, ClikTilt, ControllerConfig, Preset};
 
+use crate::field;
 use crate::physical::physical;
 use crate::table::{Enumeration, NamedValue, Parameters, Table, Variable};
 
@@ -144,11 +145,10 @@ pub fn parameters() -> Parameters<ControllerConfig> {
         },
         |c, v| c.clik_tilt = tilt_of(v[0].integer(), v[1].real()),
     )
-    .boolean(
+    .boolean_field(
         "adaptive_enabled",
         "Switches the adaptive term (33)-(37) on",
-        |c| c.adaptive_enabled,
-        |c, v| c.adaptive_enabled = v,
+        field!(adaptive_enabled),
     )
     .boolean(
         "projection_enabled",
@@ -159,11 +159,10 @@ pub fn parameters() -> Parameters<ControllerConfig> {
                 v.then(|| c.projection_radius.unwrap_or(PROJECTION_RADIUS_WHEN_OFF))
         },
     )
-    .boolean(
+    .boolean_field(
         "rbf_bias_term",
         "Adds a constant basis function to every channel",
-        |c| c.rbf.bias_term,
-        |c, v| c.rbf.bias_term = v,
+        field!(rbf.bias_term),
     )
     .embed(config_fields(), |c| c, |c| c)
     .embed(
@@ -181,158 +180,137 @@ pub fn parameters() -> Parameters<ControllerConfig> {
 /// The gains and settings of [`ControllerConfig`] that a preset sets.
 fn config_fields() -> Table<ControllerConfig> {
     let mut f: Table<ControllerConfig> = Table::default();
-    f.scalar(
+    f.scalar_field(
         "period",
         "s",
         "Controller period h; every communication step must equal it",
-        |c| c.period,
-        |c, v| c.period = v,
+        field!(period),
     )
     .min(0.0)
-    .scalar(
+    .scalar_field(
         "nominal_factor",
         "1",
         "The controller knows M only as nominal_factor * M (paper: 0.9)",
-        |c| c.nominal_factor,
-        |c, v| c.nominal_factor = v,
+        field!(nominal_factor),
     )
     .min(0.0)
-    .scalar(
+    .scalar_field(
         "filter_time_constant",
         "s",
         "Time constant of the measurement filters (paper: 0.03 s)",
-        |c| c.filter_time_constant,
-        |c, v| c.filter_time_constant = v,
+        field!(filter_time_constant),
     )
     .min(0.0)
-    .scalar(
+    .scalar_field(
         "reference_filter_time_constant",
         "s",
         "Time constant of the filters differentiating the roll/pitch references",
-        |c| c.reference_filter_time_constant,
-        |c, v| c.reference_filter_time_constant = v,
+        field!(reference_filter_time_constant),
     )
     .min(0.0)
-    .scalar(
+    .scalar_field(
         "reference_lowpass_time_constant",
         "s",
         "Low-pass on the roll/pitch references (0: off)",
-        |c| c.reference_lowpass_time_constant,
-        |c, v| c.reference_lowpass_time_constant = v,
+        field!(reference_lowpass_time_constant),
     )
     .min(0.0)
-    .array(
+    .array_field(
         "K_pP",
         "1/s2",
         "Vehicle position proportional gain K_p,P, eq. (18)",
-        |c: &ControllerConfig| c.gains.position_p,
-        |c, v| c.gains.position_p = v,
+        field!(gains.position_p),
     )
-    .array(
+    .array_field(
         "K_pV",
         "1/s",
         "Vehicle position derivative gain K_p,V, eq. (18)",
-        |c: &ControllerConfig| c.gains.position_v,
-        |c, v| c.gains.position_v = v,
+        field!(gains.position_v),
     )
-    .scalar(
+    .scalar_field(
         "k_psiP",
         "1/s2",
         "Yaw proportional gain, eq. (19)",
-        |c| c.gains.yaw_p,
-        |c, v| c.gains.yaw_p = v,
+        field!(gains.yaw_p),
     )
-    .scalar(
+    .scalar_field(
         "k_psiV",
         "1/s",
         "Yaw derivative gain, eq. (19)",
-        |c| c.gains.yaw_v,
-        |c, v| c.gains.yaw_v = v,
+        field!(gains.yaw_v),
     )
-    .scalar(
+    .scalar_field(
         "k_thetaP",
         "1/s2",
         "Pitch proportional gain, eqs. (26)/(28)",
-        |c| c.gains.pitch_p,
-        |c, v| c.gains.pitch_p = v,
+        field!(gains.pitch_p),
     )
-    .scalar(
+    .scalar_field(
         "k_thetaV",
         "1/s",
         "Pitch derivative gain, eqs. (26)/(28)",
-        |c| c.gains.pitch_v,
-        |c, v| c.gains.pitch_v = v,
+        field!(gains.pitch_v),
     )
-    .scalar(
+    .scalar_field(
         "k_phiP",
         "1/s2",
         "Roll proportional gain, eqs. (27)/(29)",
-        |c| c.gains.roll_p,
-        |c, v| c.gains.roll_p = v,
+        field!(gains.roll_p),
     )
-    .scalar(
+    .scalar_field(
         "k_phiV",
         "1/s",
         "Roll derivative gain, eqs. (27)/(29)",
-        |c| c.gains.roll_v,
-        |c, v| c.gains.roll_v = v,
+        field!(gains.roll_v),
     )
-    .array(
+    .array_field(
         "K_qP",
         "1/s2",
         "Joint proportional gain K_q,P, eq. (17)",
-        |c: &ControllerConfig| c.gains.joint_p,
-        |c, v| c.gains.joint_p = v,
+        field!(gains.joint_p),
     )
-    .array(
+    .array_field(
         "K_qV",
         "1/s",
         "Joint derivative gain K_q,V, eq. (17)",
-        |c: &ControllerConfig| c.gains.joint_v,
-        |c, v| c.gains.joint_v = v,
+        field!(gains.joint_v),
     )
-    .array(
+    .array_field(
         "K_p",
         "1/s2",
         "CLIK gain K_p of eq. (14): position rows, then orientation rows",
-        |c: &ControllerConfig| c.gains.clik_p,
-        |c, v| c.gains.clik_p = v,
+        field!(gains.clik_p),
     )
-    .array(
+    .array_field(
         "K_v",
         "1/s",
         "CLIK gain K_v of eq. (14)",
-        |c: &ControllerConfig| c.gains.clik_v,
-        |c, v| c.gains.clik_v = v,
+        field!(gains.clik_v),
     )
-    .scalar(
+    .scalar_field(
         "k_N",
         "1/s",
         "Null-space damping of the internal motions",
-        |c| c.gains.null_space_damping,
-        |c, v| c.gains.null_space_damping = v,
+        field!(gains.null_space_damping),
     )
-    .scalar(
+    .scalar_field(
         "k_NP",
         "1/s2",
         "Null-space pull of the joints toward their initial configuration",
-        |c| c.gains.null_space_posture,
-        |c, v| c.gains.null_space_posture = v,
+        field!(gains.null_space_posture),
     )
-    .scalar(
+    .scalar_field(
         "beta",
         "1",
         "Gain beta of the update law (37)",
-        |c| c.gains.beta,
-        |c, v| c.gains.beta = v,
+        field!(gains.beta),
     )
     .min(0.0)
-    .scalar(
+    .scalar_field(
         "lyapunov_b_ratio",
         "1",
         "b / k_V in each channel's Q = [[k_P + b k_V, b], [b, 1]], in (0, 1)",
-        |c| c.lyapunov_b_ratio,
-        |c, v| c.lyapunov_b_ratio = v,
+        field!(lyapunov_b_ratio),
     )
     .min(0.0)
     .scalar(
@@ -348,28 +326,25 @@ fn config_fields() -> Table<ControllerConfig> {
         },
     )
     .min(0.0)
-    .scalar(
+    .scalar_field(
         "min_thrust",
         "N",
         "||u_f|| below this is a vanishing-thrust error (Remark 1)",
-        |c| c.min_thrust,
-        |c, v| c.min_thrust = v,
+        field!(min_thrust),
     )
     .min(0.0)
-    .scalar(
+    .scalar_field(
         "dls_threshold",
         "1",
         "Smallest singular value of J_zeta below which its inverse is damped",
-        |c| c.dls_threshold,
-        |c, v| c.dls_threshold = v,
+        field!(dls_threshold),
     )
     .min(0.0)
-    .scalar(
+    .scalar_field(
         "rbf_width",
         "m",
         "Width sigma of the RBFs (36)",
-        |c| c.rbf.width,
-        |c, v| c.rbf.width = v,
+        field!(rbf.width),
     )
     .min(0.0);
     let n = ControllerConfig::default().rbf.centres.len();

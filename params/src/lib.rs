@@ -19,7 +19,9 @@ use aerial_arm_sim::PlantConfig;
 
 pub use controller::{PRESET, preset_config};
 pub use physical::physical;
-pub use table::{Entry, Enumeration, Kind, NamedValue, Parameters, Table, Variable, element};
+pub use table::{
+    Entry, Enumeration, Field, Kind, NamedValue, Parameters, Table, Variable, element,
+};
 
 /// The parameters of `AerialArmTrajectory`.
 pub fn trajectory() -> Parameters<CaseStudyParams> {

@@ -1,9 +1,10 @@
 //! The physical parameters of SPEC §1 ([`Params`]) as a table: the plant's, and the controller's
 //! internal model (prefixed `model.`).
 
-use aerial_arm_model::{ARM_DOF, DhParams, LinkParams, Params};
+use aerial_arm_model::{ARM_DOF, LinkParams, Params};
 
-use crate::table::Table;
+use crate::field;
+use crate::table::{Field, Table};
 
 /// The six independent elements of a symmetric inertia tensor, in parameter order.
 const INERTIA_ELEMENTS: [(&str, usize, usize); 6] = [
@@ -38,20 +39,16 @@ fn inertia(prefix: &str, what: &str) -> Table<[[f64; 3]; 3]> {
 }
 
 /// The Denavit-Hartenberg row of a joint: name, unit, description, the field.
-type DhField = (
-    &'static str,
-    &'static str,
-    &'static str,
-    fn(&mut DhParams) -> &mut f64,
-);
-
-const DH: [DhField; 4] = [
-    ("a", "m", "DH a of joint", |d| &mut d.a),
-    ("alpha", "rad", "DH alpha of joint", |d| &mut d.alpha),
-    ("d", "m", "DH d of joint", |d| &mut d.d),
-    ("theta_offset", "rad", "DH theta offset of joint", |d| {
-        &mut d.theta_offset
-    }),
+const DH: [(&str, &str, &str, Field<LinkParams, f64>); 4] = [
+    ("a", "m", "DH a of joint", field!(dh.a)),
+    ("alpha", "rad", "DH alpha of joint", field!(dh.alpha)),
+    ("d", "m", "DH d of joint", field!(dh.d)),
+    (
+        "theta_offset",
+        "rad",
+        "DH theta offset of joint",
+        field!(dh.theta_offset),
+    ),
 ];
 
 /// Link `n` (1-based) as the parameters `prefix.a`, ..., `prefix.inertia.Iyz`.
@@ -63,31 +60,25 @@ fn link(prefix: &str, n: usize) -> Table<LinkParams> {
         } else {
             ""
         };
-        f.scalar(
+        f.scalar_field(
             format!("{prefix}.{name}"),
             unit,
             format!("{what} {n}{suffix}"),
-            move |l: &LinkParams| {
-                let mut dh = l.dh;
-                *field(&mut dh)
-            },
-            move |l, v| *field(&mut l.dh) = v,
+            field,
         );
     }
-    f.scalar(
+    f.scalar_field(
         format!("{prefix}.mass"),
         "kg",
         format!("Mass of link {n}"),
-        |l: &LinkParams| l.mass,
-        |l, v| l.mass = v,
+        field!(mass),
     )
     .min(0.0)
-    .array(
+    .array_field(
         &format!("{prefix}.com"),
         "m",
         format!("Centre of mass of link {n} in DH frame {n}"),
-        |l: &LinkParams| l.com,
-        |l, v| l.com = v,
+        field!(com),
     )
     .embed(
         inertia(
@@ -104,20 +95,18 @@ fn link(prefix: &str, n: usize) -> Table<LinkParams> {
 pub fn physical(prefix: &str) -> Table<Params> {
     let p = |n: &str| format!("{prefix}{n}");
     let mut f: Table<Params> = Table::default();
-    f.scalar(
+    f.scalar_field(
         p("gravity"),
         "m/s2",
         "Gravitational acceleration g0, along world -z",
-        |x| x.gravity,
-        |x, v| x.gravity = v,
+        field!(gravity),
     )
     .min(0.0)
-    .scalar(
+    .scalar_field(
         p("vehicle_mass"),
         "kg",
         "Vehicle mass m_b",
-        |x| x.vehicle_mass,
-        |x, v| x.vehicle_mass = v,
+        field!(vehicle_mass),
     )
     .min(0.0)
     .embed(
@@ -128,35 +117,31 @@ pub fn physical(prefix: &str) -> Table<Params> {
         |x: &Params| &x.vehicle_inertia,
         |x| &mut x.vehicle_inertia,
     )
-    .scalar(
+    .scalar_field(
         p("rotor_arm"),
         "m",
         "Rotor arm l of eq. (12)",
-        |x| x.rotor_arm,
-        |x, v| x.rotor_arm = v,
+        field!(rotor_arm),
     )
     .min(0.0)
-    .scalar(
+    .scalar_field(
         p("drag_thrust_ratio"),
         "m",
         "Drag/thrust ratio c = gamma_d/gamma_t of eq. (12)",
-        |x| x.drag_thrust_ratio,
-        |x, v| x.drag_thrust_ratio = v,
+        field!(drag_thrust_ratio),
     )
     .min(0.0)
-    .array(
+    .array_field(
         &p("arm_base_position"),
         "m",
         "Arm base p_b0 in the body frame",
-        |x: &Params| x.arm_base_position,
-        |x, v| x.arm_base_position = v,
+        field!(arm_base_position),
     )
-    .array(
+    .array_field(
         &p("arm_base_rpy"),
         "rad",
         "Arm base orientation R_b0 = Rz(yaw) Ry(pitch) Rx(roll) as (roll, pitch, yaw)",
-        |x: &Params| x.arm_base_rpy,
-        |x, v| x.arm_base_rpy = v,
+        field!(arm_base_rpy),
     );
     for k in 0..ARM_DOF {
         f.embed(

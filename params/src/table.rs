@@ -3,6 +3,7 @@
 //! says how to read them from `T` and how to write them into `T`. The same entry declares the
 //! variables, reads them and writes them, so the three cannot drift apart.
 
+use std::ops::Range;
 use std::sync::Arc;
 
 /// A value of a named variable.
@@ -147,6 +148,26 @@ impl Variable {
 /// Name of the `k`-th element (1-based) of array `name`: `name[k]`.
 pub fn element(name: &str, k: usize) -> String {
     format!("{name}[{k}]")
+}
+
+/// The field of a `T` that an entry reads and writes; [`field!`](crate::field) makes one from
+/// the field's path, so that the path is written once.
+pub struct Field<T, V> {
+    /// The field of a `&T`.
+    pub get: fn(&T) -> &V,
+    /// The field of a `&mut T`.
+    pub get_mut: fn(&mut T) -> &mut V,
+}
+
+/// The [`Field`] of the table's type at a path: `field!(gains.yaw_p)`.
+#[macro_export]
+macro_rules! field {
+    ($($path:tt)+) => {
+        $crate::Field {
+            get: |t| &t.$($path)+,
+            get_mut: |t| &mut t.$($path)+,
+        }
+    };
 }
 
 type Get<T> = Box<dyn Fn(&T, &mut [NamedValue]) + Send + Sync>;
@@ -313,6 +334,74 @@ impl<T: 'static> Table<T> {
         self.settable(move |t, v| set(t, std::array::from_fn(|k| v[k].real())))
     }
 
+    /// A real scalar in `unit`: the field `field` (see [`field!`](crate::field)).
+    pub fn scalar_field(
+        &mut self,
+        name: impl Into<String>,
+        unit: &'static str,
+        description: impl Into<String>,
+        field: Field<T, f64>,
+    ) -> &mut Self {
+        let (get, get_mut) = (field.get, field.get_mut);
+        self.scalar(
+            name,
+            unit,
+            description,
+            move |t| *get(t),
+            move |t, v| *get_mut(t) = v,
+        )
+    }
+
+    /// A real array `name[1..=N]` in `unit`: the field `field` (see [`field!`](crate::field)),
+    /// an array `[f64; N]` or a type that converts to and from one (a nalgebra vector).
+    pub fn array_field<const N: usize, V>(
+        &mut self,
+        name: &str,
+        unit: &'static str,
+        description: impl Into<String>,
+        field: Field<T, V>,
+    ) -> &mut Self
+    where
+        V: Copy + Into<[f64; N]> + From<[f64; N]> + 'static,
+    {
+        let (get, get_mut) = (field.get, field.get_mut);
+        self.array(
+            name,
+            unit,
+            description,
+            move |t| (*get(t)).into(),
+            move |t, v| *get_mut(t) = V::from(v),
+        )
+    }
+
+    /// A real array `name[1..=range.len()]` in `unit`: the elements `range` of the field
+    /// `field` (see [`field!`](crate::field)).
+    pub fn part_field<V>(
+        &mut self,
+        name: &str,
+        unit: &'static str,
+        description: &str,
+        field: Field<T, V>,
+        range: Range<usize>,
+    ) -> &mut Self
+    where
+        V: AsRef<[f64]> + AsMut<[f64]> + 'static,
+    {
+        let variables = array_variables(name, range.len(), unit, description);
+        let array = Some((name.into(), description.into()));
+        let (get, get_mut, r) = (field.get, field.get_mut, range.clone());
+        self.push(variables, array, move |t, out| {
+            for (o, x) in out.iter_mut().zip(&get(t).as_ref()[r.clone()]) {
+                *o = NamedValue::Real(*x);
+            }
+        });
+        self.settable(move |t, v| {
+            for (x, v) in get_mut(t).as_mut()[range.clone()].iter_mut().zip(v) {
+                *x = v.real();
+            }
+        })
+    }
+
     /// A read-only real scalar in `unit` (an output computed from `T`).
     pub fn scalar_out(
         &mut self,
@@ -371,6 +460,22 @@ impl<T: 'static> Table<T> {
     ) -> &mut Self {
         self.boolean_out(name, description, get);
         self.settable(move |t, v| set(t, v[0].boolean()))
+    }
+
+    /// A boolean: the field `field` (see [`field!`](crate::field)).
+    pub fn boolean_field(
+        &mut self,
+        name: &str,
+        description: &str,
+        field: Field<T, bool>,
+    ) -> &mut Self {
+        let (get, get_mut) = (field.get, field.get_mut);
+        self.boolean(
+            name,
+            description,
+            move |t| *get(t),
+            move |t, v| *get_mut(t) = v,
+        )
     }
 
     /// An integer in `[min, max]`.

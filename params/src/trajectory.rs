@@ -3,68 +3,51 @@
 
 use aerial_arm_control::CaseStudyParams;
 
+use crate::field;
 use crate::table::{Parameters, Table};
 
 /// The parameters of the Trajectory FMU, in declaration order, with the case study's start
 /// values.
 pub fn parameters() -> Parameters<CaseStudyParams> {
     let mut f: Table<CaseStudyParams> = Table::default();
-    f.array(
+    f.array_field(
         "p_e0",
         "m",
         "Initial end-effector position p_e0",
-        |p: &CaseStudyParams| p.initial_position,
-        |p, v| p.initial_position = v,
+        field!(initial_position),
     )
-    .array(
+    .array_field(
         "q_e0",
         "1",
         "Initial end-effector orientation R_e0 as a unit quaternion (w, x, y, z)",
-        |p: &CaseStudyParams| p.initial_orientation,
-        |p, v| p.initial_orientation = v,
+        field!(initial_orientation),
     )
-    .scalar(
+    .scalar_field(
         "move_duration",
         "s",
         "Duration of the motion T_move; a 5 s hover follows",
-        |p| p.move_duration,
-        |p, v| p.move_duration = v,
+        field!(move_duration),
     )
     .min(0.0)
-    .scalar(
-        "turns",
-        "1",
-        "Helix turns over the motion",
-        |p| p.turns,
-        |p, v| p.turns = v,
-    )
-    .scalar(
+    .scalar_field("turns", "1", "Helix turns over the motion", field!(turns))
+    .scalar_field(
         "amplitude_x",
         "m",
         "Helix amplitude A_x in A_x (cos(2 pi turns s) - 1)",
-        |p| p.amplitude_x,
-        |p, v| p.amplitude_x = v,
+        field!(amplitude_x),
     )
-    .scalar(
+    .scalar_field(
         "amplitude_y",
         "m",
         "Helix amplitude along y",
-        |p| p.amplitude_y,
-        |p, v| p.amplitude_y = v,
+        field!(amplitude_y),
     )
-    .scalar(
-        "climb",
-        "m",
-        "Total climb along z",
-        |p| p.climb,
-        |p, v| p.climb = v,
-    )
-    .scalar(
+    .scalar_field("climb", "m", "Total climb along z", field!(climb))
+    .scalar_field(
         "rotation",
         "rad",
         "Total rotation about each world axis (pi/5)",
-        |p| p.rotation,
-        |p, v| p.rotation = v,
+        field!(rotation),
     );
     Parameters {
         model: "AerialArmTrajectory",
