@@ -1,13 +1,15 @@
 //! A [`Table`] declared in an FMU ([`Bound`]): each entry of the table is one signal or
 //! parameter, its declaration, and how it is read from or written to the FMU's [`Values`].
 //! An output can only be declared with the function that computes it, and [`Bound::write`]
-//! writes every output of the table, so no output is left unwritten; [`Bound::check`] makes the
-//! declaration fail loudly when a variable does not come from a table or is named differently
-//! by the builder.
+//! writes every output of the table, so no output is left unwritten; [`Declaring::finish`]
+//! makes the declaration fail loudly when an output does not come from an output table or a
+//! variable is named differently by the builder.
 
-use aerial_arm_fmi2::Values;
-use aerial_arm_modeldescription::{BaseType, Builder, Causality, Declaration};
+use aerial_arm_fmi2::{Described, Values};
+use aerial_arm_modeldescription::{BaseType, Builder, Causality};
 use aerial_arm_params::{Kind, NamedValue, Parameters, Table, Variable};
+
+use crate::Model;
 
 /// A table whose variables an FMU declares: the value reference of each variable, in table
 /// order, and for parameters and inputs the value that reading starts from.
@@ -50,10 +52,50 @@ fn settable<T: 'static>(table: &Table<T>, what: &str) {
     }
 }
 
-impl<T: 'static> Bound<T> {
+/// An FMU's declaration under way: the builder, and the variables that tables declared in it,
+/// checked against the declaration when it is finished.
+pub struct Declaring {
+    /// The builder, for what is not a table (experiment, capabilities).
+    pub b: Builder,
+    /// Name, base type and value reference of every variable declared from a table.
+    declared: Vec<(String, BaseType, u32)>,
+    /// Base type and value reference of every variable of an output table.
+    outputs: Vec<(BaseType, u32)>,
+}
+
+impl Declaring {
+    /// The declaration of the FMU `name` (its model name and identifier), with the case study's
+    /// default experiment (SPEC §3): 0 to 60 s, step 4 ms.
+    pub fn new(name: &str, description: &str) -> Self {
+        let mut b = Builder::new(name, name, description);
+        b.default_experiment(0.0, 60.0, 0.004);
+        Declaring {
+            b,
+            declared: Vec::new(),
+            outputs: Vec::new(),
+        }
+    }
+
+    fn bind<T: 'static>(
+        &mut self,
+        table: Table<T>,
+        vrs: Vec<(BaseType, u32)>,
+        start: Option<T>,
+        outputs: bool,
+    ) -> Bound<T> {
+        for (v, &(t, vr)) in table.variables().zip(&vrs) {
+            self.declared.push((v.name.clone(), t, vr));
+        }
+        if outputs {
+            self.outputs.extend(&vrs);
+        }
+        Bound { table, vrs, start }
+    }
+
     /// Declares every variable of `p` as a fixed parameter, with its value in `p.defaults` as
     /// start value, after the enumeration types it uses.
-    pub fn parameters(b: &mut Builder, p: Parameters<T>) -> Self {
+    pub fn parameters<T: 'static>(&mut self, p: Parameters<T>) -> Bound<T> {
+        let b = &mut self.b;
         let Parameters {
             table, defaults, ..
         } = p;
@@ -89,16 +131,13 @@ impl<T: 'static> Bound<T> {
                 (base_type(&v.kind), vr)
             })
             .collect();
-        Bound {
-            table,
-            vrs,
-            start: Some(defaults),
-        }
+        self.bind(table, vrs, Some(defaults), false)
     }
 
     /// Declares every entry of `table` as `Real` inputs `name[1..=N]`, with their values in
     /// `start` as start values. Panics on an entry that is not a real array.
-    pub fn inputs(b: &mut Builder, table: Table<T>, start: T) -> Self {
+    pub fn inputs<T: 'static>(&mut self, table: Table<T>, start: T) -> Bound<T> {
+        let b = &mut self.b;
         settable(&table, "input");
         let starts = table.get(&start);
         let mut vrs = Vec::new();
@@ -113,16 +152,13 @@ impl<T: 'static> Bound<T> {
             let declared = b.inputs(name, unit, &s, description);
             vrs.extend(declared.into_iter().map(|vr| (BaseType::Real, vr)));
         }
-        Bound {
-            table,
-            vrs,
-            start: Some(start),
-        }
+        self.bind(table, vrs, Some(start), false)
     }
 
     /// Declares every entry of `table` as outputs (`Real` scalars and arrays, `Boolean`
     /// scalars), with direct feedthrough or not.
-    pub fn outputs(b: &mut Builder, table: Table<T>, feedthrough: bool) -> Self {
+    pub fn outputs<T: 'static>(&mut self, table: Table<T>, feedthrough: bool) -> Bound<T> {
+        let b = &mut self.b;
         let mut vrs = Vec::new();
         for e in table.entries() {
             let v = &e.variables()[0];
@@ -142,49 +178,45 @@ impl<T: 'static> Bound<T> {
                 (_, k) => panic!("output `{n}` of kind {k:?} cannot be declared"),
             }
         }
-        Bound {
-            table,
-            vrs,
-            start: None,
-        }
+        self.bind(table, vrs, None, true)
     }
 
-    /// Checks the declaration against the table: every variable of the table is declared under
-    /// its name with its value reference. Panics otherwise (a programming error that the FMU
-    /// crates' tests catch).
-    pub fn check(&self, d: &Declaration) {
-        for (v, &(t, vr)) in self.table.variables().zip(&self.vrs) {
-            let declared = d
-                .variable(&v.name)
-                .unwrap_or_else(|| panic!("`{}` is not declared under its name", v.name));
+    /// The finished declaration with the FMU's variables. Panics (a programming error that the
+    /// FMU crates' tests catch) if a variable of a table is not declared under its name with its
+    /// value reference, or if an output is not in an output table (it would never be written).
+    pub fn finish<V>(self, vars: V) -> Model<V> {
+        let d = self.b.finish();
+        for (name, t, vr) in &self.declared {
+            let v = d
+                .variable(name)
+                .unwrap_or_else(|| panic!("`{name}` is not declared under its name"));
             assert!(
-                declared.base_type() == t && declared.value_reference == vr,
-                "`{}` is declared as {t:?} {vr}, found {:?} {}",
-                v.name,
-                declared.base_type(),
-                declared.value_reference
+                v.base_type() == *t && v.value_reference == *vr,
+                "`{name}` is declared as {t:?} {vr}, found {:?} {}",
+                v.base_type(),
+                v.value_reference
             );
         }
-    }
-
-    /// Checks that the declaration has no output besides the variables of this table, so that
-    /// [`Bound::write`] writes every output. Panics otherwise.
-    pub fn check_all_outputs(&self, d: &Declaration) {
-        self.check(d);
         for v in d
             .variables
             .iter()
             .filter(|v| v.causality == Causality::Output)
         {
             assert!(
-                self.vrs.contains(&(v.base_type(), v.value_reference)),
-                "output `{}` of {} is not computed by its output table",
+                self.outputs.contains(&(v.base_type(), v.value_reference)),
+                "output `{}` of {} is not computed by an output table",
                 v.name,
                 d.model_name
             );
         }
+        Model {
+            described: Described::new(d),
+            vars,
+        }
     }
+}
 
+impl<T: 'static> Bound<T> {
     fn values(&self, values: &Values) -> Vec<NamedValue> {
         self.vrs
             .iter()
@@ -247,10 +279,9 @@ impl<T: 'static> Bound<T> {
 #[cfg(test)]
 mod tests {
     use aerial_arm_fmi2::Values;
-    use aerial_arm_modeldescription::Builder;
     use aerial_arm_params::Table;
 
-    use super::Bound;
+    use super::Declaring;
 
     fn outputs() -> Table<f64> {
         let mut t = Table::default();
@@ -262,34 +293,32 @@ mod tests {
 
     #[test]
     fn every_output_of_the_table_is_written() {
-        let mut b = Builder::new("M", "M", "");
-        let out = Bound::outputs(&mut b, outputs(), false);
-        let d = b.finish();
-        out.check_all_outputs(&d);
-        let mut values = Values::start(&d);
+        let mut d = Declaring::new("M", "");
+        let out = d.outputs(outputs(), false);
+        let d = d.finish(()).described;
+        let mut values = Values::start(&d.declaration);
         out.write(&3.0, &mut values);
         assert_eq!(values.real, [6.0, 3.0, -3.0]);
         assert_eq!(values.boolean, [true]);
     }
 
     #[test]
-    #[should_panic(expected = "output `w` of M is not computed by its output table")]
-    fn an_output_declared_outside_the_table_fails_loudly() {
-        let mut b = Builder::new("M", "M", "");
-        let out = Bound::outputs(&mut b, outputs(), false);
-        b.output("w", "m", false, "Declared by hand, never written");
-        out.check_all_outputs(&b.finish());
+    #[should_panic(expected = "output `w` of M is not computed by an output table")]
+    fn an_output_declared_outside_a_table_fails_loudly() {
+        let mut d = Declaring::new("M", "");
+        d.outputs(outputs(), false);
+        d.b.output("w", "m", false, "Declared by hand, never written");
+        d.finish(());
     }
 
     #[test]
     fn inputs_are_read_into_their_start() {
         let mut t: Table<[f64; 3]> = Table::default();
         t.array("u", "N", "U", |u: &[f64; 3]| *u, |u, v| *u = v);
-        let mut b = Builder::new("M", "M", "");
-        let input = Bound::inputs(&mut b, t, [1.0, 2.0, 3.0]);
-        let d = b.finish();
-        input.check(&d);
-        let mut values = Values::start(&d);
+        let mut d = Declaring::new("M", "");
+        let input = d.inputs(t, [1.0, 2.0, 3.0]);
+        let d = d.finish(()).described;
+        let mut values = Values::start(&d.declaration);
         assert_eq!(input.read(&values), [1.0, 2.0, 3.0]);
         values.real[1] = 5.0;
         assert_eq!(input.read(&values), [1.0, 5.0, 3.0]);

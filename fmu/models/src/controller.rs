@@ -7,8 +7,6 @@
 //! steps: the commands held over `[t, t + h)` come from the measurements at `t`, as in the
 //! in-process simulation.
 
-use std::sync::OnceLock;
-
 use aerial_arm_control::{
     CaseStudy, Controller as Ctrl, ControllerConfig, ControllerState, Measurement, Output, Pending,
     Reference,
@@ -16,13 +14,13 @@ use aerial_arm_control::{
 use aerial_arm_fmi2::{Described, Slave, SlaveError, Values};
 use aerial_arm_model::Vector11;
 use aerial_arm_model::index::{PHI, THETA};
-use aerial_arm_modeldescription::{BaseType, Declaration};
+use aerial_arm_modeldescription::BaseType;
 use aerial_arm_params::{PRESET, Table, preset_config};
 use nalgebra::UnitQuaternion;
 
-use crate::bound::Bound;
+use crate::bound::{Bound, Declaring};
 use crate::signals::{array, part};
-use crate::{Model, builder, overview, signals};
+use crate::{Model, once, signals};
 
 /// The variables of the Controller FMU.
 struct Vars {
@@ -32,15 +30,6 @@ struct Vars {
     /// The value reference of the parameter `preset`.
     preset: u32,
     outputs: Bound<Output>,
-}
-
-impl Vars {
-    fn check(&self, d: &Declaration) {
-        self.reference.check(d);
-        self.measurement.check(d);
-        self.params.check(d);
-        self.outputs.check_all_outputs(d);
-    }
 }
 
 /// The outputs: the commands, then the diagnostics (SPEC §5).
@@ -116,45 +105,34 @@ fn outputs() -> Table<Output> {
 }
 
 fn declare() -> Model<Vars> {
-    let mut b = builder(
+    let mut d = Declaring::new(
         "AerialArmController",
         "Two-layer adaptive controller of a quadrotor with a 5-DOF arm (Caccavale et al., IFAC 2014): second-order CLIK, hierarchical motion control, RBF adaptive term; SPEC corrections.",
     );
-    b.variable_step(false);
+    d.b.variable_step(false);
     // Input start values: the case study's reference held at its start, the plant's initial
     // state measured exactly, at rest.
     let r0 = CaseStudy::default().at(0.0);
     let xi0 = Vector11::from(aerial_arm_sim::PlantConfig::default().initial_xi);
     let reference = signals::reference("Desired end-effector position");
-    let reference = Bound::inputs(
-        &mut b,
-        reference,
-        Reference::hold(r0.position, r0.orientation),
-    );
+    let reference = d.inputs(reference, Reference::hold(r0.position, r0.orientation));
     let measured = Measurement::exact(&xi0, &Vector11::zeros());
-    let measurement = Bound::inputs(&mut b, signals::measurement(), measured);
-    let params = Bound::parameters(&mut b, aerial_arm_params::controller());
+    let measurement = d.inputs(signals::measurement(), measured);
+    let params = d.parameters(aerial_arm_params::controller());
     let vars = Vars {
         reference,
         measurement,
         preset: params.vr(PRESET),
         params,
-        outputs: Bound::outputs(&mut b, outputs(), true),
+        outputs: d.outputs(outputs(), true),
     };
-    Model::new(b, vars, Vars::check)
+    d.finish(vars)
 }
 
-fn fmu() -> &'static Model<Vars> {
-    static FMU: OnceLock<Model<Vars>> = OnceLock::new();
-    FMU.get_or_init(declare)
-}
+once!(Vars, declare);
 
-/// The documentation's overview paragraph.
-pub fn overview_html() -> String {
-    overview(
-        "Outputs have direct feedthrough: set the reference and measurement inputs at a communication point, read rotor_thrust and joint_torque, then call fmi2DoStep, which commits that computation (CLIK integration, filters, adaptive update). Every communication step must equal the parameter <code>period</code>. Setting <code>preset</code> resets every gain and choice that has not been set explicitly to the preset's value.",
-    )
-}
+/// The documentation's overview paragraph (HTML).
+pub const OVERVIEW: &str = "Outputs have direct feedthrough: set the reference and measurement inputs at a communication point, read rotor_thrust and joint_torque, then call fmi2DoStep, which commits that computation (CLIK integration, filters, adaptive update). Every communication step must equal the parameter <code>period</code>. Setting <code>preset</code> resets every gain and choice that has not been set explicitly to the preset's value.";
 
 /// The reference of the inputs, its orientation `q_ed` checked: within rounding of a unit
 /// quaternion the value is used as given, so that an FMU master reproduces the in-process run

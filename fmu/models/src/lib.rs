@@ -3,8 +3,8 @@
 //! [`Plant`] (`AerialArmPlant`). Each declares its variables once, as tables of entries that
 //! are declaration, read and write in one (`bound.rs`): the parameters from `aerial-arm-params`,
 //! the signals here. The FMI layer, the `modelDescription.xml` and the documentation come from
-//! that declaration. The cdylib crates
-//! `fmu/trajectory`, `fmu/controller`, `fmu/plant` export them with `export_fmu!`.
+//! that declaration. The cdylib crates `fmu/trajectory`, `fmu/controller`, `fmu/plant` export
+//! them with `export_fmu!`.
 
 mod bound;
 mod controller;
@@ -13,19 +13,10 @@ mod signals;
 mod trajectory;
 
 use aerial_arm_fmi2::Described;
-use aerial_arm_modeldescription::{Builder, Declaration};
 
 pub use controller::Controller;
 pub use plant::Plant;
 pub use trajectory::Trajectory;
-
-/// The builder of the FMU `name` (its model name and identifier), with the case study's default
-/// experiment (SPEC §3): 0 to 60 s, step 4 ms.
-fn builder(name: &str, description: &str) -> Builder {
-    let mut b = Builder::new(name, name, description);
-    b.default_experiment(0.0, 60.0, 0.004);
-    b
-}
 
 /// An FMU's declaration and its variables, built once.
 struct Model<V> {
@@ -33,15 +24,17 @@ struct Model<V> {
     vars: V,
 }
 
-impl<V> Model<V> {
-    /// Finishes the declaration, then checks the variables against it (`check` panics on a
-    /// mismatch: a programming error that the FMU crates' tests catch).
-    fn new(b: Builder, vars: V, check: fn(&V, &Declaration)) -> Self {
-        let described = Described::new(b.finish());
-        check(&vars, &described.declaration);
-        Model { described, vars }
-    }
+/// Defines `fn fmu() -> &'static Model<$vars>`: the model that `$declare` builds, built at the
+/// first call.
+macro_rules! once {
+    ($vars:ty, $declare:path) => {
+        fn fmu() -> &'static $crate::Model<$vars> {
+            static FMU: std::sync::OnceLock<$crate::Model<$vars>> = std::sync::OnceLock::new();
+            FMU.get_or_init($declare)
+        }
+    };
 }
+use once;
 
 fn overview(text: &str) -> String {
     format!(
@@ -66,8 +59,8 @@ pub fn packages() -> Vec<Package> {
         documentation: documentation(&d.declaration, &overview),
     };
     vec![
-        make(Trajectory::described(), trajectory::overview_html()),
-        make(Controller::described(), controller::overview_html()),
-        make(Plant::described(), plant::overview_html()),
+        make(Trajectory::described(), overview(trajectory::OVERVIEW)),
+        make(Controller::described(), overview(controller::OVERVIEW)),
+        make(Plant::described(), overview(plant::OVERVIEW)),
     ]
 }

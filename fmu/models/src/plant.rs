@@ -1,32 +1,21 @@
 //! `AerialArmPlant`: the quadrotor + arm dynamics with the case study's measurement noise
 //! (SPEC §1, §3, §5), wrapping [`aerial_arm_sim::Plant`] unchanged.
 
-use std::sync::OnceLock;
-
 use aerial_arm_control::{Command, Measurement};
 use aerial_arm_fmi2::{Described, Slave, SlaveError, Values};
 use aerial_arm_model::{Model as Dynamics, Params, Pose, State, Vector11};
-use aerial_arm_modeldescription::Declaration;
-use aerial_arm_params::Table;
+use aerial_arm_params::{Table, field};
 use aerial_arm_sim::{Plant as SimPlant, PlantConfig, PlantState};
 
-use crate::bound::Bound;
+use crate::bound::{Bound, Declaring};
 use crate::signals::{array, part, wxyz};
-use crate::{Model, builder, overview, signals};
+use crate::{Model, once, signals};
 
 /// The variables of the Plant FMU.
 struct Vars {
     inputs: Bound<Command>,
     params: Bound<PlantConfig>,
     outputs: Bound<Observed>,
-}
-
-impl Vars {
-    fn check(&self, d: &Declaration) {
-        self.inputs.check(d);
-        self.params.check(d);
-        self.outputs.check_all_outputs(d);
-    }
 }
 
 /// What the plant's outputs are computed from at a communication point.
@@ -70,19 +59,17 @@ fn hover_inputs(params: &Params, xi: &Vector11) -> Command {
 /// The inputs: the actuator commands.
 fn inputs() -> Table<Command> {
     let mut f: Table<Command> = Table::default();
-    f.array(
+    f.array_field(
         "rotor_thrust",
         "N",
         "Rotor force f_i of eq. (12); start: hover",
-        |c: &Command| array(&c.rotor_thrust),
-        |c, v| c.rotor_thrust = v.into(),
+        field!(rotor_thrust),
     )
-    .array(
+    .array_field(
         "joint_torque",
         "N.m",
         "Arm joint torque tau_i; start: holds q0",
-        |c: &Command| array(&c.joint_torque),
-        |c, v| c.joint_torque = v.into(),
+        field!(joint_torque),
     );
     f
 }
@@ -131,32 +118,25 @@ fn outputs() -> Table<Observed> {
 }
 
 fn declare() -> Model<Vars> {
-    let mut b = builder(
+    let mut d = Declaring::new(
         "AerialArmPlant",
         "Quadrotor carrying a 5-DOF arm (Caccavale et al., IFAC 2014): exact rigid-body dynamics (CRBA/RNEA on an 11-joint chain), RK4 between communication points, the case study's seeded Gaussian measurement noise.",
     );
     let params = aerial_arm_params::plant();
-    let d = &params.defaults;
-    let hover = hover_inputs(&d.params, &Vector11::from(d.initial_xi));
+    let c = &params.defaults;
+    let hover = hover_inputs(&c.params, &Vector11::from(c.initial_xi));
     let vars = Vars {
-        inputs: Bound::inputs(&mut b, inputs(), hover),
-        params: Bound::parameters(&mut b, params),
-        outputs: Bound::outputs(&mut b, outputs(), false),
+        inputs: d.inputs(inputs(), hover),
+        params: d.parameters(params),
+        outputs: d.outputs(outputs(), false),
     };
-    Model::new(b, vars, Vars::check)
+    d.finish(vars)
 }
 
-fn fmu() -> &'static Model<Vars> {
-    static FMU: OnceLock<Model<Vars>> = OnceLock::new();
-    FMU.get_or_init(declare)
-}
+once!(Vars, declare);
 
-/// The documentation's overview paragraph.
-pub fn overview_html() -> String {
-    overview(
-        "Integrates M(xi) xi'' + C xi' + g + d = u (eqs. 10-12) between communication points with RK4 (max_internal_step), rotor forces and joint torques held. Measured outputs carry the case study's Gaussian noise (seeded; switch noise_enabled); true_* outputs are noise-free. The noise generator's state is part of the FMU state.",
-    )
-}
+/// The documentation's overview paragraph (HTML).
+pub const OVERVIEW: &str = "Integrates M(xi) xi'' + C xi' + g + d = u (eqs. 10-12) between communication points with RK4 (max_internal_step), rotor forces and joint torques held. Measured outputs carry the case study's Gaussian noise (seeded; switch noise_enabled); true_* outputs are noise-free. The noise generator's state is part of the FMU state.";
 
 /// The Plant FMU.
 pub struct Plant {

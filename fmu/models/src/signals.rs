@@ -4,7 +4,7 @@
 //! `aerial-arm-control` type it carries.
 
 use aerial_arm_control::{Measurement, Reference};
-use aerial_arm_params::Table;
+use aerial_arm_params::{Table, field};
 use nalgebra::{Quaternion, SVector, UnitQuaternion};
 
 /// The elements of a vector, for an array signal.
@@ -27,83 +27,59 @@ pub fn wxyz(q: &UnitQuaternion<f64>) -> [f64; 4] {
 /// normalised): whoever reads it checks it.
 pub fn reference(position: &str) -> Table<Reference> {
     let mut f: Table<Reference> = Table::default();
-    f.array(
-        "p_ed",
-        "m",
-        position,
-        |r: &Reference| array(&r.position),
-        |r, v| r.position = v.into(),
-    )
-    .array(
-        "v_ed",
-        "m/s",
-        "Desired end-effector velocity",
-        |r: &Reference| array(&r.velocity),
-        |r, v| r.velocity = v.into(),
-    )
-    .array(
-        "a_ed",
-        "m/s2",
-        "Desired end-effector acceleration",
-        |r: &Reference| array(&r.acceleration),
-        |r, v| r.acceleration = v.into(),
-    )
-    .array(
-        "q_ed",
-        "1",
-        "Desired end-effector orientation, unit quaternion (w, x, y, z)",
-        |r: &Reference| wxyz(&r.orientation),
-        |r, [w, x, y, z]| {
-            r.orientation = UnitQuaternion::new_unchecked(Quaternion::new(w, x, y, z));
-        },
-    )
-    .array(
-        "w_ed",
-        "rad/s",
-        "Desired angular velocity, world frame",
-        |r: &Reference| array(&r.angular_velocity),
-        |r, v| r.angular_velocity = v.into(),
-    )
-    .array(
-        "dw_ed",
-        "rad/s2",
-        "Desired angular acceleration, world frame",
-        |r: &Reference| array(&r.angular_acceleration),
-        |r, v| r.angular_acceleration = v.into(),
-    );
+    f.array_field("p_ed", "m", position, field!(position))
+        .array_field(
+            "v_ed",
+            "m/s",
+            "Desired end-effector velocity",
+            field!(velocity),
+        )
+        .array_field(
+            "a_ed",
+            "m/s2",
+            "Desired end-effector acceleration",
+            field!(acceleration),
+        )
+        .array(
+            "q_ed",
+            "1",
+            "Desired end-effector orientation, unit quaternion (w, x, y, z)",
+            |r: &Reference| wxyz(&r.orientation),
+            |r, [w, x, y, z]| {
+                r.orientation = UnitQuaternion::new_unchecked(Quaternion::new(w, x, y, z));
+            },
+        )
+        .array_field(
+            "w_ed",
+            "rad/s",
+            "Desired angular velocity, world frame",
+            field!(angular_velocity),
+        )
+        .array_field(
+            "dw_ed",
+            "rad/s2",
+            "Desired angular acceleration, world frame",
+            field!(angular_acceleration),
+        );
     f
 }
 
 /// The measured signals `p_b`, `phi_b`, `dphi_b`, `q` of the case study (SPEC §3, §5).
 pub fn measurement() -> Table<Measurement> {
     let mut f: Table<Measurement> = Table::default();
-    f.array(
-        "p_b",
-        "m",
-        "Measured vehicle position",
-        |m: &Measurement| array(&m.p_b),
-        |m, v| m.p_b = v.into(),
-    )
-    .array(
-        "phi_b",
-        "rad",
-        "Measured ZYX angles (psi, theta, phi)",
-        |m: &Measurement| array(&m.phi_b),
-        |m, v| m.phi_b = v.into(),
-    )
-    .array(
-        "dphi_b",
-        "rad/s",
-        "Measured Euler-angle rates",
-        |m: &Measurement| array(&m.dphi_b),
-        |m, v| m.dphi_b = v.into(),
-    )
-    .array(
-        "q",
-        "rad",
-        "Measured joint positions",
-        |m: &Measurement| array(&m.q),
-        |m, v| m.q = v.into(),
-    );
+    f.array_field("p_b", "m", "Measured vehicle position", field!(p_b))
+        .array_field(
+            "phi_b",
+            "rad",
+            "Measured ZYX angles (psi, theta, phi)",
+            field!(phi_b),
+        )
+        .array_field(
+            "dphi_b",
+            "rad/s",
+            "Measured Euler-angle rates",
+            field!(dphi_b),
+        )
+        .array_field("q", "rad", "Measured joint positions", field!(q));
     f
 }

@@ -1,13 +1,10 @@
 //! `AerialArmTrajectory`: the case-study reference of the end effector (SPEC §3, §5).
 
-use std::sync::OnceLock;
-
 use aerial_arm_control::{CaseStudy, CaseStudyParams, Reference};
 use aerial_arm_fmi2::{Described, Slave, SlaveError, Values};
-use aerial_arm_modeldescription::Declaration;
 
-use crate::bound::Bound;
-use crate::{Model, builder, overview, signals};
+use crate::bound::{Bound, Declaring};
+use crate::{Model, once, signals};
 
 /// The variables of the Trajectory FMU.
 struct Vars {
@@ -15,40 +12,26 @@ struct Vars {
     outputs: Bound<Reference>,
 }
 
-impl Vars {
-    fn check(&self, d: &Declaration) {
-        self.params.check(d);
-        self.outputs.check_all_outputs(d);
-    }
-}
-
 fn declare() -> Model<Vars> {
-    let mut b = builder(
+    let mut d = Declaring::new(
         "AerialArmTrajectory",
         "Case-study reference of the end effector (Caccavale et al., IFAC 2014, Fig. 3): quintic timing law over 55 s, two helix turns 6 m up, pi/5 about each world axis, then a 5 s hover; exact derivatives.",
     );
-    let params = Bound::parameters(&mut b, aerial_arm_params::trajectory());
+    let params = d.parameters(aerial_arm_params::trajectory());
     let reference = signals::reference("Desired end-effector position p_e,d");
-    let outputs = Bound::outputs(&mut b, reference, false);
-    Model::new(b, Vars { params, outputs }, Vars::check)
+    let outputs = d.outputs(reference, false);
+    d.finish(Vars { params, outputs })
 }
 
-fn fmu() -> &'static Model<Vars> {
-    static FMU: OnceLock<Model<Vars>> = OnceLock::new();
-    FMU.get_or_init(declare)
-}
+once!(Vars, declare);
 
 /// The Trajectory FMU.
 pub struct Trajectory {
     traj: CaseStudy,
 }
 
-/// The documentation's overview paragraph.
-pub fn overview_html() -> String {
-    overview(
-        "Outputs the desired end-effector pose and its first two derivatives at every communication point. No inputs; stateless.",
-    )
-}
+/// The documentation's overview paragraph (HTML).
+pub const OVERVIEW: &str = "Outputs the desired end-effector pose and its first two derivatives at every communication point. No inputs; stateless.";
 
 impl Slave for Trajectory {
     fn described() -> &'static Described {
