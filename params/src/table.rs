@@ -18,21 +18,24 @@ pub enum NamedValue {
 }
 
 impl NamedValue {
-    pub(crate) fn real(self) -> f64 {
+    /// The value, which must be a Real (panics otherwise).
+    pub fn real(self) -> f64 {
         match self {
             NamedValue::Real(x) => x,
             v => panic!("a Real value was expected, got {v:?}"),
         }
     }
 
-    pub(crate) fn integer(self) -> i32 {
+    /// The value, which must be an Integer (panics otherwise).
+    pub fn integer(self) -> i32 {
         match self {
             NamedValue::Integer(x) => x,
             v => panic!("an Integer value was expected, got {v:?}"),
         }
     }
 
-    pub(crate) fn boolean(self) -> bool {
+    /// The value, which must be a Boolean (panics otherwise).
+    pub fn boolean(self) -> bool {
         match self {
             NamedValue::Boolean(x) => x,
             v => panic!("a Boolean value was expected, got {v:?}"),

@@ -27,13 +27,6 @@ fn base_type(k: &Kind) -> BaseType {
     }
 }
 
-fn real(v: NamedValue) -> f64 {
-    match v {
-        NamedValue::Real(x) => x,
-        v => panic!("a Real start value was expected, got {v:?}"),
-    }
-}
-
 /// The unit of the real variables of an entry.
 fn unit(vars: &[Variable]) -> Option<&'static str> {
     match vars.first()?.kind {
@@ -147,7 +140,7 @@ impl Declaring {
             };
             let s: Vec<f64> = starts[vrs.len()..vrs.len() + e.variables().len()]
                 .iter()
-                .map(|&v| real(v))
+                .map(|v| v.real())
                 .collect();
             let declared = b.inputs(name, unit, &s, description);
             vrs.extend(declared.into_iter().map(|vr| (BaseType::Real, vr)));
