@@ -45,6 +45,6 @@ pub use kinematics::{
 };
 pub use model::{
     Jacobian, JacobianSigma, JacobianZeta, Kinematics, MIN_COS_PITCH, Matrix11, Model, NDOF, NZETA,
-    Vector11, index, split_jacobian, xi_from_zeta_sigma, zeta_sigma_from_xi,
+    Vector11, ensure_finite, index, split_jacobian, xi_from_zeta_sigma, zeta_sigma_from_xi,
 };
 pub use params::{ARM_DOF, DhParams, LinkParams, Params, Payload, Q0};

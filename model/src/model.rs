@@ -125,6 +125,11 @@ pub(crate) fn check_finite<const N: usize>(
     quantity: &'static str,
     v: &SVector<f64, N>,
 ) -> Result<(), ModelError> {
+    ensure_finite(quantity, v.as_slice())
+}
+
+/// Returns [`ModelError::NonFinite`] naming the first non-finite element of `v`.
+pub fn ensure_finite(quantity: &'static str, v: &[f64]) -> Result<(), ModelError> {
     match v.iter().position(|x| !x.is_finite()) {
         Some(index) => Err(ModelError::NonFinite {
             quantity,

@@ -30,10 +30,12 @@
 //! negative controls show that parameter errors of 1e-6 (relative mass, metres of CoM) miss them
 //! by many orders. Run with `--nocapture` to see the figures.
 
+mod common;
 use aerial_arm_model::{
     Dopri5, FloatingState, FloatingVector, Kinematics, Matrix11, Model, NX, Params, Q0,
     RotorAllocation, Tolerance, Vector11, euler_rate_matrix, free_flyer_input, rotation_zyx,
 };
+use common::{dynamic, matrix, vector};
 use nalgebra::{DMatrix, DVector, Matrix3, Quaternion, SVector, UnitQuaternion, Vector3, Vector4};
 use serde::Deserialize;
 
@@ -125,26 +127,6 @@ struct Sample {
     t: f64,
     q: Vec<f64>,
     v: Vec<f64>,
-}
-
-fn vector(v: &[f64], len: usize) -> DVector<f64> {
-    assert_eq!(v.len(), len, "expected {len} elements");
-    DVector::from_column_slice(v)
-}
-
-/// A row-major nested array as a `rows` x `cols` matrix.
-fn matrix(data: &[Vec<f64>], rows: usize, cols: usize) -> DMatrix<f64> {
-    assert_eq!(data.len(), rows, "expected {rows} rows");
-    assert!(
-        data.iter().all(|r| r.len() == cols),
-        "expected {cols} columns"
-    );
-    DMatrix::from_fn(rows, cols, |i, j| data[i][j])
-}
-
-/// A nalgebra fixed-size matrix (or vector) as a dynamic one.
-fn dynamic<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> DMatrix<f64> {
-    DMatrix::from_column_slice(R, C, m.as_slice())
 }
 
 fn load() -> Reference {

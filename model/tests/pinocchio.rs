@@ -37,7 +37,9 @@
 //! O(1e-3) or more) fails by many orders, while a different but equally valid floating-point
 //! evaluation order passes. Run with `--nocapture` to see the measured figures.
 
+mod common;
 use aerial_arm_model::{Kinematics, Model, Params, Vector11};
+use common::{dynamic, matrix, vector};
 use nalgebra::{DMatrix, DVector};
 use serde::Deserialize;
 
@@ -96,26 +98,6 @@ struct State {
     coriolis_matrix: Vec<Vec<f64>>,
     kinetic_energy: f64,
     potential_energy: f64,
-}
-
-fn vector(v: &[f64], len: usize) -> DVector<f64> {
-    assert_eq!(v.len(), len, "expected {len} elements");
-    DVector::from_column_slice(v)
-}
-
-/// A row-major nested array as a `rows` x `cols` matrix.
-fn matrix(data: &[Vec<f64>], rows: usize, cols: usize) -> DMatrix<f64> {
-    assert_eq!(data.len(), rows, "expected {rows} rows");
-    assert!(
-        data.iter().all(|r| r.len() == cols),
-        "expected {cols} columns"
-    );
-    DMatrix::from_fn(rows, cols, |i, j| data[i][j])
-}
-
-/// A nalgebra fixed-size matrix (or vector) as a dynamic one.
-fn dynamic<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> DMatrix<f64> {
-    DMatrix::from_column_slice(R, C, m.as_slice())
 }
 
 fn load() -> Reference {

@@ -26,7 +26,7 @@ use aerial_arm_control::Measurement;
 use aerial_arm_model::{
     ARM_DOF, Dopri5, FloatingState, FloatingVector, IntegrationError, IntegrationStats,
     MIN_COS_PITCH, Model, ModelError, NX, Params, Payload, Pose, Q0, RotorAllocation, State,
-    Vector11, floating_tolerance, free_flyer_input,
+    Vector11, ensure_finite, floating_tolerance, free_flyer_input,
 };
 
 /// Mean and standard deviation of one Gaussian noise channel (unit of the signal).
@@ -309,17 +309,6 @@ fn positive_finite(name: &str, v: f64) -> Result<(), ModelError> {
     }
 }
 
-fn finite(quantity: &'static str, v: &[f64]) -> Result<(), ModelError> {
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(ModelError::NonFinite {
-            quantity,
-            index,
-            value: v[index],
-        }),
-        None => Ok(()),
-    }
-}
-
 fn non_negative_finite(name: &str, v: f64) -> Result<(), ModelError> {
     if v >= 0.0 && v.is_finite() {
         Ok(())
@@ -556,8 +545,8 @@ impl Plant {
             )
             .into());
         }
-        finite("rotor_thrust", f.as_slice())?;
-        finite("joint_torque", tau.as_slice())?;
+        ensure_finite("rotor_thrust", f.as_slice())?;
+        ensure_finite("joint_torque", tau.as_slice())?;
         let before = self.clone();
         let result = self.advance(f, tau, dt);
         if result.is_err() {

@@ -242,14 +242,21 @@ def merge(base: dict, override: dict) -> dict:
     return out
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def cli(description: str, output: Path) -> tuple[argparse.Namespace, dict]:
+    """The command line of the reference generators: `--params FILE` (Rust `Params` JSON
+    layout, merged over the defaults) and `--output FILE`."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--params", type=Path, help="parameter set, Rust `Params` JSON layout")
-    parser.add_argument("--output", type=Path, default=OUTPUT)
+    parser.add_argument("--output", type=Path, default=output)
     args = parser.parse_args()
     params = DEFAULT_PARAMS
     if args.params is not None:
         params = merge(DEFAULT_PARAMS, json.loads(args.params.read_text()))
+    return args, params
+
+
+def main() -> None:
+    args, params = cli(__doc__.split("\n\n")[0], OUTPUT)
 
     model, ee = build_model(params)
     result = {

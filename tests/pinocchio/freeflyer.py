@@ -12,7 +12,7 @@ this script builds that chain and transplants its arm into a free-flyer model: t
 spatial inertia (on joint `phi`) and, for each arm joint, its placement in the parent joint frame,
 its spatial inertia (already moved into the joint frame by Pinocchio) and the end-effector frame
 placement are read from the chain model. So the arm is built by crosscheck.py's code, exactly,
-and the two reference files describe the same bodies. crosscheck.py itself is not modified.
+and the two reference files describe the same bodies; the command line is crosscheck.cli.
 
 Conventions (Pinocchio's free flyer, those of floating.rs): configuration q = [p_b (world, m),
 quaternion x, y, z, w (body to world), q_1..q_5 (rad)] (12); velocity v = [v_b, omega_b (body
@@ -323,13 +323,7 @@ def trajectory(model: pin.Model, p: dict) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--params", type=Path, help="parameter set, Rust `Params` JSON layout")
-    parser.add_argument("--output", type=Path, default=OUTPUT)
-    args = parser.parse_args()
-    params = DEFAULT_PARAMS
-    if args.params is not None:
-        params = merge(DEFAULT_PARAMS, json.loads(args.params.read_text()))
+    args, params = crosscheck.cli(__doc__.split("\n\n")[0], OUTPUT)
 
     model, ee, chain, chain_ee = build_model(params)
     cases = states()

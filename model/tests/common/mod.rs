@@ -1,5 +1,6 @@
 //! Shared proptest strategies and helpers for the model's tests: bounded states away from the
-//! Euler singularity, and random physical parameter sets.
+//! Euler singularity, random physical parameter sets, and the reference files' arrays as
+//! matrices.
 #![allow(dead_code)]
 
 use aerial_arm_model::{Matrix11, Params, Vector11};
@@ -65,4 +66,27 @@ pub fn params() -> impl Strategy<Value = Params> {
 /// Frobenius norm.
 pub fn fro(m: &Matrix11) -> f64 {
     m.norm()
+}
+
+/// A JSON array of `len` numbers as a vector.
+pub fn vector(v: &[f64], len: usize) -> nalgebra::DVector<f64> {
+    assert_eq!(v.len(), len, "expected {len} elements");
+    nalgebra::DVector::from_column_slice(v)
+}
+
+/// A row-major nested array as a `rows` x `cols` matrix.
+pub fn matrix(data: &[Vec<f64>], rows: usize, cols: usize) -> nalgebra::DMatrix<f64> {
+    assert_eq!(data.len(), rows, "expected {rows} rows");
+    assert!(
+        data.iter().all(|r| r.len() == cols),
+        "expected {cols} columns"
+    );
+    nalgebra::DMatrix::from_fn(rows, cols, |i, j| data[i][j])
+}
+
+/// A nalgebra fixed-size matrix (or vector) as a dynamic one.
+pub fn dynamic<const R: usize, const C: usize>(
+    m: &nalgebra::SMatrix<f64, R, C>,
+) -> nalgebra::DMatrix<f64> {
+    nalgebra::DMatrix::from_column_slice(R, C, m.as_slice())
 }
