@@ -18,7 +18,7 @@ const INERTIA_ELEMENTS: [(&str, usize, usize); 6] = [
 
 /// An inertia tensor (kg m^2) as the parameters `prefix.Ixx`, ..., `prefix.Iyz`; the diagonal
 /// elements are at least 0, and setting an off-diagonal element sets both of its places.
-fn inertia(prefix: &str, what: &str) -> Table<[[f64; 3]; 3]> {
+pub(crate) fn inertia(prefix: &str, what: &str) -> Table<[[f64; 3]; 3]> {
     let mut f = Table::default();
     for (n, i, j) in INERTIA_ELEMENTS {
         f.scalar(

@@ -1,10 +1,11 @@
 //! The parameters of `AerialArmPlant` (SPEC §1, §3, §5): the physical parameters, the initial
-//! state, the measurement noise, drag, wind and thrust limits, over [`PlantConfig`].
+//! state, the measurement noise and its sensor grid, the integrator, drag, wind, thrust and
+//! joint torque limits, the rotor lag and the payload, over [`PlantConfig`].
 
 use aerial_arm_sim::PlantConfig;
 
 use crate::field;
-use crate::physical::physical;
+use crate::physical::{inertia, physical};
 use crate::table::{Parameters, Table};
 
 /// The parameters of the Plant FMU, in declaration order, with the case study's start values.
@@ -106,10 +107,24 @@ pub fn parameters() -> Parameters<PlantConfig> {
         )
         .min(0.0)
         .scalar_field(
+            "default_tolerance",
+            "1",
+            "Relative tolerance of the error-controlled integrator (Dormand-Prince 5(4)) when fmi2SetupExperiment gives none; absolute floor: this times one unit of each state component",
+            field!(tolerance),
+        )
+        .min(1e-15)
+        .scalar_field(
             "max_internal_step",
             "s",
-            "Largest internal RK4 step; each communication step is split evenly",
+            "Largest internal step of the integrator",
             field!(max_internal_step),
+        )
+        .min(1e-9)
+        .scalar_field(
+            "sensor_period",
+            "s",
+            "Sampling period of the sensors: measurements and their noise are drawn at k sensor_period and held in between, whatever the master's step",
+            field!(sensor_period),
         )
         .min(1e-9)
         .scalar_field(
@@ -136,7 +151,54 @@ pub fn parameters() -> Parameters<PlantConfig> {
             "N",
             "Largest rotor force when thrust limits are on",
             field!(thrust_max),
+        )
+        .scalar_field(
+            "joint_torque_max",
+            "N.m",
+            "Largest joint torque magnitude when joint torque limits are on",
+            field!(joint_torque_max),
+        )
+        .min(0.0)
+        .scalar_field(
+            "rotor_time_constant",
+            "s",
+            "Time constant of a first-order lag from commanded to produced rotor force; 0: no lag",
+            field!(rotor_time_constant),
+        )
+        .min(0.0)
+        .scalar_field(
+            "payload_mass",
+            "kg",
+            "Mass of the payload the end effector picks up (0: none); the controller is not told",
+            field!(payload.mass),
+        )
+        .min(0.0)
+        .array_field(
+            "payload_com",
+            "m",
+            "Payload centre of mass in the end-effector frame",
+            field!(payload.com),
+        )
+        .scalar_field(
+            "payload_pick_time",
+            "s",
+            "When the end effector picks the payload up (negative: never); it attaches moving with the end effector",
+            field!(payload.pick_time),
+        )
+        .scalar_field(
+            "payload_release_time",
+            "s",
+            "When the payload is released (negative: never)",
+            field!(payload.release_time),
         );
+    f.embed(
+        inertia(
+            "payload_inertia",
+            "Payload inertia about its centre of mass, end-effector axes",
+        ),
+        |c: &PlantConfig| &c.payload.inertia,
+        |c| &mut c.payload.inertia,
+    );
     f.boolean_field(
         "noise_enabled",
         "Adds the case study's measurement noise to the measured outputs",
@@ -153,6 +215,11 @@ pub fn parameters() -> Parameters<PlantConfig> {
         "thrust_limits_enabled",
         "Clamps each rotor force to [thrust_min, thrust_max]",
         field!(thrust_limits_enabled),
+    )
+    .boolean_field(
+        "joint_torque_limits_enabled",
+        "Clamps each joint torque to [-joint_torque_max, joint_torque_max]",
+        field!(joint_torque_limits_enabled),
     );
     Parameters {
         model: "AerialArmPlant",

@@ -599,14 +599,15 @@ impl Plant {
             let p = &self.config.payload;
             let mut event = false;
             for te in [p.pick_time, p.release_time] {
-                if p.mass > 0.0 && te > self.time && te < b {
+                if p.mass > 0.0 && te > self.time && te <= b {
                     b = te;
                     event = true;
                 }
             }
-            // A sensor instant that rounding put at or before the current time is sensed now.
+            // A sensor instant or event that rounding put at, or within `eps` of, the current
+            // time is handled now, without an integration over a sliver of time.
             let b = b.max(self.time);
-            if b > self.time {
+            if b - self.time > eps {
                 self.integrate_to(b, &f_cmd, &tau)?;
             }
             self.time = b;
@@ -614,7 +615,7 @@ impl Plant {
                 // The right-hand side jumps: start the step-size control afresh.
                 self.integrator.restart();
             }
-            if sensing && !event {
+            if sensing && (self.time - sensor).abs() <= eps {
                 self.sense();
             }
         }

@@ -61,3 +61,32 @@ def test_controller_alone_with_recorded_inputs(fmus, ssp, tmp_path):
     assert np.allclose(total, r["thrust"], rtol=1e-12)
     # Hover plus manoeuvre: the total thrust stays near the weight.
     assert np.abs(total - 2.3 * 9.81).max() < 0.25 * 2.3 * 9.81
+
+
+def test_plant_compliance_checker_case_start_values_ten_seconds(fmus):
+    # The FMU Compliance Checker drives the plant with its start values (no input file),
+    # 4 ms steps, for 10 s; the Euler-angle plant ended in an error at 8.8 s. The floating-base
+    # plant completes, every output finite.
+    r = fmpy.simulate_fmu(fmus["AerialArmPlant"], stop_time=10.0, step_size=0.004, output_interval=0.004)
+    assert abs(r["time"][-1] - 10.0) < 1e-9
+    for name in r.dtype.names:
+        assert np.all(np.isfinite(r[name].astype(float))), name
+
+
+def test_plant_tumbles_through_pitch_ninety_degrees(fmus):
+    # Unequal rotor forces and no joint torques spin the vehicle up; the Euler-angle plant ran
+    # away to 1e34 at about 6 s. Body rates are outputs (defined at every attitude).
+    table = np.array(
+        [(0.0, 6.0, 6.0, 6.0, 7.5, 0.0, 0.0, 0.0, 0.0, 0.0)],
+        dtype=[("time", float)] + [(f"rotor_thrust[{k}]", float) for k in (1, 2, 3, 4)]
+        + [(f"joint_torque[{k}]", float) for k in (1, 2, 3, 4, 5)],
+    )
+    r = fmpy.simulate_fmu(
+        fmus["AerialArmPlant"], stop_time=10.0, step_size=0.004, output_interval=0.004, input=table,
+        start_values={"noise_enabled": False},
+        output=["true_phi_b[2]", "true_omega_b[1]", "true_omega_b[2]", "true_omega_b[3]", "dphi_b[2]"],
+    )
+    assert abs(r["time"][-1] - 10.0) < 1e-9
+    for name in r.dtype.names:
+        assert np.all(np.isfinite(r[name])), name
+    assert np.abs(r["true_omega_b[1]"]).max() > 1.0

@@ -58,7 +58,6 @@ then run `cargo test --release -p aerial-arm-model --test floating_pinocchio`.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys

@@ -22,6 +22,8 @@ pub struct Instance<M: Slave> {
     time: f64,
     start_time: f64,
     stop_time: Option<f64>,
+    /// The master's `tolerance` of `fmi2SetupExperiment` (relative), when it gave a valid one.
+    tolerance: Option<f64>,
     /// Worst status logged during the current call.
     pub(crate) worst: Status,
 }
@@ -50,6 +52,8 @@ pub struct Snapshot {
     time: f64,
     start_time: f64,
     stop_time: Option<f64>,
+    #[serde(default)]
+    tolerance: Option<f64>,
     values: Values,
     model: Option<Vec<u8>>,
 }
@@ -99,6 +103,7 @@ impl<M: Slave> Instance<M> {
             time: 0.0,
             start_time: 0.0,
             stop_time: None,
+            tolerance: None,
             worst: Status::Ok,
         }
     }
@@ -133,17 +138,27 @@ impl<M: Slave> Instance<M> {
                 "stopTime = {stop} must be finite and not before startTime = {start}"
             )));
         }
-        if let Some(tol) = tolerance
-            && !(tol.is_finite() && tol > 0.0)
-        {
-            self.warn(&format!(
-                "tolerance = {tol} ignored: these FMUs integrate with a fixed scheme"
-            ));
+        self.tolerance = None;
+        if let Some(tol) = tolerance {
+            if tol.is_finite() && tol > 0.0 {
+                self.tolerance = Some(tol);
+            } else {
+                self.warn(&format!(
+                    "tolerance = {tol} ignored (not finite and > 0): the FMU's default is used"
+                ));
+            }
         }
         self.start_time = start;
         self.time = start;
         self.stop_time = stop;
         Ok(())
+    }
+
+    /// Builds the model from the values, at the start time, with the master's tolerance.
+    fn build(&self) -> Result<M, SlaveError> {
+        let mut m = M::build(&self.values, self.start_time)?;
+        m.set_tolerance(self.tolerance)?;
+        Ok(m)
     }
 
     pub(crate) fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
@@ -158,6 +173,9 @@ impl<M: Slave> Instance<M> {
     /// never a value handed to the importer.
     fn calculate(&mut self, model: &mut M) -> Result<(), SlaveError> {
         model.calculate(&mut self.values, self.time)?;
+        if let Some(w) = model.warning() {
+            self.warn(&w);
+        }
         if let Some(&vr) = self
             .described
             .real_outputs
@@ -177,7 +195,7 @@ impl<M: Slave> Instance<M> {
     }
 
     pub(crate) fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        let mut model = M::build(&self.values, self.start_time)?;
+        let mut model = self.build()?;
         self.calculate(&mut model)?;
         self.model = Some(model);
         self.dirty = false;
@@ -202,6 +220,7 @@ impl<M: Slave> Instance<M> {
         self.time = 0.0;
         self.start_time = 0.0;
         self.stop_time = None;
+        self.tolerance = None;
         self.event(|| "reset to the instantiated state".into());
         Ok(())
     }
@@ -213,7 +232,7 @@ impl<M: Slave> Instance<M> {
         }
         match self.state {
             State::InitializationMode => {
-                let mut m = M::build(&self.values, self.start_time)?;
+                let mut m = self.build()?;
                 self.calculate(&mut m)?;
                 self.model = Some(m);
             }
@@ -362,6 +381,7 @@ impl<M: Slave> Instance<M> {
             time: self.time,
             start_time: self.start_time,
             stop_time: self.stop_time,
+            tolerance: self.tolerance,
             values: self.values.clone(),
             model: self.model.as_ref().map(|m| m.save()),
         }
@@ -422,9 +442,17 @@ impl<M: Slave> Instance<M> {
                 s.time, s.start_time
             )));
         }
+        if let Some(tol) = s.tolerance
+            && !(tol.is_finite() && tol > 0.0)
+        {
+            return Err(err(format!(
+                "the FMU state's tolerance {tol} is not finite and > 0"
+            )));
+        }
         match &s.model {
             Some(bytes) => {
                 let mut m = M::build(&s.values, s.start_time)?;
+                m.set_tolerance(s.tolerance)?;
                 m.restore(bytes)?;
                 Ok(Some(m))
             }
@@ -447,6 +475,7 @@ impl<M: Slave> Instance<M> {
         self.time = s.time;
         self.start_time = s.start_time;
         self.stop_time = s.stop_time;
+        self.tolerance = s.tolerance;
         self.values = s.values.clone();
         self.model = model;
         self.dirty = true;

@@ -180,6 +180,20 @@ pub trait Slave: Sized + 'static {
     /// it may have run before the inputs were last set (the outputs do not depend on them).
     fn do_step(&mut self, values: &mut Values, time: f64, h: f64) -> Result<(), SlaveError>;
 
+    /// The master's relative tolerance from `fmi2SetupExperiment` (`None`: it gave none, or
+    /// an invalid one, which was logged), passed right after [`Slave::build`]. FMUs that do not
+    /// integrate ignore it.
+    fn set_tolerance(&mut self, _tolerance: Option<f64>) -> Result<(), SlaveError> {
+        Ok(())
+    }
+
+    /// A warning about the outputs [`Slave::calculate`] just computed (returned with
+    /// `fmi2Warning` and logged; the outputs are still delivered), e.g. a value that is finite
+    /// but not exact.
+    fn warning(&mut self) -> Option<String> {
+        None
+    }
+
     /// Called after the importer set a parameter before initialisation (e.g. a preset that
     /// rewrites the defaults of dependent parameters).
     fn on_set(_values: &mut Values, _t: BaseType, _vr: u32) {}

@@ -26,8 +26,13 @@ struct Observed {
     state: State,
     /// The true end-effector pose (m).
     pose: Pose,
-    /// Whether a thrust limit clipped a rotor force during the last step.
+    /// Whether a thrust or torque limit clipped a command during the last step.
     limited: bool,
+    /// True and measured body rates `omega_b` (rad/s).
+    omega_b: [f64; 3],
+    measured_omega_b: [f64; 3],
+    /// Whether the payload is held.
+    payload_held: bool,
 }
 
 /// Rotor forces and joint torques that hold the case study's initial configuration (the start
@@ -109,18 +114,33 @@ fn outputs() -> Table<Observed> {
         "True end-effector orientation, unit quaternion (w, x, y, z)",
         |o| wxyz(&o.pose.quaternion()),
     )
+    .array_out(
+        "omega_b",
+        "rad/s",
+        "Measured body angular velocity (body axes; defined at every attitude, unlike dphi_b)",
+        |o| o.measured_omega_b,
+    )
+    .array_out(
+        "true_omega_b",
+        "rad/s",
+        "True body angular velocity (body axes, noise-free)",
+        |o| o.omega_b,
+    )
     .boolean_out(
         "thrust_limited",
-        "A thrust limit clipped a rotor force during the last step",
+        "A thrust or joint torque limit clipped a command during the last step",
         |o| o.limited,
-    );
+    )
+    .boolean_out("payload_held", "The end effector holds the payload", |o| {
+        o.payload_held
+    });
     f
 }
 
 fn declare() -> Model<Vars> {
     let mut d = Declaring::new(
         "AerialArmPlant",
-        "Quadrotor carrying a 5-DOF arm (Caccavale et al., IFAC 2014): exact rigid-body dynamics (CRBA/RNEA on an 11-joint chain), RK4 between communication points, the case study's seeded Gaussian measurement noise.",
+        "Quadrotor carrying a 5-DOF arm (Caccavale et al., IFAC 2014): exact rigid-body dynamics of a floating base (unit-quaternion attitude: any attitude, CRBA/RNEA), an error-controlled Dormand-Prince 5(4) integrator honouring the master's tolerance, the case study's seeded Gaussian measurement noise on a sensor grid, an optional payload.",
     );
     let params = aerial_arm_params::plant();
     let c = &params.defaults;
@@ -136,7 +156,7 @@ fn declare() -> Model<Vars> {
 once!(Vars, declare);
 
 /// The documentation's overview paragraph (HTML).
-pub const OVERVIEW: &str = "Integrates M(xi) xi'' + C xi' + g + d = u (eqs. 10-12) between communication points with RK4 (max_internal_step), rotor forces and joint torques held. Measured outputs carry the case study's Gaussian noise (seeded; switch noise_enabled); true_* outputs are noise-free. The noise generator's state is part of the FMU state.";
+pub const OVERVIEW: &str = "Integrates the vehicle and arm as a floating base (unit-quaternion attitude, body twist; the same bodies as the controller's model M(xi) xi'' + C xi' + g = u, eqs. 10-12) with an error-controlled Dormand-Prince 5(4) integrator at the relative tolerance of fmi2SetupExperiment (default_tolerance when none is given), rotor forces and joint torques held over each step. Any attitude is simulated: phi_b is the ZYX decomposition of the attitude; near pitch +-90 deg the Euler rates dphi_b are undefined, are returned finite (cos(theta) held at 1e-3) with fmi2Warning and a message, and omega_b gives the body rates. Measured outputs carry the case study's Gaussian noise (seeded; switch noise_enabled), drawn on the sensor grid (sensor_period) and held in between; true_* outputs are noise-free. A payload (payload_*) is picked up and released at the given times; the controller is not told. A step that cannot be taken (a tolerance that cannot be met, a state blowing up) is fmi2Error with the time and the reason. The noise generators, the rotor lag and the integrator's step size are part of the FMU state.";
 
 /// The Plant FMU.
 pub struct Plant {
@@ -160,9 +180,30 @@ impl Slave for Plant {
             state: self.plant.state(),
             pose: self.plant.end_effector_pose(),
             limited: self.plant.limited(),
+            omega_b: self.plant.omega_b().into(),
+            measured_omega_b: self.plant.measured_omega_b().into(),
+            payload_held: self.plant.payload_held(),
         };
         fmu().vars.outputs.write(&observed, values);
         Ok(())
+    }
+
+    fn set_tolerance(&mut self, tolerance: Option<f64>) -> Result<(), SlaveError> {
+        self.plant
+            .set_tolerance(tolerance)
+            .map_err(|e| SlaveError::error(e.to_string()))
+    }
+
+    fn warning(&mut self) -> Option<String> {
+        (!self.plant.euler_rates_defined()).then(|| {
+            format!(
+                "t = {} s: pitch {:.6} rad is within acos(1e-3) of +-pi/2, where the Euler rates \
+                 dphi_b and true_dphi_b are undefined: they are returned finite with cos(theta) \
+                 held at 1e-3; omega_b and true_omega_b are exact",
+                self.plant.time(),
+                self.plant.state().xi[4]
+            )
+        })
     }
 
     fn do_step(&mut self, values: &mut Values, _time: f64, h: f64) -> Result<(), SlaveError> {

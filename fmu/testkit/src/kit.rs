@@ -315,12 +315,17 @@ impl<'k> Instance<'k> {
 
     /// `fmi2SetupExperiment` without tolerance.
     pub fn setup(&self, start: f64, stop: Option<f64>) -> Status {
+        self.setup_with(None, start, stop)
+    }
+
+    /// `fmi2SetupExperiment` with the master's relative tolerance (`None`: none defined).
+    pub fn setup_with(&self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Status {
         // SAFETY: a live instance.
         status(unsafe {
             (self.api().setup_experiment)(
                 self.c,
-                fmi2False,
-                0.0,
+                fmi2Boolean::from(tolerance.is_some()),
+                tolerance.unwrap_or(0.0),
                 start,
                 fmi2Boolean::from(stop.is_some()),
                 stop.unwrap_or(0.0),
