@@ -136,8 +136,10 @@ pub struct PlantConfig {
     pub noise: NoiseConfig,
     /// Relative tolerance of the error-controlled integrator when the master gives none
     /// (dimensionless; absolute floor: this times one unit of each state component, see
-    /// [`aerial_arm_model::floating_tolerance`]). Default 1e-8: over the 60 s closed-loop case
-    /// study the end effector is within 1e-9 m of a 1e-12 integration, far below the 5 mm noise.
+    /// [`aerial_arm_model::floating_tolerance`]). Default 1e-8. In the 60 s closed-loop case
+    /// study the tolerance never binds: one step per 4 ms communication step, the end effector
+    /// within 5e-14 m of a 0.1 ms RK4 integration. An open-loop swing of the arm needs about
+    /// two steps per 4 ms at 1e-8 (four at 1e-10).
     pub tolerance: f64,
     /// Largest internal step of the integrator (s).
     pub max_internal_step: f64,
@@ -248,6 +250,9 @@ pub struct PlantState {
     pub measured_omega_b: [f64; 3],
     /// The rotor forces being produced (N): the rotor lag's state.
     pub rotor_force: [f64; 4],
+    /// Whether a command has been received (the lag starts at the first command: no
+    /// transient from zero thrust at the start).
+    pub rotor_started: bool,
     /// The integrator's next step size (s).
     pub next_step: f64,
     /// The relative tolerance in use.
@@ -282,6 +287,7 @@ pub struct Plant {
     measurement: Measurement,
     measured_omega_b: Vector3<f64>,
     rotor_force: Vector4<f64>,
+    rotor_started: bool,
     integrator: Dopri5<NX>,
     tolerance: f64,
     limited: bool,
@@ -395,6 +401,7 @@ impl Plant {
             measurement: Measurement::exact(&xi, &xi_dot),
             measured_omega_b: Vector3::zeros(),
             rotor_force: Vector4::zeros(),
+            rotor_started: false,
             integrator: Dopri5::new(config.max_internal_step, MAX_STEPS_PER_CALL),
             tolerance: config.tolerance,
             limited: false,
@@ -579,9 +586,10 @@ impl Plant {
                 *v = k;
             }
         }
-        if c.rotor_time_constant == 0.0 {
+        if c.rotor_time_constant == 0.0 || !self.rotor_started {
             self.rotor_force = f_cmd;
         }
+        self.rotor_started = true;
         let t_end = self.time + dt;
         // Sensor instants within 1e-9 periods of the end are the end (time advances by
         // repeated addition in a master: t_k = t_{k-1} + h).
@@ -709,6 +717,7 @@ impl Plant {
             measurement: meas,
             measured_omega_b: self.measured_omega_b.into(),
             rotor_force: self.rotor_force.into(),
+            rotor_started: self.rotor_started,
             next_step: self.integrator.next_step,
             tolerance: self.tolerance,
         }
@@ -754,6 +763,7 @@ impl Plant {
         self.next_sensor = s.next_sensor;
         self.measured_omega_b = Vector3::from(s.measured_omega_b);
         self.rotor_force = Vector4::from(s.rotor_force);
+        self.rotor_started = s.rotor_started;
         self.integrator.next_step = s.next_step;
         self.tolerance = s.tolerance;
         Ok(())

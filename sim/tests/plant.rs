@@ -235,3 +235,78 @@ fn internal_integration_is_converged() {
     assert!(d8 < 1e-6 * moved, "{d8} vs motion {moved}");
     assert!(d8 < d6 / 10.0, "tolerance 1e-6 -> 1e-8: {d6:e} -> {d8:e}");
 }
+
+/// The rotor lag is a first-order lag: after a thrust step `dF` the vertical momentum of the
+/// whole system grows by `dF (T - tau (1 - exp(-T/tau)))` instead of `dF T` (the arm's motion
+/// is internal and the vehicle stays level: the hover inputs hold it). The lag starts at the
+/// first command, so hover holds from the start.
+#[test]
+fn rotor_lag_is_a_first_order_lag() {
+    let tau = 0.05;
+    let run = |lag: f64| {
+        let mut cfg = PlantConfig::default();
+        cfg.noise.enabled = false;
+        cfg.rotor_time_constant = lag;
+        let mut p = Plant::new(cfg).unwrap();
+        let (f, t) = hover_inputs(&p);
+        for _ in 0..25 {
+            p.step(&f, &t, 0.004).unwrap();
+        }
+        let momentum = |p: &Plant| {
+            let k = p.model().free_flyer_kinematics(p.floating()).unwrap();
+            k.momentum(&p.floating().nu).unwrap().0.z
+        };
+        let still = momentum(&p);
+        let p0 = momentum(&p);
+        for _ in 0..50 {
+            p.step(&(f * 1.2), &t, 0.004).unwrap();
+        }
+        (still, momentum(&p) - p0, f.sum() * 0.2)
+    };
+    let horizon = 0.2;
+    let (still, with_lag, df) = run(tau);
+    let (_, without, _) = run(0.0);
+    assert!(
+        still.abs() < 1e-9,
+        "hover holds from the start: p_z = {still}"
+    );
+    let expected = df * (horizon - tau * (1.0 - (-horizon / tau).exp()));
+    eprintln!(
+        "momentum gain {with_lag} (lag), {without} (none); first-order lag predicts {expected}, no lag {}",
+        df * horizon
+    );
+    assert!(
+        (with_lag - expected).abs() < 1e-3 * expected,
+        "{with_lag} vs {expected}"
+    );
+    assert!(
+        (without - df * horizon).abs() < 1e-3 * df * horizon,
+        "{without}"
+    );
+}
+
+/// Joint torque limits clamp each torque: a command beyond the limit gives exactly the run of
+/// the limit itself, and is reported.
+#[test]
+fn joint_torque_limits_clamp_when_enabled() {
+    let cfg = PlantConfig {
+        joint_torque_limits_enabled: true,
+        joint_torque_max: 0.05,
+        ..PlantConfig::default()
+    };
+    let run = |tau: f64| {
+        let mut p = Plant::new(cfg.clone()).unwrap();
+        let (f, _) = hover_inputs(&p);
+        let t = SVector::<f64, 5>::repeat(tau);
+        for _ in 0..25 {
+            p.step(&f, &t, 0.004).unwrap();
+        }
+        (p.state().xi, p.limited())
+    };
+    let (over, limited) = run(10.0);
+    let (at, at_limit) = run(0.05);
+    let (free, _) = run(0.01);
+    assert!(limited && !at_limit);
+    assert_eq!(over, at);
+    assert_ne!(over, free);
+}
