@@ -591,9 +591,10 @@ impl Plant {
         }
         self.rotor_started = true;
         let t_end = self.time + dt;
-        // Sensor instants within 1e-9 periods of the end are the end (time advances by
-        // repeated addition in a master: t_k = t_{k-1} + h).
-        let eps = 1e-9 * c.sensor_period;
+        // Sensor instants within a millionth of a period of the end are the end: a master
+        // advances time by repeated addition (t_k = t_{k-1} + h), which drifts from k period
+        // by about 1e-11 s over a minute.
+        let eps = 1e-6 * c.sensor_period;
         while self.time < t_end {
             let mut b = t_end;
             let sensor = self.sensor_time(self.next_sensor);

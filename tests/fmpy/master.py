@@ -10,7 +10,16 @@ plant's first measurement. Time advances as t += h.
 Why not fmpy.ssp.simulate_ssp: it starts every connection at 0.0 (the controller's first step would
 see a zero quaternion) and reads outputs after each doStep in a Jacobi sweep, ignoring feedthrough.
 
-Usage: python tests/fmpy/master.py target/fmu/AerialArm.ssp [--stop-time 60] [--out run.csv]
+Calling patterns (SPEC §5, "Sampled-data semantics"; the FMUs must not depend on them):
+- feedthrough (default): at each communication point set the inputs, read the controller's
+  outputs, then fmi2DoStep all three;
+- plain: a sequential master that, for each FMU in turn (controller, plant, trajectory), sets
+  its inputs, steps it, then reads its outputs;
+- --no-init-exchange: no values exchanged in Initialization Mode (the first exchange is at t = 0
+  after fmi2ExitInitializationMode).
+
+Usage: python tests/fmpy/master.py target/fmu/AerialArm.ssp [--stop-time 60] [--step 0.004]
+       [--pattern feedthrough|plain] [--no-init-exchange] [--out run.csv]
 """
 
 import argparse
@@ -49,12 +58,17 @@ class Component:
         return self.vars[name].valueReference
 
 
-def run(ssp_path, stop_time=60.0, step=0.004, parameters=None, record=None):
+def run(ssp_path, stop_time=60.0, step=0.004, parameters=None, record=None,
+        pattern="feedthrough", init_exchange=True):
     """Runs the closed loop; returns (names, rows) of the recorded signals and the wall time (s).
 
     parameters: {component: {variable: value}} applied in Initialization Mode.
     record: list of (component, variable) to record (default: a set for the case-study errors).
+    pattern: "feedthrough" or "plain" (see the module's docstring); init_exchange: exchange
+    values in Initialization Mode.
     """
+    if pattern not in ("feedthrough", "plain"):
+        raise ValueError(f"unknown pattern {pattern!r}")
     parameters = parameters or {}
     ssd = read_ssd(ssp_path, validate=True)
     workdir = tempfile.mkdtemp(prefix="aerial-arm-ssp-")
@@ -110,26 +124,44 @@ def run(ssp_path, stop_time=60.0, step=0.004, parameters=None, record=None):
                     c.fmu.setInteger([v.valueReference], [int(value)])
                 elif v.type == "Boolean":
                     c.fmu.setBoolean([v.valueReference], [bool(value)])
-        exchange()
+        if init_exchange:
+            exchange()
         for c in comps.values():
             c.fmu.exitInitializationMode()
+        # A plain master starts from the outputs as they are after initialisation.
+        for c in comps.values():
+            get_outputs(c)
+        plain_order = sorted(comps.values(), key=lambda c: not c.feedthrough)
 
-        n = int(round(stop_time / step))
-        rows = np.empty((n + 1, 1 + len(rec)))
-        t = 0.0
-        wall = time.perf_counter()
-        for k in range(n + 1):
-            exchange()
+        def record_row(k, t):
             rec_values = {}
             for comp in {c for c, _ in rec}:
                 vrs = [vr for c, vr in rec if c is comp]
                 rec_values[comp.name] = dict(zip(vrs, comp.fmu.getReal(vrs)))
             rows[k, 0] = t
             rows[k, 1:] = [rec_values[c.name][vr] for c, vr in rec]
-            if k == n:
-                break
-            for c in order:
-                c.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+
+        n = int(round(stop_time / step))
+        rows = np.empty((n + 1, 1 + len(rec)))
+        t = 0.0
+        wall = time.perf_counter()
+        for k in range(n + 1):
+            if pattern == "feedthrough" or k == n:
+                exchange()
+                record_row(k, t)
+                if k == n:
+                    break
+                for c in order:
+                    c.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+            else:
+                # Controller first: it samples the plant and trajectory outputs at t; its
+                # output read after its step is the sample at t, which the plant then holds.
+                for i, c in enumerate(plain_order):
+                    set_inputs(c)
+                    c.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+                    get_outputs(c)
+                    if i == 0:
+                        record_row(k, t)
             t += step
         wall = time.perf_counter() - wall
         for c in comps.values():
@@ -141,15 +173,39 @@ def run(ssp_path, stop_time=60.0, step=0.004, parameters=None, record=None):
         shutil.rmtree(workdir, ignore_errors=True)
 
 
+def errors(names, rows, transient=2.0):
+    """Max and RMS of ||e_p|| (m) and ||e_o|| (the vector part of q_d q_e^-1, SPEC §2) after the
+    transient, from the default record."""
+    col = {n: i for i, n in enumerate(names)}
+    keep = rows[:, 0] >= transient - 1e-9
+    p_ed = rows[keep][:, [col[f"trajectory.p_ed[{k}]"] for k in (1, 2, 3)]]
+    p_e = rows[keep][:, [col[f"plant.p_e[{k}]"] for k in (1, 2, 3)]]
+    qd = rows[keep][:, [col[f"trajectory.q_ed[{k}]"] for k in (1, 2, 3, 4)]]
+    qe = rows[keep][:, [col[f"plant.q_e[{k}]"] for k in (1, 2, 3, 4)]]
+    qe = np.where((np.sum(qd * qe, axis=1) < 0)[:, None], -qe, qe)
+    eta_d, eps_d, eta_e, eps_e = qd[:, 0], qd[:, 1:], qe[:, 0], qe[:, 1:]
+    e_o = eps_d * eta_e[:, None] - eps_e * eta_d[:, None] - np.cross(eps_d, eps_e)
+    e_p = np.linalg.norm(p_ed - p_e, axis=1)
+    e_o = np.linalg.norm(e_o, axis=1)
+    rms = lambda x: float(np.sqrt(np.mean(x**2)))
+    return {"max_e_p": float(e_p.max()), "rms_e_p": rms(e_p), "max_e_o": float(e_o.max()), "rms_e_o": rms(e_o)}
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("ssp")
     p.add_argument("--stop-time", type=float, default=60.0)
     p.add_argument("--step", type=float, default=0.004)
+    p.add_argument("--pattern", choices=["feedthrough", "plain"], default="feedthrough")
+    p.add_argument("--no-init-exchange", action="store_true")
     p.add_argument("--out")
     a = p.parse_args()
-    names, rows, wall = run(a.ssp, a.stop_time, a.step)
+    names, rows, wall = run(a.ssp, a.stop_time, a.step, pattern=a.pattern,
+                            init_exchange=not a.no_init_exchange)
     print(f"{a.stop_time} s simulated in {wall:.2f} s of wall time")
+    e = errors(names, rows)
+    print(f"after 2 s: max ||e_p|| {e['max_e_p']:.4f} m (RMS {e['rms_e_p']:.4f}), "
+          f"max ||e_o|| {e['max_e_o']:.4f} (RMS {e['rms_e_o']:.4f})")
     if a.out:
         header = ",".join(f'"{n}"' for n in names)
         np.savetxt(a.out, rows, delimiter=",", header=header, comments="", fmt="%.17g")

@@ -2,6 +2,7 @@
 
 import numpy as np
 import fmpy
+import pytest
 
 
 def test_trajectory_alone_follows_the_analytic_reference(fmus):
@@ -38,20 +39,30 @@ def test_plant_alone_hovers_on_constant_hover_thrusts(fmus):
     assert 2e-3 < e.std() < 8e-3
 
 
-def test_controller_alone_with_recorded_inputs(fmus, ssp, tmp_path):
-    # Record the controller's inputs from a closed-loop run through the FMUs, then drive the
-    # controller alone with them through fmpy's own simulate_fmu.
+def _recorded_controller_inputs(ssp, stop_time):
+    """The controller's inputs and rotor thrusts of a closed-loop run through the FMUs."""
     import master
 
     ins = ["p_ed", "v_ed", "a_ed", "q_ed", "w_ed", "dw_ed"]
     sizes = {"p_ed": 3, "v_ed": 3, "a_ed": 3, "q_ed": 4, "w_ed": 3, "dw_ed": 3, "p_b": 3, "phi_b": 3, "dphi_b": 3, "q": 5}
     record = [("trajectory", f"{b}[{k}]") for b in ins for k in range(1, sizes[b] + 1)]
     record += [("plant", f"{b}[{k}]") for b in ["p_b", "phi_b", "dphi_b", "q"] for k in range(1, sizes[b] + 1)]
-    names, rows, _ = master.run(ssp, stop_time=5.0, record=record)
+    record += [("controller", f"rotor_thrust[{k}]") for k in (1, 2, 3, 4)]
+    names, rows, _ = master.run(ssp, stop_time=stop_time, record=record)
+    cols = [n.split(".", 1)[1] for n in names[1:]]
     table = np.array(
-        [tuple(r) for r in rows],
-        dtype=[("time", np.float64)] + [(n.split(".", 1)[1], np.float64) for n in names[1:]],
+        [tuple(r[:-4]) for r in rows],
+        dtype=[("time", np.float64)] + [(c, np.float64) for c in cols[:-4]],
     )
+    return table, rows[:, -4:]
+
+
+def test_controller_alone_with_recorded_inputs(fmus, ssp, tmp_path):
+    # Record the controller's inputs from a closed-loop run through the FMUs, then drive the
+    # controller alone with them through fmpy's own simulate_fmu: it reproduces the closed
+    # loop's commands. fmpy records the outputs at t_k before it applies the inputs of t_k, so
+    # what it records at t_k is the held sample k-1 (zero-order hold).
+    table, thrust = _recorded_controller_inputs(ssp, 5.0)
     r = fmpy.simulate_fmu(
         fmus["AerialArmController"], stop_time=5.0, step_size=0.004, output_interval=0.004,
         input=table, output=["rotor_thrust[1]", "rotor_thrust[2]", "rotor_thrust[3]", "rotor_thrust[4]", "thrust", "V_i"],
@@ -59,10 +70,31 @@ def test_controller_alone_with_recorded_inputs(fmus, ssp, tmp_path):
     total = sum(r[f"rotor_thrust[{k}]"] for k in (1, 2, 3, 4))
     assert np.all(np.isfinite(total))
     assert np.allclose(total, r["thrust"], rtol=1e-12)
-    # Hover plus manoeuvre: the total thrust stays near the weight.
-    assert np.abs(total - 2.3 * 9.81).max() < 0.25 * 2.3 * 9.81
+    for k in (1, 2, 3, 4):
+        alone = r[f"rotor_thrust[{k}]"]
+        # (fmpy interpolates the input table at each time: float round-off, not a delay.)
+        assert np.abs(alone[1:] - thrust[:-1, k - 1]).max() < 1e-8, k
+        assert alone[0] == alone[1], "the output of sample 0 is held until sample 1"
 
 
+@pytest.mark.parametrize("step", [0.001, 0.004, 0.010])
+def test_controller_alone_at_other_communication_steps(fmus, ssp, step):
+    # Any communication step works (canHandleVariableCommunicationStepSize): at 1 ms the
+    # output is held between the 4 ms samples; at 10 ms each step takes two or three samples.
+    # At the samples the controller sees the same inputs (the table's values at t_k).
+    table, thrust = _recorded_controller_inputs(ssp, 1.0)
+    r = fmpy.simulate_fmu(
+        fmus["AerialArmController"], stop_time=1.0, step_size=step, output_interval=step,
+        input=table, output=["rotor_thrust[1]"],
+    )
+    f = r["rotor_thrust[1]"]
+    assert np.all(np.isfinite(f))
+    assert abs(r["time"][-1] - 1.0) < 1e-9
+    if step == 0.001:
+        # Held for four 1 ms steps at a time, and the samples are the closed loop's.
+        assert len(set(np.round(f[1:9], 12))) == 2
+        k = np.arange(1, len(thrust) - 1)
+        assert np.abs(f[4 * k + 1] - thrust[k, 0]).max() < 1e-8
 def test_plant_compliance_checker_case_start_values_ten_seconds(fmus):
     # The FMU Compliance Checker drives the plant with its start values (no input file),
     # 4 ms steps, for 10 s; the Euler-angle plant ended in an error at 8.8 s. The floating-base

@@ -3,7 +3,7 @@
 //! closed loop against the in-process simulation, and threads.
 
 use aerial_arm_fmi2::Slave;
-use aerial_arm_fmu_testkit::closed_loop::{closed_loop, command_names};
+use aerial_arm_fmu_testkit::closed_loop::{Pattern, closed_loop, closed_loop_with, command_names};
 use aerial_arm_fmu_testkit::{self as testkit, Instance, Kit, Status, checks};
 use aerial_arm_fmus::{Controller, Plant, Trajectory};
 use aerial_arm_sim::{Outcome, Scenario, simulate};
@@ -108,39 +108,136 @@ fn direct_feedthrough() {
     assert_ne!(c.outputs(), a.outputs());
 }
 
-/// Every communication step must equal the parameter `period`.
+/// A step spanning more than MAX_SAMPLES_PER_STEP samples is refused with a message (no
+/// hang); a long step within the limit runs every sample.
 #[test]
-fn step_must_equal_period() {
+fn a_step_spanning_too_many_samples_is_refused() {
     let k = kit();
-    for bad in [0.002, 0.004 * (1.0 + 1e-6), 0.008, 1.0] {
-        let i = k.initialized();
-        let s = i.step(0.0, bad);
-        i.assert_error(
-            s,
-            &[
-                &format!("communication step {bad} s differs from the controller period 0.004 s"),
-                "`period`",
-            ],
-        );
+    let i = k.initialized();
+    let s = i.step(0.0, 1000.0);
+    i.assert_error(
+        s,
+        &["spans 250000 samples", "take shorter communication steps"],
+    );
+    let i = k.initialized();
+    assert_eq!(i.step(0.0, 1.0), Status::Ok, "{:?}", i.errors());
+}
+
+/// Zero-order hold: a get after fmi2DoStep returns the output of the sample just taken (it is
+/// not recomputed from the inputs of the step's start), and a get without new inputs never
+/// changes the output; new inputs at the next sample instant give a new sample.
+#[test]
+fn a_get_after_the_step_returns_the_held_sample() {
+    let k = kit();
+    let h = 0.004;
+    let i = k.initialized();
+    let u0 = i.outputs();
+    assert_eq!(i.step(0.0, h), Status::Ok);
+    assert_eq!(i.outputs(), u0, "held after the step");
+    assert_eq!(i.outputs(), u0, "held on a second get");
+    let z = i.get_real("p_b[3]");
+    assert_eq!(i.set_real("p_b[3]", z + 0.01), Status::Ok);
+    assert_ne!(i.outputs(), u0, "fresh inputs at t_1 give sample 1");
+    // Between sample instants fresh inputs are held until the next instant.
+    let j = k.initialized();
+    assert_eq!(j.step(0.0, 0.002), Status::Ok);
+    let held = j.outputs();
+    assert_eq!(j.set_real("p_b[3]", z + 0.01), Status::Ok);
+    assert_eq!(j.outputs(), held, "no sample instant at 2 ms");
+}
+
+/// Row `k` of a run: the commands and the true xi, bitwise.
+fn row_bits(rows: &[(f64, Vec<f64>)]) -> Vec<Vec<u64>> {
+    rows.iter()
+        .map(|(_, r)| r.iter().map(|x| x.to_bits()).collect())
+        .collect()
+}
+
+/// The four calling patterns (outputs read before or after fmi2DoStep, values exchanged in
+/// Initialization Mode or not) give the same closed loop bit for bit (the feedthrough pattern
+/// equals the in-process simulation: `closed_loop_matches_in_process_simulation`).
+#[test]
+fn every_calling_pattern_gives_the_same_closed_loop() {
+    let (t, c, p) = (trajectory(), kit(), plant());
+    let steps = 500;
+    let reference = row_bits(&closed_loop_with(
+        &t,
+        &c,
+        &p,
+        Pattern::FEEDTHROUGH,
+        steps,
+        |_, _, _| {},
+    ));
+    for read_after_step in [false, true] {
+        for exchange_in_init in [false, true] {
+            let pattern = Pattern {
+                read_after_step,
+                exchange_in_init,
+                step: 0.004,
+            };
+            let rows = row_bits(&closed_loop_with(&t, &c, &p, pattern, steps, |_, _, _| {}));
+            assert_eq!(rows.len(), reference.len());
+            for (k, (a, b)) in rows.iter().zip(&reference).enumerate() {
+                assert_eq!(a, b, "{pattern:?}: communication point {k}");
+            }
+        }
     }
-    // A different period: its steps are accepted, the default's rejected.
-    let i = k.instantiate();
-    assert_eq!(i.set_real("period", 0.002), Status::Ok);
-    i.init();
-    assert_eq!(i.step(0.0, 0.002), Status::Ok);
-    let s = i.step(0.002, 0.004);
-    i.assert_error(s, &["differs from the controller period 0.002 s"]);
-    // A non-positive period is rejected by its range.
-    let i = k.instantiate();
-    let s = i.set_real("period", -0.004);
-    i.assert_error(s, &["`period` = -0.004 is outside [0, inf]"]);
-    // 0 is in range but no period: rejected at initialisation, by name.
-    let i = k.instantiate();
-    assert_eq!(i.set_real("period", 0.0), Status::Ok);
-    assert_eq!((i.setup(0.0, None), i.enter()), (Status::Ok, Status::Ok));
-    i.clear_log();
-    let s = i.exit();
-    i.assert_error(s, &["period"]);
+}
+
+/// A 2 ms master reproduces the 4 ms loop (noise on: the plant draws its noise on its own
+/// 4 ms sensor grid) to the plant's integration tolerance; steps that straddle the sample grid
+/// (3 ms, 5 ms) and an 8 ms master complete, every value finite, and stay near the 4 ms loop.
+#[test]
+fn any_communication_step_works() {
+    let (t, c, p) = (trajectory(), kit(), plant());
+    let seconds = 2.0;
+    let run = |step: f64| {
+        let pattern = Pattern {
+            step,
+            ..Pattern::FEEDTHROUGH
+        };
+        closed_loop_with(
+            &t,
+            &c,
+            &p,
+            pattern,
+            (seconds / step).round() as usize,
+            |_, _, _| {},
+        )
+    };
+    let four = run(0.004);
+    let two = run(0.002);
+    let mut worst: f64 = 0.0;
+    for (k, (time, row)) in four.iter().enumerate() {
+        let (t2, r2) = &two[2 * k];
+        assert!((time - t2).abs() < 1e-12);
+        for (a, b) in row.iter().zip(r2) {
+            worst = worst.max((a - b).abs());
+        }
+    }
+    eprintln!("2 ms master against the 4 ms loop: max difference {worst:.2e}");
+    assert!(worst < 1e-6, "2 ms master: {worst:e}");
+    for step in [0.003, 0.005, 0.008] {
+        let rows = run(step);
+        assert!(rows.iter().all(|(_, r)| r.iter().all(|x| x.is_finite())));
+        // The true xi at the common instants (multiples of 4 ms and of the step) stays within
+        // 5 cm / 0.05 rad of the 4 ms loop over 2 s (the commands are the same samples, seen
+        // by the plant up to one master step late).
+        let mut dev: f64 = 0.0;
+        for (time, row) in &rows {
+            let k = (time / 0.004).round() as usize;
+            if ((time / 0.004) - k as f64).abs() < 1e-6 && k < four.len() {
+                for j in 9..20 {
+                    dev = dev.max((row[j] - four[k].1[j]).abs());
+                }
+            }
+        }
+        eprintln!(
+            "{} ms master: max |xi - xi(4 ms loop)| at common instants {dev:.2e}",
+            step * 1e3
+        );
+        assert!(dev < 0.05, "{step}: {dev}");
+    }
 }
 
 /// `preset` = 2 (paper) rewrites the gains and choices not set explicitly; those set before or

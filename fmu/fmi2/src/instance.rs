@@ -334,6 +334,11 @@ impl<M: Slave> Instance<M> {
         if before_init || self.described.feedthrough {
             self.dirty = true;
         }
+        if !vrs.is_empty()
+            && let Some(m) = self.model.as_mut()
+        {
+            m.inputs_set();
+        }
         Ok(())
     }
 

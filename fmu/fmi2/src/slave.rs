@@ -194,6 +194,10 @@ pub trait Slave: Sized + 'static {
         None
     }
 
+    /// Called after the importer set values while the model exists (after initialisation):
+    /// a sampled model learns that its inputs are fresh.
+    fn inputs_set(&mut self) {}
+
     /// Called after the importer set a parameter before initialisation (e.g. a preset that
     /// rewrites the defaults of dependent parameters).
     fn on_set(_values: &mut Values, _t: BaseType, _vr: u32) {}

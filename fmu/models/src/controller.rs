@@ -1,11 +1,21 @@
 //! `AerialArmController`: the two-layer adaptive controller (SPEC §2, §5), wrapping
 //! [`aerial_arm_control::Controller`] unchanged.
 //!
-//! Outputs have direct feedthrough: at a communication point they are computed from the inputs
-//! at that point ([`Controller::evaluate`]), and `fmi2DoStep` commits that computation
-//! ([`Controller::commit`]). A master sets the controller's inputs, reads its outputs, then
-//! steps: the commands held over `[t, t + h)` come from the measurements at `t`, as in the
-//! in-process simulation.
+//! A sampled controller (SPEC §5, "Sampled-data semantics"): it samples its inputs at
+//! `t_k = start + k period` and holds each output until the next sample (zero-order hold).
+//! - A get evaluates sample `k` ([`Controller::evaluate`]) only when the inputs were set since
+//!   the last committed sample and the FMU's time is `t_k`; otherwise it returns the held
+//!   output, never one recomputed from stale inputs.
+//! - `fmi2DoStep` from `t` by `h` takes every sample instant in `[t, t + h)`: a sample a get
+//!   already evaluated is committed unchanged ([`Controller::commit`]), any other is evaluated
+//!   from the inputs as set, then committed. A step shorter than the period holds; a step that
+//!   does not align with the grid samples at the grid instants; at most
+//!   [`MAX_SAMPLES_PER_STEP`] samples per step.
+//! - The first sample initialises the controller ([`Controller::start`]) from the inputs it
+//!   sees then, whether or not the master exchanged values in Initialization Mode.
+//!
+//! So feedthrough-aware masters (set inputs, get outputs, step) and plain sequential ones (set
+//! inputs, step, get outputs) get the same closed loop, at any communication step.
 
 use aerial_arm_control::{
     CaseStudy, Controller as Ctrl, ControllerConfig, ControllerState, Measurement, Output, Pending,
@@ -109,7 +119,7 @@ fn declare() -> Model<Vars> {
         "AerialArmController",
         "Two-layer adaptive controller of a quadrotor with a 5-DOF arm (Caccavale et al., IFAC 2014): second-order CLIK, hierarchical motion control, RBF adaptive term; SPEC corrections.",
     );
-    d.b.variable_step(false);
+    d.b.variable_step(true);
     // Input start values: the case study's reference held at its start, the plant's initial
     // state measured exactly, at rest.
     let r0 = CaseStudy::default().at(0.0);
@@ -132,7 +142,7 @@ fn declare() -> Model<Vars> {
 once!(Vars, declare);
 
 /// The documentation's overview paragraph (HTML).
-pub const OVERVIEW: &str = "Outputs have direct feedthrough: set the reference and measurement inputs at a communication point, read rotor_thrust and joint_torque, then call fmi2DoStep, which commits that computation (CLIK integration, filters, adaptive update). Every communication step must equal the parameter <code>period</code>. Setting <code>preset</code> resets every gain and choice that has not been set explicitly to the preset's value.";
+pub const OVERVIEW: &str = "A sampled controller: it samples its inputs at t_k = start + k <code>period</code> and holds each output until the next sample (zero-order hold). Outputs have direct feedthrough: a master may set the inputs at t_k and read the outputs before fmi2DoStep (that evaluates sample k, and the step commits it), or set the inputs, step, and read the held output after; both give the same closed loop. A get without new inputs returns the held output. Any communication step works: a step spanning several sample instants runs each with the inputs as set, a shorter step holds and samples when an instant falls inside it (at most 100000 samples per step). The first sample initialises the controller from the inputs it sees then. Setting <code>preset</code> resets every gain and choice that has not been set explicitly to the preset's value.";
 
 /// The reference of the inputs, its orientation `q_ed` checked: within rounding of a unit
 /// quaternion the value is used as given, so that an FMU master reproduces the in-process run
@@ -157,10 +167,92 @@ fn measurement(values: &Values) -> Measurement {
     fmu().vars.measurement.read(values)
 }
 
+/// The largest number of samples one `fmi2DoStep` takes (400 s at the 4 ms period): a longer
+/// step is refused with a message rather than run for minutes.
+pub const MAX_SAMPLES_PER_STEP: u64 = 100_000;
+
+/// A sample evaluated by a get, to be committed by the step: for the first sample, the
+/// controller started from that sample's measurement.
+struct Evaluated {
+    started: Option<Box<Ctrl>>,
+    pending: Pending,
+}
+
 /// The Controller FMU.
 pub struct Controller {
+    /// The controller as of the last committed sample (not started before the first).
     ctrl: Ctrl,
-    pending: Option<Pending>,
+    /// Time of sample 0 (s).
+    start_time: f64,
+    /// Index of the next sample to take.
+    next: u64,
+    /// Sample `next`, if a get evaluated it from fresh inputs.
+    evaluated: Option<Evaluated>,
+    /// Inputs were set since the last committed sample.
+    fresh: bool,
+}
+
+/// The FMU state of the controller beyond [`ControllerState`]: the sample clock.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SavedController {
+    controller: ControllerState,
+    next: u64,
+    fresh: bool,
+}
+
+impl Controller {
+    fn period(&self) -> f64 {
+        self.ctrl.config().period
+    }
+
+    /// How far from a sample instant a time still is that instant (s): a master advances time
+    /// by repeated addition (`t += h`), which drifts from `k period` by about 1e-11 s over a
+    /// minute; instants are a period apart, so a millionth of it is unambiguous.
+    fn resolution(&self) -> f64 {
+        1e-6 * self.period()
+    }
+
+    /// The time of sample `k` (s).
+    fn sample_time(&self, k: u64) -> f64 {
+        self.start_time + k as f64 * self.period()
+    }
+
+    /// Evaluates sample `next` from the inputs in `values` and writes its outputs.
+    fn evaluate(&self, values: &mut Values) -> Result<Evaluated, SlaveError> {
+        let r = reference(values)?;
+        let y = measurement(values);
+        let (out, e) = if self.ctrl.started() {
+            let (out, pending) = self.ctrl.evaluate(&r, &y).map_err(control_error)?;
+            (
+                out,
+                Evaluated {
+                    started: None,
+                    pending,
+                },
+            )
+        } else {
+            let mut c = self.ctrl.clone();
+            c.start(&y).map_err(control_error)?;
+            let (out, pending) = c.evaluate(&r, &y).map_err(control_error)?;
+            (
+                out,
+                Evaluated {
+                    started: Some(Box::new(c)),
+                    pending,
+                },
+            )
+        };
+        fmu().vars.outputs.write(&out, values);
+        Ok(e)
+    }
+
+    fn commit(&mut self, e: Evaluated) {
+        if let Some(c) = e.started {
+            self.ctrl = *c;
+        }
+        self.ctrl.commit(e.pending);
+        self.next += 1;
+    }
 }
 
 fn control_error(e: aerial_arm_control::ControlError) -> SlaveError {
@@ -172,39 +264,54 @@ impl Slave for Controller {
         &fmu().described
     }
 
-    fn build(values: &Values, _start_time: f64) -> Result<Self, SlaveError> {
-        let mut ctrl = Ctrl::new(fmu().vars.params.read(values))
+    fn build(values: &Values, start_time: f64) -> Result<Self, SlaveError> {
+        let ctrl = Ctrl::new(fmu().vars.params.read(values))
             .map_err(|e| SlaveError::error(e.to_string()))?;
-        ctrl.start(&measurement(values)).map_err(control_error)?;
         Ok(Controller {
             ctrl,
-            pending: None,
+            start_time,
+            next: 0,
+            evaluated: None,
+            // The inputs as they are now are the first sample's, until the master sets others.
+            fresh: true,
         })
     }
 
-    fn calculate(&mut self, values: &mut Values, _time: f64) -> Result<(), SlaveError> {
-        let r = reference(values)?;
-        let (out, pending) = self
-            .ctrl
-            .evaluate(&r, &measurement(values))
-            .map_err(control_error)?;
-        fmu().vars.outputs.write(&out, values);
-        self.pending = Some(pending);
+    fn calculate(&mut self, values: &mut Values, time: f64) -> Result<(), SlaveError> {
+        let due = (time - self.sample_time(self.next)).abs() <= self.resolution();
+        if self.fresh && due {
+            self.evaluated = Some(self.evaluate(values)?);
+            self.fresh = false;
+        }
         Ok(())
     }
 
+    fn inputs_set(&mut self) {
+        self.fresh = true;
+    }
+
     fn do_step(&mut self, values: &mut Values, time: f64, h: f64) -> Result<(), SlaveError> {
-        let period = self.ctrl.config().period;
-        if (h - period).abs() > 1e-9 * period {
+        let end = time + h;
+        let eps = self.resolution();
+        // Sample instants t_k in [time, end): k from `next` while t_k < end.
+        let last = ((end - eps - self.start_time) / self.period())
+            .ceil()
+            .max(0.0) as u64;
+        let count = last.saturating_sub(self.next);
+        if count > MAX_SAMPLES_PER_STEP {
             return Err(SlaveError::error(format!(
-                "communication step {h} s differs from the controller period {period} s (parameter `period`)"
+                "a step of {h} s spans {count} samples of the period {} s, more than {MAX_SAMPLES_PER_STEP}: take shorter communication steps",
+                self.period()
             )));
         }
-        if self.pending.is_none() {
-            self.calculate(values, time)?;
+        while self.sample_time(self.next) < end - eps {
+            let e = match self.evaluated.take() {
+                Some(e) => e,
+                None => self.evaluate(values)?,
+            };
+            self.commit(e);
         }
-        let pending = self.pending.take().expect("calculated just above");
-        self.ctrl.commit(pending);
+        self.fresh = false;
         Ok(())
     }
 
@@ -218,14 +325,22 @@ impl Slave for Controller {
     }
 
     fn save(&self) -> Vec<u8> {
-        serde_json::to_vec(&self.ctrl.state()).expect("a controller state always serialises")
+        let saved = SavedController {
+            controller: self.ctrl.state(),
+            next: self.next,
+            // A sample evaluated but not committed is evaluated again from the same inputs.
+            fresh: self.fresh || self.evaluated.is_some(),
+        };
+        serde_json::to_vec(&saved).expect("a controller state always serialises")
     }
 
     fn restore(&mut self, state: &[u8]) -> Result<(), SlaveError> {
-        let s: ControllerState = serde_json::from_slice(state)
+        let s: SavedController = serde_json::from_slice(state)
             .map_err(|e| SlaveError::error(format!("controller state does not parse: {e}")))?;
-        if self.ctrl.restore(&s) {
-            self.pending = None;
+        if self.ctrl.restore(&s.controller) {
+            self.next = s.next;
+            self.fresh = s.fresh;
+            self.evaluated = None;
             Ok(())
         } else {
             Err(SlaveError::error(

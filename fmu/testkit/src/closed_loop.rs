@@ -44,6 +44,27 @@ fn strs(v: &[String]) -> Vec<&str> {
     v.iter().map(String::as_str).collect()
 }
 
+/// How a master calls the three FMUs (SPEC §5, "Sampled-data semantics").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pattern {
+    /// Reads the controller's outputs after its `fmi2DoStep` (a plain sequential master)
+    /// instead of before (a feedthrough-aware one).
+    pub read_after_step: bool,
+    /// Propagates the initial outputs to the inputs in Initialization Mode.
+    pub exchange_in_init: bool,
+    /// The communication step (s).
+    pub step: f64,
+}
+
+impl Pattern {
+    /// The feedthrough-aware master of `tests/fmpy/master.py` at the 4 ms period.
+    pub const FEEDTHROUGH: Pattern = Pattern {
+        read_after_step: false,
+        exchange_in_init: true,
+        step: 0.004,
+    };
+}
+
 /// Runs the closed loop for `steps` controller periods from t = 0. `configure` sets
 /// parameters of the (trajectory, controller, plant) instances before initialisation; in
 /// Initialization Mode the initial outputs are propagated to the inputs. At each
@@ -57,6 +78,23 @@ pub fn closed_loop(
     steps: usize,
     configure: impl Fn(&Instance<'_>, &Instance<'_>, &Instance<'_>),
 ) -> Vec<Vec<f64>> {
+    closed_loop_with(traj, ctrl, plant, Pattern::FEEDTHROUGH, steps, configure)
+        .into_iter()
+        .map(|(_, row)| row)
+        .collect()
+}
+
+/// [`closed_loop`] for `steps` communication steps of a master calling as `pattern` says.
+/// Each row is recorded at a communication point, before the plant's step: the commands the
+/// plant is given for the step, then its true `xi`; with the time (s).
+pub fn closed_loop_with(
+    traj: &Kit,
+    ctrl: &Kit,
+    plant: &Kit,
+    pattern: Pattern,
+    steps: usize,
+    configure: impl Fn(&Instance<'_>, &Instance<'_>, &Instance<'_>),
+) -> Vec<(f64, Vec<f64>)> {
     let (t, c, p) = (traj.instantiate(), ctrl.instantiate(), plant.instantiate());
     configure(&t, &c, &p);
     let (r, m, u, xi) = (
@@ -66,58 +104,59 @@ pub fn closed_loop(
         true_xi_names(),
     );
     let (r, m, u, xi) = (strs(&r), strs(&m), strs(&u), strs(&xi));
-    // Initialization Mode: the initial outputs are propagated to the inputs before
-    // fmi2ExitInitializationMode, where the controller starts at its first measurement.
-    for i in [&t, &c, &p] {
-        assert_eq!(
-            (i.setup(0.0, None), i.enter()),
-            (Status::Ok, Status::Ok),
-            "{:?}",
+    let ok = |i: &Instance<'_>, s: Status| {
+        assert!(
+            matches!(s, Status::Ok | Status::Warning),
+            "{} at t = {}: {s:?} {:?}",
+            i.kit.id(),
+            i.time(),
             i.errors()
-        );
+        )
+    };
+    for i in [&t, &c, &p] {
+        ok(i, i.setup(0.0, None));
+        ok(i, i.enter());
     }
     // The controller's inputs: the reference and the measurements, as the master connects them.
     let feed_controller = || {
         for (names, from) in [(&r, &t), (&m, &p)] {
-            assert_eq!(
-                c.set_reals(names, &from.get_reals(names)),
-                Status::Ok,
-                "{:?}",
-                c.errors()
-            );
+            ok(&c, c.set_reals(names, &from.get_reals(names)));
         }
     };
-    feed_controller();
-    assert_eq!(
-        p.set_reals(&u, &c.get_reals(&u)),
-        Status::Ok,
-        "{:?}",
-        p.errors()
-    );
-    for i in [&t, &c, &p] {
-        assert_eq!(i.exit(), Status::Ok, "{}: {:?}", i.kit.id(), i.errors());
+    if pattern.exchange_in_init {
+        // Initialization Mode: the initial outputs are propagated to the inputs before
+        // fmi2ExitInitializationMode.
+        feed_controller();
+        ok(&p, p.set_reals(&u, &c.get_reals(&u)));
     }
-    let h = c.get_real("period");
+    for i in [&t, &c, &p] {
+        ok(i, i.exit());
+    }
+    let h = pattern.step;
     let mut time = 0.0;
     let mut rows = Vec::with_capacity(steps + 1);
     for k in 0..=steps {
         feed_controller();
-        let cmd = c.get_reals(&u);
+        let cmd = if pattern.read_after_step {
+            if k < steps {
+                ok(&c, c.step(time, h));
+            }
+            c.get_reals(&u)
+        } else {
+            c.get_reals(&u)
+        };
         let mut row = cmd.clone();
         row.extend(p.get_reals(&xi));
-        rows.push(row);
+        rows.push((time, row));
         if k == steps {
             break;
         }
-        assert_eq!(p.set_reals(&u, &cmd), Status::Ok, "{:?}", p.errors());
-        for i in [&c, &p, &t] {
-            assert_eq!(
-                i.step(time, h),
-                Status::Ok,
-                "{} at t = {time}: {:?}",
-                i.kit.id(),
-                i.errors()
-            );
+        ok(&p, p.set_reals(&u, &cmd));
+        if !pattern.read_after_step {
+            ok(&c, c.step(time, h));
+        }
+        for i in [&p, &t] {
+            ok(i, i.step(time, h));
         }
         time += h;
     }
