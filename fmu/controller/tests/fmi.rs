@@ -227,8 +227,8 @@ fn any_communication_step_works() {
         for (time, row) in &rows {
             let k = (time / 0.004).round() as usize;
             if ((time / 0.004) - k as f64).abs() < 1e-6 && k < four.len() {
-                for j in 9..20 {
-                    dev = dev.max((row[j] - four[k].1[j]).abs());
+                for (a, b) in row[9..20].iter().zip(&four[k].1[9..20]) {
+                    dev = dev.max((a - b).abs());
                 }
             }
         }
