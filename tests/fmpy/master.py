@@ -15,6 +15,8 @@ Calling patterns (SPEC §5, "Sampled-data semantics"; the FMUs must not depend o
   outputs, then fmi2DoStep all three;
 - plain: a sequential master that, for each FMU in turn (controller, plant, trajectory), sets
   its inputs, steps it, then reads its outputs;
+- plain-plant-first: the same in the order trajectory, plant, controller: the plant steps on the
+  previous sample's command, one step of delay by the master's own order;
 - --no-init-exchange: no values exchanged in Initialization Mode (the first exchange is at t = 0
   after fmi2ExitInitializationMode).
 
@@ -67,7 +69,7 @@ def run(ssp_path, stop_time=60.0, step=0.004, parameters=None, record=None,
     pattern: "feedthrough" or "plain" (see the module's docstring); init_exchange: exchange
     values in Initialization Mode.
     """
-    if pattern not in ("feedthrough", "plain"):
+    if pattern not in ("feedthrough", "plain", "plain-plant-first"):
         raise ValueError(f"unknown pattern {pattern!r}")
     parameters = parameters or {}
     ssd = read_ssd(ssp_path, validate=True)
@@ -132,6 +134,8 @@ def run(ssp_path, stop_time=60.0, step=0.004, parameters=None, record=None,
         for c in comps.values():
             get_outputs(c)
         plain_order = sorted(comps.values(), key=lambda c: not c.feedthrough)
+        if pattern == "plain-plant-first":
+            plain_order = plain_order[::-1]
 
         def record_row(k, t):
             rec_values = {}
@@ -156,12 +160,17 @@ def run(ssp_path, stop_time=60.0, step=0.004, parameters=None, record=None,
             else:
                 # Controller first: it samples the plant and trajectory outputs at t; its
                 # output read after its step is the sample at t, which the plant then holds.
-                for i, c in enumerate(plain_order):
+                for c in plain_order:
                     set_inputs(c)
-                    c.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
-                    get_outputs(c)
-                    if i == 0:
+                    if c.feedthrough:
+                        # The controller's output after its step is what the plant is given
+                        # next: record it with the plant state it goes with.
+                        c.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+                        get_outputs(c)
                         record_row(k, t)
+                    else:
+                        c.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+                        get_outputs(c)
             t += step
         wall = time.perf_counter() - wall
         for c in comps.values():
@@ -196,7 +205,7 @@ def main():
     p.add_argument("ssp")
     p.add_argument("--stop-time", type=float, default=60.0)
     p.add_argument("--step", type=float, default=0.004)
-    p.add_argument("--pattern", choices=["feedthrough", "plain"], default="feedthrough")
+    p.add_argument("--pattern", choices=["feedthrough", "plain", "plain-plant-first"], default="feedthrough")
     p.add_argument("--no-init-exchange", action="store_true")
     p.add_argument("--out")
     a = p.parse_args()
