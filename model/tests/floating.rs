@@ -28,10 +28,17 @@ fn tumbling(seed: f64) -> FloatingState {
     }
 }
 
-fn integrate(model: &Model, x0: &FloatingState, horizon: f64, rtol: f64) -> (FloatingState, usize) {
+/// Integrates the unforced system for `horizon` s in 4 ms communication steps (as the plant
+/// is driven), calling `observe` after each; returns the final state and the evaluations.
+fn integrate_observed(
+    model: &Model,
+    x0: &FloatingState,
+    horizon: f64,
+    rtol: f64,
+    mut observe: impl FnMut(&FloatingState),
+) -> (FloatingState, usize) {
     let mut x = *x0;
     let mut integrator = Dopri5::<NX>::new(0.1, 1_000_000);
-    // 4 ms communication steps, as the plant is driven.
     let n = (horizon / 0.004).round() as usize;
     for k in 0..n {
         let (t0, t1) = (k as f64 * 0.004, (k + 1) as f64 * 0.004);
@@ -45,8 +52,13 @@ fn integrate(model: &Model, x0: &FloatingState, horizon: f64, rtol: f64) -> (Flo
                 |_| Vector11::zeros(),
             )
             .unwrap();
+        observe(&x);
     }
     (x, integrator.stats.evaluations)
+}
+
+fn integrate(model: &Model, x0: &FloatingState, horizon: f64, rtol: f64) -> (FloatingState, usize) {
+    integrate_observed(model, x0, horizon, rtol, |_| {})
 }
 
 /// Centre of mass and angular momentum about it (world axes).
@@ -106,29 +118,17 @@ fn free_fall_is_ballistic_and_conserves_angular_momentum() {
 fn the_tumble_passes_pitch_ninety_degrees() {
     let model = Model::new(Params::default()).unwrap();
     // Level, pitching at 6 rad/s: the Euler chain refuses this at 0.28 s (the case).
-    let mut x = FloatingState {
+    let x = FloatingState {
         attitude: UnitQuaternion::identity(),
         nu: Vector11::from_fn(|i, _| if i == 4 { 6.0 } else { 0.0 }),
         ..tumbling(0.0)
     };
-    let mut integrator = Dopri5::<NX>::new(0.1, 100_000);
     let mut max_pitch: f64 = 0.0;
-    for k in 0..250 {
-        let (t0, t1) = (k as f64 * 0.004, (k + 1) as f64 * 0.004);
-        model
-            .free_flyer_integrate(
-                &mut integrator,
-                t0,
-                t1,
-                &mut x,
-                &floating_tolerance(1e-8),
-                |_| Vector11::zeros(),
-            )
-            .unwrap();
+    integrate_observed(&model, &x, 1.0, 1e-8, |x| {
         let body_x = x.rotation().column(0).into_owned();
         max_pitch = max_pitch.max((-body_x.z).clamp(-1.0, 1.0).asin().abs());
         assert!((x.attitude.quaternion().norm() - 1.0).abs() < 1e-12);
-    }
+    });
     eprintln!("largest |pitch| {max_pitch} rad");
     assert!(
         max_pitch > 1.55,
