@@ -310,3 +310,28 @@ fn joint_torque_limits_clamp_when_enabled() {
     assert_eq!(over, at);
     assert_ne!(over, free);
 }
+
+/// Regression: sensor instants were matched to 1e-9 periods, but a master's `t += h` drifts
+/// ~4e-12 s from `k h` after 32 s, so from then on a measurement was drawn one step late (the
+/// controller saw the previous one). Every 4 ms step of a minute must draw exactly one.
+#[test]
+fn sensor_instants_survive_a_minute_of_repeated_addition() {
+    let mut p = Plant::new(PlantConfig::default()).unwrap();
+    let (f, tau) = hover_inputs(&p);
+    let start = p.save();
+    for k in 0..15_000u64 {
+        if k % 100 == 0 {
+            // Keep the open-loop vehicle near hover; the clock and the noise run on.
+            let mut s = p.save();
+            s.floating = start.floating.clone();
+            p.restore(&s).unwrap();
+        }
+        p.step(&f, &tau, 0.004).unwrap();
+        assert_eq!(
+            p.save().next_sensor,
+            k + 2,
+            "step {k} (t = {} s) did not draw its measurement",
+            p.time()
+        );
+    }
+}
