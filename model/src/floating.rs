@@ -110,17 +110,33 @@ impl FloatingState {
         self.nu.fixed_rows::<3>(3).into_owned()
     }
 
-    /// The Euler rates `phi_b' = T(phi_b)^-1 R_b omega_b` (rad/s) of eq. (8), or `None` where
-    /// `|cos theta| <= min_cos_pitch`: there `T(phi_b)` loses rank and the rates are undefined.
-    pub fn euler_rates(&self, min_cos_pitch: f64) -> Option<Vector3<f64>> {
-        let phi_b = zyx_from_rotation(&self.rotation());
-        if phi_b[1].cos().abs() <= min_cos_pitch {
-            return None;
-        }
+    /// The paper's coordinates and rates `(xi, xi')` of this state (m, rad; m/s, rad/s), the
+    /// inverse of [`FloatingState::from_euler`], and whether the Euler rates are defined. They
+    /// are `phi_b' = T(phi_b)^-1 R_b omega_b` (eq. 8), and `T(phi_b)` loses rank at pitch
+    /// +-pi/2: where `|cos theta| <= min_cos_pitch` the rates are computed with the pitch held
+    /// at `acos(min_cos_pitch)` (same sign), finite but not exact, and `defined` is false.
+    pub fn to_euler(&self, min_cos_pitch: f64) -> (Vector11, Vector11, bool) {
+        let xi = self.euler_coordinates();
+        let (psi, theta, phi) = (xi[index::PSI], xi[index::THETA], xi[index::PHI]);
+        let defined = theta.cos().abs() > min_cos_pitch;
+        let pitch = if defined {
+            theta
+        } else {
+            min_cos_pitch.acos().copysign(theta)
+        };
         let omega_world = self.attitude * self.omega_body();
-        euler_rate_matrix(&phi_b)
+        let rates = euler_rate_matrix(&Vector3::new(psi, pitch, phi))
             .try_inverse()
-            .map(|t_inv| t_inv * omega_world)
+            .map_or_else(Vector3::zeros, |t_inv| t_inv * omega_world);
+        let mut xi_dot = Vector11::zeros();
+        xi_dot
+            .fixed_rows_mut::<3>(0)
+            .copy_from(&self.velocity_world());
+        xi_dot.fixed_rows_mut::<3>(3).copy_from(&rates);
+        xi_dot
+            .fixed_rows_mut::<ARM_DOF>(6)
+            .copy_from(&self.nu.fixed_rows::<ARM_DOF>(6));
+        (xi, xi_dot, defined)
     }
 
     /// The flat vector `[p_b, (w, x, y, z), q, nu]` of [`NX`] elements, for an integrator.
@@ -235,10 +251,26 @@ impl Model {
         Ok(d)
     }
 
+    /// The right-hand side of the flat state [`FloatingState::to_vector`] for an integrator,
+    /// with the generalised force `forces(t, x)` ([`free_flyer_input`]) a function of time
+    /// (a rotor lag) and of the state (the attitude, state-dependent drag).
+    pub fn free_flyer_rhs<'a, F>(
+        &'a self,
+        forces: F,
+    ) -> impl Fn(f64, &FloatingVector) -> Result<FloatingVector, ModelError> + 'a
+    where
+        F: Fn(f64, &FloatingState) -> Vector11 + 'a,
+    {
+        move |t, y| {
+            let s = FloatingState::from_vector(y)?;
+            self.free_flyer_derivative(&s, &forces(t, &s))
+        }
+    }
+
     /// Integrates the floating-base system from `t0` to `t1` (s) with `integrator` at tolerance
-    /// `tol`, the generalised force `forces(x)` ([`free_flyer_input`]) a function of the state
-    /// (held inputs, state-dependent drag). The quaternion is renormalised once at `t1` (its
-    /// norm drifts only by the local error in between, and every evaluation normalises it).
+    /// `tol` under the generalised force `forces(t, x)` ([`Model::free_flyer_rhs`]). The
+    /// quaternion is renormalised once at `t1` (its norm drifts only by the local error in
+    /// between, and every evaluation normalises it). On error `x` is unchanged.
     pub fn free_flyer_integrate<F>(
         &self,
         integrator: &mut Dopri5<NX>,
@@ -249,13 +281,10 @@ impl Model {
         forces: F,
     ) -> Result<(), IntegrationError<ModelError>>
     where
-        F: Fn(&FloatingState) -> Vector11,
+        F: Fn(f64, &FloatingState) -> Vector11,
     {
         let mut y = x.to_vector();
-        integrator.integrate(t0, t1, &mut y, tol, |_, y| {
-            let s = FloatingState::from_vector(y)?;
-            self.free_flyer_derivative(&s, &forces(&s))
-        })?;
+        integrator.integrate(t0, t1, &mut y, tol, self.free_flyer_rhs(forces))?;
         *x = FloatingState::from_vector(&y)
             .map_err(|source| IntegrationError::Rhs { time: t1, source })?;
         Ok(())

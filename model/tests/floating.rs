@@ -49,7 +49,7 @@ fn integrate_observed(
                 t1,
                 &mut x,
                 &floating_tolerance(rtol),
-                |_| Vector11::zeros(),
+                |_, _| Vector11::zeros(),
             )
             .unwrap();
         observe(&x);

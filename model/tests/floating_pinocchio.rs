@@ -508,15 +508,13 @@ fn swing(model: &Model, traj: &Trajectory, relative: f64) -> Swing {
         worst_time: 0.0,
         dopri: Dopri5::<NX>::new(traj.sample_interval, 1_000_000),
     };
-    let mut y = x0.to_vector();
+    // Through the plant's own path: one call per communication interval, renormalised at its end.
+    let mut ours = x0;
     for pair in traj.samples.windows(2) {
         let (t0, t1) = (pair[0].t, pair[1].t);
-        out.dopri
-            .integrate(t0, t1, &mut y, &tol, |_, y| {
-                model.free_flyer_derivative(&FloatingState::from_vector(y)?, &u)
-            })
+        model
+            .free_flyer_integrate(&mut out.dopri, t0, t1, &mut ours, &tol, |_, _| u)
             .expect("integration");
-        let ours = FloatingState::from_vector(&y).unwrap();
         let pin = floating_state(&pair[1].q, &pair[1].v);
         // q and -q are the same attitude.
         let dq = (ours.attitude.coords - pin.attitude.coords)

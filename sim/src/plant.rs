@@ -449,13 +449,20 @@ impl Plant {
     /// rates are computed with `|cos theta|` held at [`MIN_COS_PITCH`] or above near pitch
     /// +-90 deg, where they are undefined ([`Plant::euler_rates_defined`]): finite, not exact.
     pub fn state(&self) -> State {
-        euler_state(&self.state)
+        self.euler().0
+    }
+
+    /// [`Plant::state`] and whether its Euler rates are defined, from one decomposition of the
+    /// attitude ([`FloatingState::to_euler`]).
+    pub fn euler(&self) -> (State, bool) {
+        let (xi, xi_dot, defined) = self.state.to_euler(MIN_COS_PITCH);
+        (State { xi, xi_dot }, defined)
     }
 
     /// Whether the Euler rates `phi_b'` are defined at the current attitude
     /// (`|cos theta| > MIN_COS_PITCH`).
     pub fn euler_rates_defined(&self) -> bool {
-        self.state.euler_rates(MIN_COS_PITCH).is_some()
+        self.euler().1
     }
 
     /// The true body rates `omega_b` (rad/s).
@@ -670,33 +677,28 @@ impl Plant {
             };
             free_flyer_input(&r_b, &wrench, tau, &force)
         };
-        let fixed = self.config.fixed_step;
-        let mut y = self.state.to_vector();
-        let rhs = |t: f64, y: &FloatingVector| -> Result<FloatingVector, ModelError> {
-            let s = FloatingState::from_vector(y)?;
-            model.free_flyer_derivative(&s, &forces(t, &s))
-        };
-        if fixed > 0.0 {
-            let n = ((t1 - t0) / fixed).ceil().max(1.0) as usize;
+        if self.config.fixed_step > 0.0 {
+            let n = ((t1 - t0) / self.config.fixed_step).ceil().max(1.0) as usize;
             let h = (t1 - t0) / n as f64;
+            let rhs = model.free_flyer_rhs(forces);
+            let mut y = self.state.to_vector();
             for k in 0..n {
                 let t = t0 + k as f64 * h;
-                y = aerial_arm_model::rk4(t, &y, h, rhs).map_err(|e| PlantError::Integration {
+                y = aerial_arm_model::rk4(t, &y, h, &rhs).map_err(|e| PlantError::Integration {
                     time: t,
                     reason: e.to_string(),
                 })?;
             }
+            self.state = FloatingState::from_vector(&y).map_err(|e| PlantError::Integration {
+                time: t1,
+                reason: e.to_string(),
+            })?;
         } else {
             let tol = floating_tolerance(self.tolerance);
-            self.integrator
-                .integrate(t0, t1, &mut y, &tol, rhs)
+            model
+                .free_flyer_integrate(&mut self.integrator, t0, t1, &mut self.state, &tol, forces)
                 .map_err(|e| integration_error(t0, e))?;
         }
-        let state = FloatingState::from_vector(&y).map_err(|e| PlantError::Integration {
-            time: t1,
-            reason: e.to_string(),
-        })?;
-        self.state = state;
         self.rotor_force = rotor(t1);
         Ok(())
     }
@@ -769,29 +771,6 @@ impl Plant {
         self.tolerance = s.tolerance;
         Ok(())
     }
-}
-
-/// The paper's coordinates of a floating state, the Euler rates held finite near the
-/// singularity ([`Plant::state`]).
-fn euler_state(s: &FloatingState) -> State {
-    let xi = s.euler_coordinates();
-    let mut xi_dot = Vector11::zeros();
-    xi_dot.fixed_rows_mut::<3>(0).copy_from(&s.velocity_world());
-    let rates = s.euler_rates(MIN_COS_PITCH).unwrap_or_else(|| {
-        // |cos theta| <= MIN_COS_PITCH: the rates with cos theta held at the threshold.
-        let (psi, theta, phi) = (xi[3], xi[4], xi[5]);
-        let held = MIN_COS_PITCH.acos().copysign(theta);
-        let omega_world = s.attitude * s.omega_body();
-        aerial_arm_model::euler_rate_matrix(&Vector3::new(psi, held, phi))
-            .try_inverse()
-            .map(|t| t * omega_world)
-            .unwrap_or_else(Vector3::zeros)
-    });
-    xi_dot.fixed_rows_mut::<3>(3).copy_from(&rates);
-    xi_dot
-        .fixed_rows_mut::<ARM_DOF>(6)
-        .copy_from(&s.nu.fixed_rows::<ARM_DOF>(6));
-    State { xi, xi_dot }
 }
 
 fn integration_error(t0: f64, e: IntegrationError<ModelError>) -> PlantError {

@@ -217,33 +217,25 @@ impl Controller {
         self.start_time + k as f64 * self.period()
     }
 
-    /// Evaluates sample `next` from the inputs in `values` and writes its outputs.
+    /// Evaluates sample `next` from the inputs in `values` and writes its outputs; the first
+    /// sample is evaluated on a copy started from its measurement.
     fn evaluate(&self, values: &mut Values) -> Result<Evaluated, SlaveError> {
         let r = reference(values)?;
         let y = measurement(values);
-        let (out, e) = if self.ctrl.started() {
-            let (out, pending) = self.ctrl.evaluate(&r, &y).map_err(control_error)?;
-            (
-                out,
-                Evaluated {
-                    started: None,
-                    pending,
-                },
-            )
+        let started = if self.ctrl.started() {
+            None
         } else {
             let mut c = self.ctrl.clone();
             c.start(&y).map_err(control_error)?;
-            let (out, pending) = c.evaluate(&r, &y).map_err(control_error)?;
-            (
-                out,
-                Evaluated {
-                    started: Some(Box::new(c)),
-                    pending,
-                },
-            )
+            Some(Box::new(c))
         };
+        let (out, pending) = started
+            .as_deref()
+            .unwrap_or(&self.ctrl)
+            .evaluate(&r, &y)
+            .map_err(control_error)?;
         fmu().vars.outputs.write(&out, values);
-        Ok(e)
+        Ok(Evaluated { started, pending })
     }
 
     fn commit(&mut self, e: Evaluated) {

@@ -161,6 +161,8 @@ pub const OVERVIEW: &str = "Integrates the vehicle and arm as a floating base (u
 /// The Plant FMU.
 pub struct Plant {
     plant: SimPlant,
+    /// The warning about the outputs [`Slave::calculate`] just computed, if any.
+    warning: Option<String>,
 }
 
 impl Slave for Plant {
@@ -171,13 +173,26 @@ impl Slave for Plant {
     fn build(values: &Values, _start_time: f64) -> Result<Self, SlaveError> {
         let config = fmu().vars.params.read(values);
         let plant = SimPlant::new(config).map_err(|e| SlaveError::error(e.to_string()))?;
-        Ok(Plant { plant })
+        Ok(Plant {
+            plant,
+            warning: None,
+        })
     }
 
     fn calculate(&mut self, values: &mut Values, _time: f64) -> Result<(), SlaveError> {
+        let (state, rates_defined) = self.plant.euler();
+        self.warning = (!rates_defined).then(|| {
+            format!(
+                "t = {} s: pitch {:.6} rad is within acos(1e-3) of +-pi/2, where the Euler rates \
+                 dphi_b and true_dphi_b are undefined: they are returned finite with cos(theta) \
+                 held at 1e-3; omega_b and true_omega_b are exact",
+                self.plant.time(),
+                state.xi[4]
+            )
+        });
         let observed = Observed {
             measurement: *self.plant.measurement(),
-            state: self.plant.state(),
+            state,
             pose: self.plant.end_effector_pose(),
             limited: self.plant.limited(),
             omega_b: self.plant.omega_b().into(),
@@ -195,15 +210,7 @@ impl Slave for Plant {
     }
 
     fn warning(&mut self) -> Option<String> {
-        (!self.plant.euler_rates_defined()).then(|| {
-            format!(
-                "t = {} s: pitch {:.6} rad is within acos(1e-3) of +-pi/2, where the Euler rates \
-                 dphi_b and true_dphi_b are undefined: they are returned finite with cos(theta) \
-                 held at 1e-3; omega_b and true_omega_b are exact",
-                self.plant.time(),
-                self.plant.state().xi[4]
-            )
-        })
+        self.warning.take()
     }
 
     fn do_step(&mut self, values: &mut Values, _time: f64, h: f64) -> Result<(), SlaveError> {
