@@ -115,6 +115,13 @@ impl<M: Slave> Instance<M> {
         }
     }
 
+    /// Logs the model's events (always drained, logged when `logEvents` is enabled).
+    fn log_events(&self, model: &mut M) {
+        for e in model.events() {
+            self.logger.log(Status::Ok, "logEvents", &e);
+        }
+    }
+
     /// Logs a warning and keeps it as the call's worst status so far.
     pub(crate) fn warn(&mut self, message: &str) {
         self.logger
@@ -172,7 +179,9 @@ impl<M: Slave> Instance<M> {
     /// Computes the outputs and checks them: a non-finite output is an `fmi2Error` naming it,
     /// never a value handed to the importer.
     fn calculate(&mut self, model: &mut M) -> Result<(), SlaveError> {
-        model.calculate(&mut self.values, self.time)?;
+        let calculated = model.calculate(&mut self.values, self.time);
+        self.log_events(model);
+        calculated?;
         if let Some(w) = model.warning() {
             self.warn(&w);
         }
@@ -367,7 +376,11 @@ impl<M: Slave> Instance<M> {
             .model
             .as_mut()
             .ok_or_else(|| err("no model: initialisation did not complete"))?;
-        model.do_step(&mut self.values, t, h)?;
+        let stepped = model.do_step(&mut self.values, t, h);
+        for e in model.events() {
+            self.logger.log(Status::Ok, "logEvents", &e);
+        }
+        stepped?;
         self.time = t + h;
         self.dirty = true;
         Ok(())

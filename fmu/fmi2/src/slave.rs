@@ -194,6 +194,13 @@ pub trait Slave: Sized + 'static {
         None
     }
 
+    /// Events of the model since the last call (e.g. gains a sampled controller applied),
+    /// each logged with `fmi2OK` under `logEvents`; drained after every
+    /// [`Slave::calculate`] and [`Slave::do_step`].
+    fn events(&mut self) -> Vec<String> {
+        Vec::new()
+    }
+
     /// Called after the importer set values while the model exists (after initialisation):
     /// a sampled model learns that its inputs are fresh.
     fn inputs_set(&mut self) {}
