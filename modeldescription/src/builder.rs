@@ -105,6 +105,27 @@ impl Builder {
         });
     }
 
+    /// Declares a copy of `v` (another FMU's variable) under `name`, with a value reference of
+    /// this declaration and `description`; for a composite FMU that exposes its components'
+    /// variables. An enumeration's type must be declared first ([`Builder::simple_type`]).
+    pub fn variable_like(&mut self, name: &str, v: &Variable, description: &str) -> u32 {
+        let mut v = v.clone();
+        v.name = name.into();
+        v.description = description.into();
+        v.declared_type = None;
+        self.push(v)
+    }
+
+    /// Declares another declaration's enumeration type, once (a second declaration of the
+    /// same name is ignored if equal; it panics if it differs).
+    pub fn simple_type(&mut self, t: &SimpleType) {
+        if let Some(old) = self.decl.types.iter().find(|x| x.name() == t.name()) {
+            assert_eq!(old, t, "two different types named `{}`", t.name());
+            return;
+        }
+        self.decl.types.push(t.clone());
+    }
+
     fn push(&mut self, mut v: Variable) -> u32 {
         let s = slot(v.base_type());
         v.value_reference = self.next[s];

@@ -7,7 +7,7 @@ import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 FMU_DIR = os.path.join(ROOT, "target", "fmu")
-NAMES = ["AerialArmTrajectory", "AerialArmController", "AerialArmPlant"]
+NAMES = ["AerialArmTrajectory", "AerialArmController", "AerialArmPlant", "AerialArmClosedLoop"]
 
 
 def _require(path, what):

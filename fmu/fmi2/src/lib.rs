@@ -11,11 +11,13 @@
 //!
 //! This is the only code of the project with `extern "C"` (the [`cabi`] functions and the
 //! symbols `export_fmu!` emits from the same table) and raw pointers. [`Api`] points at the same
-//! functions, for in-process tests and masters.
+//! functions, for in-process tests and masters; [`Embedded`] drives an instance from safe Rust
+//! through the same instance and calling-sequence table, for composite FMUs.
 
 #![allow(unsafe_code)]
 
 pub mod api;
+mod embedded;
 pub mod ffi;
 mod functions;
 mod instance;
@@ -23,6 +25,7 @@ mod logger;
 mod slave;
 mod state;
 
+pub use embedded::Embedded;
 pub use functions::{Api, cabi};
 pub use instance::Snapshot;
 pub use slave::{Described, Slave, SlaveError, Values};

@@ -3,6 +3,7 @@
 //! argument of a `"%s"` format, so a `%` in it is never interpreted.
 
 use std::ffi::CString;
+use std::sync::Mutex;
 
 use crate::Status;
 use crate::ffi::{fmi2CallbackLogger, fmi2ComponentEnvironment};
@@ -15,6 +16,9 @@ pub struct Logger {
     instance_name: CString,
     /// Declared category names and whether each is enabled for debug messages.
     categories: Vec<(CString, bool)>,
+    /// For an instance driven in-process ([`crate::Embedded`]): the messages it would have
+    /// logged, kept for the driver instead of a callback.
+    collected: Option<Mutex<Vec<(Status, String)>>>,
 }
 
 /// A C string of a message; interior NULs (which C cannot carry) are replaced.
@@ -39,7 +43,32 @@ impl Logger {
                 .iter()
                 .map(|c| (c_string(c), logging_on))
                 .collect(),
+            collected: None,
         }
+    }
+
+    /// A logger that keeps its messages for [`Logger::take`] instead of calling back: every
+    /// category but `logCalls` enabled (warnings and events matter to the driver, each call
+    /// does not).
+    pub(crate) fn collecting(instance_name: &str, categories: &[String]) -> Self {
+        Logger {
+            callback: None,
+            environment: std::ptr::null_mut(),
+            instance_name: c_string(instance_name),
+            categories: categories
+                .iter()
+                .map(|c| (c_string(c), c != "logCalls"))
+                .collect(),
+            collected: Some(Mutex::new(Vec::new())),
+        }
+    }
+
+    /// The messages collected since the last call (none for a logger with a callback).
+    pub(crate) fn take(&self) -> Vec<(Status, String)> {
+        self.collected
+            .as_ref()
+            .map(|m| std::mem::take(&mut *m.lock().unwrap_or_else(|e| e.into_inner())))
+            .unwrap_or_default()
     }
 
     /// `fmi2SetDebugLogging` (FMI 2.0.4 §2.1.5): switches the named categories on or off, or
@@ -71,18 +100,23 @@ impl Logger {
 
     /// Whether a debug message of this category would be logged (to skip formatting it).
     pub fn wants(&self, category: &str) -> bool {
-        self.callback.is_some() && self.enabled(category)
+        (self.callback.is_some() || self.collected.is_some()) && self.enabled(category)
     }
 
     /// Logs a message. Errors and fatal errors are always logged; other statuses only when
     /// their category is enabled.
     pub fn log(&self, status: Status, category: &str, message: &str) {
-        let Some(cb) = self.callback else {
-            return;
-        };
         if status < Status::Error && !self.enabled(category) {
             return;
         }
+        if let Some(c) = &self.collected {
+            let mut c = c.lock().unwrap_or_else(|e| e.into_inner());
+            c.push((status, message.to_owned()));
+            return;
+        }
+        let Some(cb) = self.callback else {
+            return;
+        };
         let cat = c_string(category);
         let msg = c_string(message);
         // SAFETY: the importer supplied this logger with the FMI 2.0 signature; every string
@@ -102,8 +136,13 @@ impl Logger {
 
     /// The initial debug-logging setting, to restore on reset.
     pub fn reset_to(&mut self, logging_on: bool) {
-        for (_, e) in &mut self.categories {
-            *e = logging_on;
+        let collecting = self.collected.is_some();
+        for (c, e) in &mut self.categories {
+            *e = if collecting {
+                c.to_bytes() != b"logCalls"
+            } else {
+                logging_on
+            };
         }
     }
 }

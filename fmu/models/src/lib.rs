@@ -7,6 +7,7 @@
 //! them with `export_fmu!`.
 
 mod bound;
+mod closed_loop;
 mod controller;
 mod plant;
 mod signals;
@@ -14,6 +15,7 @@ mod trajectory;
 
 use aerial_arm_fmi2::Described;
 
+pub use closed_loop::{COMPONENTS, ClosedLoop, connections};
 pub use controller::Controller;
 pub use plant::Plant;
 pub use trajectory::Trajectory;
@@ -50,7 +52,7 @@ pub struct Package {
     pub documentation: String,
 }
 
-/// The three FMUs: `(modelIdentifier, package)`, in the order trajectory, controller, plant.
+/// The three FMUs of the SSP, in the order trajectory, controller, plant.
 pub fn packages() -> Vec<Package> {
     use aerial_arm_fmi2::Slave;
     use aerial_arm_modeldescription::documentation;
@@ -63,4 +65,17 @@ pub fn packages() -> Vec<Package> {
         make(Controller::described(), overview(controller::OVERVIEW)),
         make(Plant::described(), overview(plant::OVERVIEW)),
     ]
+}
+
+/// The closed-loop FMU `AerialArmClosedLoop` (the three in one, for one-FMU masters).
+pub fn closed_loop_package() -> Package {
+    use aerial_arm_fmi2::Slave;
+    let d = ClosedLoop::described();
+    Package {
+        described: d,
+        documentation: aerial_arm_modeldescription::documentation(
+            &d.declaration,
+            &overview(closed_loop::OVERVIEW),
+        ),
+    }
 }

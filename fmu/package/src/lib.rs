@@ -70,6 +70,7 @@ pub fn crate_library(model_identifier: &str) -> Option<&'static str> {
         "AerialArmTrajectory" => Some("aerial_arm_trajectory"),
         "AerialArmController" => Some("aerial_arm_controller"),
         "AerialArmPlant" => Some("aerial_arm_plant"),
+        "AerialArmClosedLoop" => Some("aerial_arm_closed_loop"),
         _ => None,
     }
 }
@@ -277,54 +278,7 @@ struct Experiment {
     stop: f64,
 }
 
-/// The component names in the SSP and their FMUs.
-pub const COMPONENTS: [(&str, &str); 3] = [
-    ("trajectory", "AerialArmTrajectory"),
-    ("controller", "AerialArmController"),
-    ("plant", "AerialArmPlant"),
-];
-
-/// The connections of the closed loop `(from, to)` as `(component, variable)` pairs: every
-/// input of the controller from the same-named output of the trajectory or the plant, every
-/// input of the plant from the same-named output of the controller.
-pub fn connections(decls: &[&Declaration]) -> Vec<((String, String), (String, String))> {
-    let find = |id: &str| {
-        decls
-            .iter()
-            .find(|d| d.model_identifier == id)
-            .expect("all three FMUs are given")
-    };
-    let (traj, ctrl, plant) = (
-        find("AerialArmTrajectory"),
-        find("AerialArmController"),
-        find("AerialArmPlant"),
-    );
-    let outputs = |d: &Declaration, name: &str| {
-        d.variable(name)
-            .is_some_and(|v| v.causality == Causality::Output)
-    };
-    let mut out = Vec::new();
-    let to_controller: &[(&str, &&Declaration)] = &[("trajectory", traj), ("plant", plant)];
-    let to_plant: &[(&str, &&Declaration)] = &[("controller", ctrl)];
-    for (to_name, to, sources) in [
-        ("controller", ctrl, to_controller),
-        ("plant", plant, to_plant),
-    ] {
-        for v in to
-            .variables
-            .iter()
-            .filter(|v| v.causality == Causality::Input)
-        {
-            if let Some((from_name, _)) = sources.iter().find(|(_, d)| outputs(d, &v.name)) {
-                out.push((
-                    ((*from_name).to_owned(), v.name.clone()),
-                    (to_name.to_owned(), v.name.clone()),
-                ));
-            }
-        }
-    }
-    out
-}
+pub use aerial_arm_fmus::{COMPONENTS, connections};
 
 /// The `SystemStructure.ssd` of the closed loop.
 pub fn system_structure(decls: &[&Declaration]) -> String {

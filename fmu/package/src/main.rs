@@ -1,8 +1,10 @@
 //! `aerial-arm-package`: writes `AerialArmTrajectory.fmu`, `AerialArmController.fmu`,
-//! `AerialArmPlant.fmu` and `AerialArm.ssp` (SPEC §5) from the built shared libraries.
+//! `AerialArmPlant.fmu`, `AerialArm.ssp` (SPEC §5) and `AerialArmClosedLoop.fmu` (the three in
+//! one) from the built shared libraries.
 //!
 //! ```text
-//! cargo build --release -p aerial-arm-fmu-trajectory -p aerial-arm-fmu-controller -p aerial-arm-fmu-plant
+//! cargo build --release -p aerial-arm-fmu-trajectory -p aerial-arm-fmu-controller -p aerial-arm-fmu-plant \
+//!     -p aerial-arm-fmu-closed-loop
 //! cargo run --release -p aerial-arm-package -- --out target/fmu
 //! ```
 //! Other platforms: build the cdylibs for the target (e.g. `--target x86_64-pc-windows-gnu`)
@@ -58,6 +60,14 @@ fn main() -> ExitCode {
                 eprintln!("error: {e}");
                 return ExitCode::FAILURE;
             }
+        }
+    }
+    let closed = aerial_arm_fmus::closed_loop_package();
+    match write_fmu(&closed, &libs, &args.out) {
+        Ok(path) => println!("wrote {} (GUID {})", path.display(), closed.described.guid),
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
         }
     }
     match write_ssp(&packages, &args.out) {

@@ -1,0 +1,345 @@
+//! In-process tests of the AerialArmClosedLoop FMU through its exported C functions: the
+//! generic FMI checks of the testkit; the loop it runs against the three FMUs co-simulated by
+//! the testkit's master (bit for bit at the controller's period, at any communication step);
+//! its error outputs against errors computed here from the three FMUs' outputs; the preset;
+//! errors of a component named and returned.
+
+use aerial_arm_fmi2::Slave;
+use aerial_arm_fmu_testkit::closed_loop::{
+    Pattern, closed_loop_with, command_names, reference_names, true_xi_names,
+};
+use aerial_arm_fmu_testkit::{self as testkit, Instance, Kit, Status};
+use aerial_arm_fmus::{ClosedLoop, Controller, Plant, Trajectory};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+fn kit() -> Kit {
+    Kit::new(
+        testkit::api!(aerial_arm_closed_loop),
+        ClosedLoop::described(),
+    )
+}
+
+fn plant() -> Kit {
+    Kit::generic::<Plant>()
+}
+
+testkit::generic_tests!(kit(), plant());
+
+/// The names of the closed loop's copies of a component's variables.
+fn prefixed(component: &str, names: &[String]) -> Vec<String> {
+    names.iter().map(|n| format!("{component}.{n}")).collect()
+}
+
+fn strs(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
+
+/// The closed loop's rows as the testkit's master records them (the commands, then the true
+/// `xi`), at every communication point of `h` for `steps` steps.
+fn run_closed_loop(i: &Instance<'_>, h: f64, steps: usize) -> Vec<(f64, Vec<f64>)> {
+    let names = [
+        prefixed("controller", &command_names()),
+        prefixed("plant", &true_xi_names()),
+    ]
+    .concat();
+    let names = strs(&names);
+    let mut t = 0.0;
+    let mut rows = Vec::with_capacity(steps + 1);
+    for k in 0..=steps {
+        rows.push((t, i.get_reals(&names)));
+        if k == steps {
+            break;
+        }
+        assert_eq!(i.step(t, h), Status::Ok, "t = {t}: {:?}", i.errors());
+        t += h;
+    }
+    rows
+}
+
+fn three_fmus(steps: usize) -> Vec<(f64, Vec<f64>)> {
+    let (t, c, p) = (
+        Kit::generic::<Trajectory>(),
+        Kit::generic::<Controller>(),
+        Kit::generic::<Plant>(),
+    );
+    closed_loop_with(&t, &c, &p, Pattern::FEEDTHROUGH, steps, |_, _, _| {})
+}
+
+fn bits(rows: &[(f64, Vec<f64>)]) -> Vec<Vec<u64>> {
+    rows.iter()
+        .map(|(_, r)| r.iter().map(|x| x.to_bits()).collect())
+        .collect()
+}
+
+/// The closed-loop FMU at the controller's period is the three FMUs co-simulated by a
+/// feedthrough-aware master, bit for bit (same code, same calls, same order): 2 s of the case
+/// study, noise on. A wrong wire, a missing exchange or a step in another order breaks it.
+#[test]
+fn equals_the_three_fmus_under_a_feedthrough_master() {
+    let steps = 500;
+    let k = kit();
+    let i = k.initialized();
+    let got = run_closed_loop(&i, 0.004, steps);
+    let want = three_fmus(steps);
+    assert_eq!(bits(&got), bits(&want));
+    // The rows move (the comparison is not between two constant vectors).
+    assert_ne!(bits(&got)[1], bits(&got)[steps]);
+}
+
+/// The largest difference between two runs' rows, commands (N, N.m) and true `xi` (m, rad).
+fn largest_difference<'a>(
+    a: impl Iterator<Item = &'a (f64, Vec<f64>)>,
+    b: impl Iterator<Item = &'a (f64, Vec<f64>)>,
+) -> (f64, f64) {
+    let (mut u, mut xi) = (0.0_f64, 0.0_f64);
+    let mut n = 0;
+    for (g, w) in a.zip(b) {
+        assert!((g.0 - w.0).abs() < 1e-9, "rows at {} and {}", g.0, w.0);
+        for (k, (x, y)) in g.1.iter().zip(&w.1).enumerate() {
+            let d = (x - y).abs();
+            if k < 9 { u = u.max(d) } else { xi = xi.max(d) }
+        }
+        n += 1;
+    }
+    assert!(n > 100, "only {n} rows compared");
+    (u, xi)
+}
+
+/// Any communication step gives the loop of the controller's period: an 8 ms or a 12 ms master
+/// sees, at its points, the 4 ms loop (the closed loop steps its components at the sample
+/// instants inside each step; they differ from the 4 ms master's `t += h` in the last bits of
+/// the time only); a 1 ms or 2 ms master differs by the plant's integration over shorter
+/// pieces, within its tolerance; a 6 ms master straddles the sample grid.
+#[test]
+fn any_communication_step_gives_the_loop_of_the_period() {
+    let want = three_fmus(600);
+    for (h, per_sample, per_step) in [
+        (0.008, 1, 2),
+        (0.012, 1, 3),
+        (0.001, 4, 1),
+        (0.002, 2, 1),
+        (0.006, 2, 3),
+    ] {
+        let k = kit();
+        let i = k.initialized();
+        let got = run_closed_loop(&i, h, 600 * per_sample / per_step);
+        let (u, xi) = largest_difference(
+            got.iter().step_by(per_sample),
+            want.iter().step_by(per_step),
+        );
+        println!(
+            "step {h} s: largest difference from the 4 ms loop: commands {u:.3e}, xi {xi:.3e}"
+        );
+        // Same sub-steps: rounding of the time only. Shorter sub-steps: the plant's integration
+        // error (tolerance 1e-8), carried through the loop for 2.4 s.
+        let (tu, txi) = if per_sample == 1 {
+            (1e-9, 1e-12)
+        } else {
+            (1e-3, 1e-6)
+        };
+        assert!(
+            u < tu && xi < txi,
+            "step {h} s: commands differ by {u}, xi by {xi}"
+        );
+    }
+}
+
+fn quaternion(q: &[f64]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]))
+}
+
+/// `e_p`, `e_o`, their norms and their maxima after `transient` are the errors computed here
+/// from the trajectory's and the plant's outputs at every point (the harness's definition,
+/// `aerial_arm_sim::orientation_error`).
+#[test]
+fn error_outputs_are_the_end_effector_errors() {
+    let k = kit();
+    let i = k.instantiate();
+    i.setup(0.0, None);
+    assert_eq!(i.set_real("transient", 0.5), Status::Ok);
+    i.enter();
+    assert_eq!(i.exit(), Status::Ok, "{:?}", i.errors());
+    let pose = [
+        prefixed(
+            "trajectory",
+            &["p_ed[1]", "p_ed[2]", "p_ed[3]"].map(String::from),
+        ),
+        prefixed(
+            "trajectory",
+            &["q_ed[1]", "q_ed[2]", "q_ed[3]", "q_ed[4]"].map(String::from),
+        ),
+        prefixed("plant", &["p_e[1]", "p_e[2]", "p_e[3]"].map(String::from)),
+        prefixed(
+            "plant",
+            &["q_e[1]", "q_e[2]", "q_e[3]", "q_e[4]"].map(String::from),
+        ),
+    ]
+    .concat();
+    let errors = [
+        "e_p[1]", "e_p[2]", "e_p[3]", "e_o[1]", "e_o[2]", "e_o[3]", "e_p_norm", "e_o_norm",
+        "max_e_p", "max_e_o",
+    ];
+    let (mut max_p, mut max_o) = (0.0_f64, 0.0_f64);
+    let mut t = 0.0;
+    for _ in 0..=300 {
+        let x = i.get_reals(&strs(&pose));
+        let got = i.get_reals(&errors);
+        let e_p = Vector3::new(x[0] - x[7], x[1] - x[8], x[2] - x[9]);
+        let e_o = aerial_arm_sim::orientation_error(&quaternion(&x[3..7]), &quaternion(&x[10..14]));
+        if t >= 0.5 - 1e-9 {
+            max_p = max_p.max(e_p.norm());
+            max_o = max_o.max(e_o.norm());
+        }
+        let want = [
+            e_p[0],
+            e_p[1],
+            e_p[2],
+            e_o[0],
+            e_o[1],
+            e_o[2],
+            e_p.norm(),
+            e_o.norm(),
+            max_p,
+            max_o,
+        ];
+        assert_eq!(got, want, "t = {t}");
+        assert_eq!(i.step(t, 0.004), Status::Ok);
+        t += 0.004;
+    }
+    assert!(
+        max_p > 1e-4 && max_o > 1e-4,
+        "the errors move: {max_p} {max_o}"
+    );
+}
+
+/// `controller.preset` rewrites the controller parameters that were not set, as the Controller
+/// FMU's does; one set explicitly keeps its value, and the components run with those values.
+#[test]
+fn the_controller_preset_applies_to_unset_gains() {
+    let paper = aerial_arm_params::preset_config(2);
+    let default = aerial_arm_params::preset_config(1);
+    assert_ne!(paper.gains.pitch_p, default.gains.pitch_p);
+    let k = kit();
+    let i = k.instantiate();
+    i.setup(0.0, None);
+    assert_eq!(i.set_real("controller.k_phiP", 123.0), Status::Ok);
+    assert_eq!(i.set_integer("controller.preset", 2), Status::Ok);
+    i.enter();
+    assert_eq!(i.get_real("controller.k_thetaP"), paper.gains.pitch_p);
+    assert_eq!(i.get_real("controller.k_phiP"), 123.0);
+    // The same configuration through the three FMUs gives the same loop.
+    assert_eq!(i.exit(), Status::Ok, "{:?}", i.errors());
+    let got = run_closed_loop(&i, 0.004, 20);
+    let (t, c, p) = (
+        Kit::generic::<Trajectory>(),
+        Kit::generic::<Controller>(),
+        Kit::generic::<Plant>(),
+    );
+    let want = closed_loop_with(&t, &c, &p, Pattern::FEEDTHROUGH, 20, |_, c, _| {
+        assert_eq!(c.set_real("k_phiP", 123.0), Status::Ok);
+        assert_eq!(c.set_integer("preset", 2), Status::Ok);
+    });
+    assert_eq!(bits(&got), bits(&want));
+    assert_ne!(
+        bits(&got),
+        bits(&three_fmus(20)),
+        "the preset changes the loop"
+    );
+}
+
+/// An error of a component is the closed loop's error, with the component's name and the
+/// reason; the instance is then in its error state and still safe to free.
+#[test]
+fn a_component_error_is_named() {
+    let k = kit();
+    let i = k.instantiate();
+    i.setup(0.0, None);
+    // A thrust floor above the hover thrust: the controller refuses its first sample.
+    assert_eq!(i.set_real("controller.min_thrust", 1e4), Status::Ok);
+    i.enter();
+    let s = i.exit();
+    assert_eq!(s, Status::Error);
+    i.assert_error(Status::Error, &["controller", "thrust"]);
+    i.free();
+}
+
+/// The reference the closed loop's trajectory gives is the Trajectory FMU's (the parameters
+/// reach the component): changing `trajectory.turns` changes `trajectory.p_ed`.
+#[test]
+fn component_parameters_reach_the_components() {
+    let names = prefixed("trajectory", &reference_names());
+    let names = strs(&names);
+    let at = |turns: Option<f64>| {
+        let k = kit();
+        let i = k.instantiate();
+        i.setup(0.0, None);
+        if let Some(n) = turns {
+            assert_eq!(i.set_real("trajectory.turns", n), Status::Ok);
+        }
+        i.enter();
+        assert_eq!(i.exit(), Status::Ok);
+        let mut t = 0.0;
+        for _ in 0..250 {
+            assert_eq!(i.step(t, 0.004), Status::Ok);
+            t += 0.004;
+        }
+        i.get_reals(&names)
+    };
+    let traj = Kit::generic::<Trajectory>();
+    let j = traj.instantiate();
+    j.setup(0.0, None);
+    assert_eq!(j.set_real("turns", 3.0), Status::Ok);
+    j.enter();
+    assert_eq!(j.exit(), Status::Ok);
+    let mut t = 0.0;
+    for _ in 0..250 {
+        assert_eq!(j.step(t, 0.004), Status::Ok);
+        t += 0.004;
+    }
+    let want = j.get_reals(&strs(&reference_names()));
+    assert_eq!(at(Some(3.0)), want);
+    assert_ne!(at(None), want);
+}
+
+/// The components are driven under the FMI calling sequence: a step before initialisation is
+/// refused with the instance's name, as behind the C ABI, and leaves the instance in its error
+/// state; a warning of a component is kept for the driver.
+#[test]
+fn embedded_instances_keep_the_calling_sequence_and_their_messages() {
+    use aerial_arm_fmi2::{Embedded, State};
+    let mut p = Embedded::<Plant>::new("plant");
+    let e = p
+        .do_step(0.0, 0.004)
+        .expect_err("a step before initialisation");
+    assert!(
+        e.message
+            .starts_with("plant: fmi2DoStep: illegal call sequence"),
+        "{}",
+        e.message
+    );
+    assert_eq!(p.state(), State::Error);
+
+    let mut p = Embedded::<Plant>::new("plant");
+    p.setup_experiment(None, 0.0, None).unwrap();
+    p.enter_initialization_mode().unwrap();
+    let theta = p
+        .described()
+        .declaration
+        .variable("initial_phi_b[2]")
+        .expect("the plant's initial pitch")
+        .value_reference;
+    p.set_real(&[theta], &[std::f64::consts::FRAC_PI_2])
+        .unwrap();
+    p.exit_initialization_mode().unwrap();
+    let warnings: Vec<_> = p
+        .messages()
+        .into_iter()
+        .filter(|(s, _)| *s == Status::Warning)
+        .collect();
+    assert!(
+        warnings
+            .iter()
+            .any(|(_, m)| m.starts_with("plant: ") && m.contains("pitch")),
+        "{warnings:?}"
+    );
+}
