@@ -17,6 +17,7 @@
 #![allow(unsafe_code)]
 
 pub mod api;
+mod built;
 mod embedded;
 pub mod ffi;
 mod functions;
@@ -25,6 +26,7 @@ mod logger;
 mod slave;
 mod state;
 
+pub use built::{Built, Release, release_all};
 pub use embedded::Embedded;
 pub use functions::{Api, cabi};
 pub use instance::Snapshot;
@@ -38,5 +40,18 @@ pub use state::{Function, State, Status};
 macro_rules! export_fmu {
     ($t:ty) => {
         $crate::__fmi2_functions!(export $t);
+
+        /// The library's unload hook (run by `dlclose` and at process exit): frees what the
+        /// FMU built on first use, so that no memory is lost per load.
+        #[cfg(any(target_os = "linux", target_os = "android", target_os = "freebsd"))]
+        #[used]
+        #[unsafe(link_section = ".fini_array")]
+        static __AERIAL_ARM_FMI2_UNLOAD: extern "C" fn() = {
+            extern "C" fn unload() {
+                // SAFETY: the unload hook: no code of this library runs after it.
+                unsafe { $crate::release_all::<$t>() }
+            }
+            unload
+        };
     };
 }

@@ -209,6 +209,12 @@ pub trait Slave: Sized + 'static {
     /// rewrites the defaults of dependent parameters).
     fn on_set(_values: &mut Values, _t: BaseType, _vr: u32) {}
 
+    /// The data the FMU built on first use ([`crate::Built`], e.g. its declaration), freed by
+    /// the library's unload hook.
+    fn built() -> Vec<&'static dyn crate::Release> {
+        Vec::new()
+    }
+
     /// The model's dynamic state, serialised.
     fn save(&self) -> Vec<u8>;
 

@@ -615,6 +615,10 @@ impl Slave for ClosedLoop {
         &fmu().described
     }
 
+    fn built() -> Vec<&'static dyn aerial_arm_fmi2::Release> {
+        crate::built()
+    }
+
     fn build(values: &Values, start_time: f64) -> Result<Self, SlaveError> {
         let v = &fmu().vars;
         let period_vr = fmu()

@@ -256,6 +256,10 @@ impl Slave for Controller {
         &fmu().described
     }
 
+    fn built() -> Vec<&'static dyn aerial_arm_fmi2::Release> {
+        crate::built()
+    }
+
     fn build(values: &Values, start_time: f64) -> Result<Self, SlaveError> {
         let ctrl = Ctrl::new(fmu().vars.params.read(values))
             .map_err(|e| SlaveError::error(e.to_string()))?;

@@ -26,17 +26,34 @@ struct Model<V> {
     vars: V,
 }
 
-/// Defines `fn fmu() -> &'static Model<$vars>`: the model that `$declare` builds, built at the
-/// first call.
+/// Defines `static FMU`, `fn fmu() -> &'static Model<$vars>` and `fn built_model()`: the model that `$declare`
+/// builds, built at the first call, freed when the library unloads ([`built`]).
 macro_rules! once {
     ($vars:ty, $declare:path) => {
+        static FMU: aerial_arm_fmi2::Built<$crate::Model<$vars>> = aerial_arm_fmi2::Built::new();
+
         fn fmu() -> &'static $crate::Model<$vars> {
-            static FMU: std::sync::OnceLock<$crate::Model<$vars>> = std::sync::OnceLock::new();
-            FMU.get_or_init($declare)
+            FMU.get($declare)
+        }
+
+        /// The built model, for the unload hook.
+        pub(crate) fn built_model() -> &'static dyn aerial_arm_fmi2::Release {
+            &FMU
         }
     };
 }
 use once;
+
+/// Every model this crate builds on first use, for the unload hook of each FMU library
+/// (`Slave::built`): a library releases all of them (those never built are skipped).
+pub(crate) fn built() -> Vec<&'static dyn aerial_arm_fmi2::Release> {
+    vec![
+        trajectory::built_model(),
+        controller::built_model(),
+        plant::built_model(),
+        closed_loop::built_model(),
+    ]
+}
 
 fn overview(text: &str) -> String {
     format!(

@@ -170,6 +170,10 @@ impl Slave for Plant {
         &fmu().described
     }
 
+    fn built() -> Vec<&'static dyn aerial_arm_fmi2::Release> {
+        crate::built()
+    }
+
     fn build(values: &Values, _start_time: f64) -> Result<Self, SlaveError> {
         let config = fmu().vars.params.read(values);
         let plant = SimPlant::new(config).map_err(|e| SlaveError::error(e.to_string()))?;

@@ -38,6 +38,10 @@ impl Slave for Trajectory {
         &fmu().described
     }
 
+    fn built() -> Vec<&'static dyn aerial_arm_fmi2::Release> {
+        crate::built()
+    }
+
     fn build(values: &Values, _start_time: f64) -> Result<Self, SlaveError> {
         let p = fmu().vars.params.read(values);
         let traj = CaseStudy::new(p).ok_or_else(|| {
