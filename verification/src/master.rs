@@ -457,6 +457,12 @@ pub struct Loop {
     step: f64,
 }
 
+impl Drop for Loop {
+    fn drop(&mut self) {
+        crate::fmu_log::forget(self.slaves.iter().map(|s| s.instance_name.as_str()));
+    }
+}
+
 /// Indices of the slaves in [`Loop::slaves`].
 pub const TRAJECTORY: usize = 0;
 /// Controller.
@@ -477,14 +483,21 @@ impl Loop {
         tag: &str,
     ) -> Result<Self, HarnessError> {
         crate::fmu_log::install();
+        // Unique in the process: the messages of this run's instances are this run's only.
+        let tag = format!("{tag}{}", crate::fmu_log::unique_tag());
         let loaded = [&fmus.trajectory, &fmus.controller, &fmus.plant];
         let names = ["trajectory", "controller", "plant"];
         let mut slaves = Vec::new();
         for (k, fmu) in loaded.iter().enumerate() {
+            let name = format!("{}{tag}", names[k]);
             let instance = fmu
                 .import
-                .instantiate_cs(&format!("{}{tag}", names[k]), false, false)
-                .map_err(|e| fmu_error(&fmu.path, format!("fmi2Instantiate failed: {e}")))?;
+                .instantiate_cs(&name, false, false)
+                .map_err(|e| {
+                    let why =
+                        crate::fmu_log::take(&name).map_or(String::new(), |m| format!(": {m}"));
+                    fmu_error(&fmu.path, format!("fmi2Instantiate failed: {e}{why}"))
+                })?;
             slaves.push(Slave {
                 name: names[k],
                 instance_name: format!("{}{tag}", names[k]),

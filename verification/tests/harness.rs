@@ -251,3 +251,50 @@ fn exit_status_and_messages() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The FMUs' messages are per run: runs in parallel threads of one process, each failing with
+/// its own reason (a thrust floor of its own), each report their own FMU message, never
+/// another run's; and a finished run leaves no message behind.
+#[test]
+fn fmu_messages_are_per_run() {
+    use aerial_arm_verification::fmu_log;
+    let base = scenario("case-study");
+    let f = fmus(&base);
+    let before = fmu_log::kept();
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..4)
+            .map(|k| {
+                let mut s = base.clone();
+                s.experiment.stop_time = 0.2;
+                let floor = 1000.0 + k as f64;
+                set(&mut s, "min_thrust", floor);
+                let f = &f;
+                scope.spawn(move || {
+                    let e = match run(&s, f, None, &[], false, "", &|_| {}) {
+                        Err(e) => e.to_string(),
+                        Ok(r) => format!("{:?}", r.outcome),
+                    };
+                    (floor, e)
+                })
+            })
+            .collect();
+        for h in handles {
+            let (floor, e) = h.join().expect("the run's thread");
+            assert!(
+                e.contains(&format!("< {floor} N")),
+                "the run with min_thrust = {floor} reports: {e}"
+            );
+            for other in (0..4).map(|k| 1000.0 + k as f64).filter(|x| *x != floor) {
+                assert!(
+                    !e.contains(&format!("< {other} N")),
+                    "another run's message: {e}"
+                );
+            }
+        }
+    });
+    assert_eq!(
+        fmu_log::kept(),
+        before,
+        "finished runs leave their messages behind"
+    );
+}

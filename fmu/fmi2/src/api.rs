@@ -6,7 +6,7 @@
 use std::ffi::{CStr, c_char};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
-use aerial_arm_modeldescription::BaseType;
+use aerial_arm_modeldescription::{BaseType, standard_log_categories};
 
 use crate::Status;
 use crate::ffi::*;
@@ -15,7 +15,7 @@ use crate::logger::Logger;
 use crate::slave::{Slave, SlaveError};
 use crate::state::{Function, State};
 
-fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+pub(crate) fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
     if let Some(s) = p.downcast_ref::<&str>() {
         (*s).to_owned()
     } else if let Some(s) = p.downcast_ref::<String>() {
@@ -192,12 +192,11 @@ pub unsafe fn instantiate<M: Slave>(
         }
         // SAFETY: non-NULL and, per the standard, a valid fmi2CallbackFunctions; copied.
         let cb = unsafe { *functions };
-        let described = M::described();
-        let categories: Vec<String> = described
-            .declaration
-            .log_categories
-            .iter()
-            .map(|c| c.name.clone())
+        // The logger first, with the categories every FMU of this project declares, so that
+        // even a declaration that cannot be built is reported through the importer's logger.
+        let categories: Vec<String> = standard_log_categories()
+            .into_iter()
+            .map(|c| c.name)
             .collect();
         // SAFETY: NULL or NUL-terminated per the standard.
         let name = unsafe { text(instance_name) };
@@ -208,6 +207,41 @@ pub unsafe fn instantiate<M: Slave>(
             &categories,
             logging_on != 0,
         );
+        let fail = |why: String| {
+            logger.log(
+                Status::Error,
+                "logStatusError",
+                &format!("fmi2Instantiate: {why}"),
+            );
+            std::ptr::null_mut()
+        };
+        let described = match catch_unwind(|| M::described()) {
+            Ok(d) => d,
+            Err(p) => {
+                let why = panic_message(&*p);
+                std::mem::forget(p);
+                return fail(format!(
+                    "the FMU's declaration cannot be built (internal error): {why}"
+                ));
+            }
+        };
+        let declared: Vec<String> = described
+            .declaration
+            .log_categories
+            .iter()
+            .map(|c| c.name.clone())
+            .collect();
+        let logger = if declared == categories {
+            logger
+        } else {
+            Logger::new(
+                cb.logger,
+                cb.componentEnvironment,
+                name.as_deref().unwrap_or("?"),
+                &declared,
+                logging_on != 0,
+            )
+        };
         let fail = |why: String| {
             logger.log(
                 Status::Error,

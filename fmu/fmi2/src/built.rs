@@ -13,6 +13,8 @@ use std::sync::atomic::{AtomicPtr, Ordering};
 pub struct Built<T> {
     once: Once,
     value: AtomicPtr<T>,
+    /// Why the value could not be built (the panic message of the build), if it could not.
+    error: AtomicPtr<String>,
 }
 
 impl<T> Default for Built<T> {
@@ -27,19 +29,36 @@ impl<T> Built<T> {
         Built {
             once: Once::new(),
             value: AtomicPtr::new(std::ptr::null_mut()),
+            error: AtomicPtr::new(std::ptr::null_mut()),
         }
     }
 
     /// The value, built by `build` at the first call (one thread builds, the others wait).
-    /// Panics if `build` panicked before, or after the value was released (the library is
-    /// being unloaded).
+    /// If `build` panicked, this call and every later one panic with its message (so that
+    /// every importer gets the reason, not only the first); also after the value was released
+    /// (the library is being unloaded).
     pub fn get(&'static self, build: impl FnOnce() -> T) -> &'static T {
         self.once.call_once(|| {
-            self.value
-                .store(Box::into_raw(Box::new(build())), Ordering::Release);
+            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(build)) {
+                Ok(v) => self
+                    .value
+                    .store(Box::into_raw(Box::new(v)), Ordering::Release),
+                Err(p) => {
+                    let why = crate::api::panic_message(&*p);
+                    self.error
+                        .store(Box::into_raw(Box::new(why)), Ordering::Release);
+                }
+            }
         });
         let p = self.value.load(Ordering::Acquire);
-        assert!(!p.is_null(), "used after the library released its data");
+        if p.is_null() {
+            let e = self.error.load(Ordering::Acquire);
+            if e.is_null() {
+                panic!("used after the library released its data");
+            }
+            // SAFETY: as for the value below.
+            panic!("{}", unsafe { &*e });
+        }
         // SAFETY: `p` came from `Box::into_raw` and is freed only by `release`, which the
         // library's unload hook calls when no code of the library can run any more.
         unsafe { &*p }
@@ -62,6 +81,11 @@ impl<T: Send + Sync> Release for Built<T> {
         if !p.is_null() {
             // SAFETY: `p` came from `Box::into_raw` in `get` and is swapped out once.
             drop(unsafe { Box::from_raw(p) });
+        }
+        let e = self.error.swap(std::ptr::null_mut(), Ordering::AcqRel);
+        if !e.is_null() {
+            // SAFETY: as above.
+            drop(unsafe { Box::from_raw(e) });
         }
     }
 }
