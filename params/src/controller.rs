@@ -177,13 +177,18 @@ pub fn parameters() -> Parameters<ControllerConfig> {
     }
 }
 
-/// The gains and settings of [`ControllerConfig`] that a preset sets.
+/// The gains and settings of [`ControllerConfig`] that a preset sets. The gains that make sense
+/// to change while the controller runs are [tunable](Table::tunable) (SPEC §5, "Sampled-data
+/// semantics"): the PD gains of every channel, eqs. (17)-(19), (26)-(29), the CLIK's `K_p`, `K_v`
+/// of eq. (14), its null-space gains `k_N`, `k_NP`, and `beta` of the update law (37). The
+/// period, the filters, the RBF layout and the choices are fixed: they shape the controller's
+/// state, not only its law.
 fn config_fields() -> Table<ControllerConfig> {
     let mut f: Table<ControllerConfig> = Table::default();
     f.scalar_field(
         "period",
         "s",
-        "Controller period h; every communication step must equal it",
+        "Sample period h: the controller samples its inputs at start + k h and holds its outputs in between (any communication step works)",
         field!(period),
     )
     .min(0.0)
@@ -221,90 +226,105 @@ fn config_fields() -> Table<ControllerConfig> {
         "Vehicle position proportional gain K_p,P, eq. (18)",
         field!(gains.position_p),
     )
+    .tunable()
     .array_field(
         "K_pV",
         "1/s",
         "Vehicle position derivative gain K_p,V, eq. (18)",
         field!(gains.position_v),
     )
+    .tunable()
     .scalar_field(
         "k_psiP",
         "1/s2",
         "Yaw proportional gain, eq. (19)",
         field!(gains.yaw_p),
     )
+    .tunable()
     .scalar_field(
         "k_psiV",
         "1/s",
         "Yaw derivative gain, eq. (19)",
         field!(gains.yaw_v),
     )
+    .tunable()
     .scalar_field(
         "k_thetaP",
         "1/s2",
         "Pitch proportional gain, eqs. (26)/(28)",
         field!(gains.pitch_p),
     )
+    .tunable()
     .scalar_field(
         "k_thetaV",
         "1/s",
         "Pitch derivative gain, eqs. (26)/(28)",
         field!(gains.pitch_v),
     )
+    .tunable()
     .scalar_field(
         "k_phiP",
         "1/s2",
         "Roll proportional gain, eqs. (27)/(29)",
         field!(gains.roll_p),
     )
+    .tunable()
     .scalar_field(
         "k_phiV",
         "1/s",
         "Roll derivative gain, eqs. (27)/(29)",
         field!(gains.roll_v),
     )
+    .tunable()
     .array_field(
         "K_qP",
         "1/s2",
         "Joint proportional gain K_q,P, eq. (17)",
         field!(gains.joint_p),
     )
+    .tunable()
     .array_field(
         "K_qV",
         "1/s",
         "Joint derivative gain K_q,V, eq. (17)",
         field!(gains.joint_v),
     )
+    .tunable()
     .array_field(
         "K_p",
         "1/s2",
         "CLIK gain K_p of eq. (14): position rows, then orientation rows",
         field!(gains.clik_p),
     )
+    .tunable()
     .array_field(
         "K_v",
         "1/s",
         "CLIK gain K_v of eq. (14)",
         field!(gains.clik_v),
     )
+    .tunable()
     .scalar_field(
         "k_N",
         "1/s",
         "Null-space damping of the internal motions",
         field!(gains.null_space_damping),
     )
+    .tunable()
     .scalar_field(
         "k_NP",
         "1/s2",
         "Null-space pull of the joints toward their initial configuration",
         field!(gains.null_space_posture),
     )
+    .tunable()
     .scalar_field(
         "beta",
         "1",
         "Gain beta of the update law (37)",
         field!(gains.beta),
     )
+    .tunable()
     .min(0.0)
     .scalar_field(
         "lyapunov_b_ratio",

@@ -115,6 +115,38 @@ mod tests {
         assert_eq!(controller_config(&values), Ok(paper));
     }
 
+    /// Exactly the gains SPEC §5 names are tunable: the PD gains of every channel, the CLIK
+    /// gains, k_N, k_NP, beta; nothing of the plant or the trajectory.
+    #[test]
+    fn the_tunable_parameters_are_the_gains() {
+        let tunable = |t: &Table<_>| -> Vec<String> {
+            t.variables()
+                .filter(|v| v.tunable)
+                .map(|v| v.name.clone())
+                .collect()
+        };
+        let arrays = [("K_pP", 3), ("K_pV", 3), ("K_qP", 5), ("K_qV", 5)];
+        let mut want: Vec<String> = arrays
+            .iter()
+            .flat_map(|&(n, k)| (1..=k).map(move |i| element(n, i)))
+            .collect();
+        want.extend(
+            [
+                "k_psiP", "k_psiV", "k_thetaP", "k_thetaV", "k_phiP", "k_phiV",
+            ]
+            .map(String::from),
+        );
+        want.extend((1..=6).map(|i| element("K_p", i)));
+        want.extend((1..=6).map(|i| element("K_v", i)));
+        want.extend(["k_N", "k_NP", "beta"].map(String::from));
+        let mut got = tunable(&controller().table);
+        got.sort();
+        want.sort();
+        assert_eq!(got, want);
+        assert!(plant().table.variables().all(|v| !v.tunable));
+        assert!(trajectory().table.variables().all(|v| !v.tunable));
+    }
+
     #[test]
     fn plant_and_trajectory_configurations_survive_their_parameters() {
         let p = plant();

@@ -111,6 +111,9 @@ pub struct Variable {
     pub kind: Kind,
     /// Whether the table's preset parameter sets it when it was not set explicitly.
     pub follows_preset: bool,
+    /// Whether it may be changed while the model runs, after initialisation (FMI 2.0
+    /// variability `tunable`, FMI 2.0.4 §2.2.7); otherwise it is fixed at initialisation.
+    pub tunable: bool,
 }
 
 impl Variable {
@@ -130,6 +133,7 @@ impl Variable {
             description: description.into(),
             kind,
             follows_preset: false,
+            tunable: false,
         }
     }
 
@@ -570,6 +574,15 @@ impl<T: 'static> Table<T> {
         self
     }
 
+    /// Marks the last entry's variables as tunable: they may be changed while the model runs
+    /// ([`Variable::tunable`]).
+    pub fn tunable(&mut self) -> &mut Self {
+        for v in self.last_variables() {
+            v.tunable = true;
+        }
+        self
+    }
+
     /// Marks every variable of the table as set by the preset parameter of the table it is
     /// [`embed`](Table::embed)ded in.
     pub fn all_following_preset(mut self) -> Self {
@@ -717,6 +730,26 @@ mod tests {
         let mut back = (0.0, S::default());
         outer.set(&mut back, &outer.get(&v));
         assert_eq!(back, v);
+    }
+
+    #[test]
+    fn tunable_marks_the_last_entry_only() {
+        let mut t: Table<S> = Table::default();
+        t.scalar("a", "m", "A", |s: &S| s.a, |s, v| s.a = v)
+            .array("b", "s", "B", |s: &S| s.b, |s, v| s.b = v)
+            .tunable()
+            .boolean("on", "On", |s| s.on, |s, v| s.on = v);
+        let tunable: Vec<_> = t
+            .variables()
+            .map(|v| (v.name.as_str(), v.tunable))
+            .collect();
+        assert_eq!(
+            tunable,
+            [("a", false), ("b[1]", true), ("b[2]", true), ("on", false)]
+        );
+        let mut outer: Table<(f64, S)> = Table::default();
+        outer.embed(t, |t| &t.1, |t| &mut t.1);
+        assert!(outer.variables().any(|v| v.name == "b[2]" && v.tunable));
     }
 
     #[test]
