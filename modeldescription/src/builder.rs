@@ -183,6 +183,24 @@ impl Builder {
         vr
     }
 
+    /// A tunable `Real` parameter with bounds: the importer may also set it in Step Complete,
+    /// between communication steps (FMI 2.0.4 §2.2.7, variability `tunable`; causality
+    /// `parameter`, initial `exact`).
+    pub fn tunable_parameter_in(
+        &mut self,
+        name: &str,
+        unit: &str,
+        start: f64,
+        min: Option<f64>,
+        max: Option<f64>,
+        description: &str,
+    ) -> u32 {
+        let vr = self.parameter_in(name, unit, start, min, max, description);
+        let v = self.decl.variables.last_mut().expect("just pushed");
+        v.variability = Variability::Tunable;
+        vr
+    }
+
     /// Fixed `Real` parameters `name[1..=n]`.
     pub fn parameters(
         &mut self,

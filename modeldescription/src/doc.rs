@@ -1,6 +1,7 @@
 //! `documentation/index.html`: the variables and parameters of an FMU, from its declaration.
 
 use crate::declaration::{Causality, Declaration, Start};
+use crate::xml::variability;
 
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -22,7 +23,8 @@ fn start_text(s: &Start) -> String {
     }
 }
 
-/// The HTML page of a declaration: a description, then one table per causality.
+/// The HTML page of a declaration: a description, then one table per causality (parameters with
+/// their variability: fixed or tunable).
 pub fn documentation(d: &Declaration, overview_html: &str) -> String {
     let mut h = String::new();
     h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
@@ -64,7 +66,15 @@ pub fn documentation(d: &Declaration, overview_html: &str) -> String {
         if vars.is_empty() {
             continue;
         }
-        h.push_str(&format!("<h2>{title} ({})</h2>\n<table><tr><th>name</th><th>type</th><th>unit</th><th>start</th><th>range</th><th>description</th></tr>\n", vars.len()));
+        // Parameters say whether they are fixed at initialisation or tunable while the model
+        // runs (FMI 2.0.4 §2.2.7).
+        let parameters = c == Causality::Parameter;
+        let variability_header = if parameters {
+            "<th>variability</th>"
+        } else {
+            ""
+        };
+        h.push_str(&format!("<h2>{title} ({})</h2>\n<table><tr><th>name</th><th>type</th><th>unit</th><th>start</th><th>range</th>{variability_header}<th>description</th></tr>\n", vars.len()));
         for v in vars {
             let ty = format!("{:?}", v.base_type());
             let range = match (v.min, v.max) {
@@ -75,8 +85,13 @@ pub fn documentation(d: &Declaration, overview_html: &str) -> String {
                     b.map(|x| format!("{x}")).unwrap_or_default()
                 ),
             };
+            let variability = if parameters {
+                format!("<td>{}</td>", variability(v.variability))
+            } else {
+                String::new()
+            };
             h.push_str(&format!(
-                "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+                "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>{variability}<td>{}</td></tr>\n",
                 esc(&v.name),
                 ty,
                 esc(v.unit.as_deref().unwrap_or("")),

@@ -1,13 +1,17 @@
 //! The GUID is a hash of the whole declaration: any change to any field changes it, nothing
 //! else does. The XML of a builder-made declaration reads back through an independent parser
-//! (`fmi_schema`) with the exact start values (shortest round-trip formatting) and escaped text.
+//! (`fmi_schema`) with the exact start values (shortest round-trip formatting), escaped text and
+//! the variability of each parameter; the documentation marks the tunable ones.
 
 use std::str::FromStr;
 
 use aerial_arm_modeldescription::{
     Builder, Causality, Declaration, LogCategory, Start, Variability, model_description,
 };
-use fmi_schema::fmi2::{Fmi2ModelDescription, ScalarVariableElement};
+use fmi_schema::fmi2::{
+    Causality as XCausality, Fmi2ModelDescription, Initial as XInitial, ScalarVariableElement,
+    Variability as XVariability,
+};
 
 /// Awkward values for the shortest round-trip formatting of `xs:double`.
 const STARTS: [f64; 9] = [
@@ -38,6 +42,7 @@ fn declaration() -> Declaration {
         b.parameter(&format!("p{k}"), "m", *s, "a length");
     }
     b.parameter_in("bounded", "kg", 1.0, Some(0.0), Some(1e3), "a bounded mass");
+    b.tunable_parameter_in("gain", "1/s", 2.0, Some(0.0), None, "a gain");
     b.inputs("u", "N", &[1.5, -2.0], "forces <input>");
     b.outputs("y", 2, "m/s", false, "velocities");
     b.output("z", "1", true, "a ratio");
@@ -291,6 +296,26 @@ fn xml_reads_back_exactly() {
             (s, e) => panic!("`{}`: {s:?} vs {e:?}", v.name),
         }
     }
+    // `gain` is the one tunable parameter (causality parameter, initial exact); the other
+    // parameters are fixed.
+    for x in &md.model_variables.variables {
+        if x.causality != XCausality::Parameter {
+            continue;
+        }
+        let want = if x.name == "gain" {
+            XVariability::Tunable
+        } else {
+            XVariability::Fixed
+        };
+        assert_eq!(x.variability, Some(want), "`{}`", x.name);
+        assert_eq!(x.initial, Some(XInitial::Exact), "`{}`", x.name);
+    }
+    assert!(
+        md.model_variables
+            .variables
+            .iter()
+            .any(|x| x.name == "gain" && x.causality == XCausality::Parameter)
+    );
     // The awkward starts round-trip bit for bit.
     for (k, s) in STARTS.iter().enumerate() {
         let v = d.variable(&format!("p{k}")).expect("declared");
@@ -321,4 +346,27 @@ fn xml_reads_back_exactly() {
             (index("hit"), vec![]),
         ]
     );
+}
+
+/// The documentation's parameter table says which parameters are tunable: the row of `gain`
+/// reads `tunable`, that of `bounded` `fixed`; inputs and outputs have no variability column.
+#[test]
+fn documentation_marks_tunable_parameters() {
+    let html = aerial_arm_modeldescription::documentation(&declaration(), "");
+    let row = |name: &str| {
+        html.lines()
+            .find(|l| l.starts_with(&format!("<tr><td><code>{name}</code>")))
+            .unwrap_or_else(|| panic!("no row for `{name}`"))
+            .to_owned()
+    };
+    assert!(row("gain").contains("<td>tunable</td>"), "{}", row("gain"));
+    assert!(
+        row("bounded").contains("<td>fixed</td>"),
+        "{}",
+        row("bounded")
+    );
+    assert!(!row("z").contains("<td>fixed</td>") && !row("z").contains("<td>tunable</td>"));
+    let parameters = html.find("<h2>Parameters").expect("a parameter table");
+    assert!(html[parameters..].contains("<th>variability</th>"));
+    assert!(!html[..parameters].contains("<th>variability</th>"));
 }
