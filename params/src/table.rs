@@ -261,6 +261,23 @@ impl<T: 'static> Table<T> {
         }
     }
 
+    /// Writes `values` (one per variable of the table, in order) into `t`, but only for the
+    /// entries whose variables all satisfy `only`; the other entries leave `t` as it is. Panics
+    /// on a read-only entry it would write.
+    pub fn set_only(&self, t: &mut T, values: &[NamedValue], only: impl Fn(&Variable) -> bool) {
+        let mut from = 0;
+        for e in &self.entries {
+            let n = e.variables.len();
+            if e.variables.iter().all(&only) {
+                let set = e.set.as_ref().unwrap_or_else(|| {
+                    panic!("`{}` is read-only: it cannot be set", e.variables[0].name)
+                });
+                set(t, &values[from..from + n]);
+            }
+            from += n;
+        }
+    }
+
     /// `defaults` with the named values written into it; the variables not named keep their
     /// values in `defaults`. Fails naming a variable that is not in the table (of `model`) or
     /// has the wrong type.
@@ -730,6 +747,26 @@ mod tests {
         let mut back = (0.0, S::default());
         outer.set(&mut back, &outer.get(&v));
         assert_eq!(back, v);
+    }
+
+    #[test]
+    fn set_only_writes_the_chosen_entries() {
+        let t = table();
+        let mut s = S::default();
+        let values = t.get(&S {
+            a: 1.0,
+            b: [2.0, 3.0],
+            on: true,
+            n: 4,
+        });
+        t.set_only(&mut s, &values, |v| v.name.starts_with('b'));
+        assert_eq!(
+            s,
+            S {
+                b: [2.0, 3.0],
+                ..S::default()
+            }
+        );
     }
 
     #[test]

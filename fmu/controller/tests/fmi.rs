@@ -1,6 +1,6 @@
 //! In-process tests of the AerialArmController FMU through its exported C functions: the
-//! generic FMI checks of the testkit, then direct feedthrough, the period, the presets, the
-//! closed loop against the in-process simulation, and threads.
+//! generic FMI checks of the testkit, then direct feedthrough, the period, the presets, tunable
+//! gains, the closed loop against the in-process simulation, and threads.
 
 use aerial_arm_fmi2::Slave;
 use aerial_arm_fmu_testkit::closed_loop::{Pattern, closed_loop, closed_loop_with, command_names};
@@ -426,4 +426,315 @@ fn reading_a_parameter_never_fails_on_the_inputs() {
     // Reading an output does need the model, and says why it cannot be computed.
     let (s, _) = i.get_reals_vr(&[i.vr("rotor_thrust[1]")]);
     i.assert_error(s, &["q_ed"]);
+}
+
+// ---- tunable gains ------------------------------------------------------------------------
+
+/// Points `points` of a run of the controller alone with communication step `h` (s), from the
+/// instance's current time: at each point `tune(i, p)` (between the last step and this point's
+/// inputs), the kit's drive sets the inputs, the outputs are recorded, the FMU steps.
+fn run_points(
+    i: &Instance<'_>,
+    h: f64,
+    points: std::ops::Range<usize>,
+    tune: impl Fn(&Instance<'_>, usize),
+) -> Vec<Vec<u64>> {
+    let mut rows = Vec::new();
+    for p in points {
+        tune(i, p);
+        (i.kit.drive)(i, p);
+        rows.push(i.outputs());
+        let t = i.time();
+        assert_eq!(i.step(t, h), Status::Ok, "step at {t} s: {:?}", i.errors());
+    }
+    rows
+}
+
+/// Sets `name` to `x` at point `at` (asserting OK).
+fn set_at(at: usize, name: &'static str, x: f64) -> impl Fn(&Instance<'_>, usize) {
+    move |i, p| {
+        if p == at {
+            assert_eq!(i.set_real(name, x), Status::Ok, "{:?}", i.errors());
+        }
+    }
+}
+
+fn start(k: &Kit, name: &str) -> f64 {
+    checks::start_f64(k.var(name))
+}
+
+/// A gain changed mid-run takes effect at the next sample and not before: the outputs are
+/// bit-identical to an untouched run up to that sample, different from it at that sample.
+/// With a 1 ms master (samples at points 0, 4, 8, ...) `k_thetaP` set at 10 ms applies at the
+/// sample of 12 ms; with a 4 ms master `K_pP[1]` set at the sample instant 20 ms, before the
+/// get, applies at that sample.
+#[test]
+fn a_tuned_gain_applies_at_the_next_sample_and_not_before() {
+    let k = kit();
+    let untouched = |h: f64, n| run_points(&k.initialized(), h, 0..n, |_, _| {});
+    let a = untouched(0.001, 20);
+    let tuned = set_at(10, "k_thetaP", 1.5 * start(&k, "k_thetaP"));
+    let b = run_points(&k.initialized(), 0.001, 0..20, tuned);
+    for p in 0..12 {
+        assert_eq!(
+            a[p], b[p],
+            "1 ms master, point {p}: changed before the sample"
+        );
+    }
+    assert_ne!(
+        a[12], b[12],
+        "1 ms master: not applied at the sample of 12 ms"
+    );
+    assert_eq!(b[13], b[12], "held until the next sample");
+    let a = untouched(0.004, 10);
+    let tuned = |i: &Instance<'_>, p| {
+        if p == 5 {
+            // After this point's inputs, before the get.
+            (i.kit.drive)(i, p);
+            assert_eq!(
+                i.set_real("K_pP[1]", 1.5 * start(&k, "K_pP[1]")),
+                Status::Ok
+            );
+        }
+    };
+    let b = run_points(&k.initialized(), 0.004, 0..10, tuned);
+    for p in 0..5 {
+        assert_eq!(
+            a[p], b[p],
+            "4 ms master, point {p}: changed before the sample"
+        );
+    }
+    for p in 5..10 {
+        assert_ne!(
+            a[p], b[p],
+            "4 ms master, point {p}: not applied at sample 5"
+        );
+    }
+}
+
+/// The `logEvents` records whose message reports applied gains.
+fn gain_events(i: &Instance<'_>) -> Vec<String> {
+    i.records()
+        .into_iter()
+        .filter(|r| r.category.as_deref() == Some("logEvents") && r.text().contains("gains"))
+        .map(|r| {
+            assert_eq!(r.status(), Status::Ok, "{r:?}");
+            r.text().to_owned()
+        })
+        .collect()
+}
+
+/// An applied change is logged under `logEvents` with fmi2OK when the sample that applies it is
+/// committed (not when it is set), once, naming each gain with its old and new value; with
+/// `logEvents` off nothing is logged and nothing piles up for later.
+#[test]
+fn an_applied_gain_change_is_logged() {
+    let k = kit();
+    let (kp, ktheta) = (start(&k, "K_pP[1]"), start(&k, "k_thetaP"));
+    let i = k.instantiate_logging(false);
+    assert_eq!(i.set_debug_logging(true, &["logEvents"]), Status::Ok);
+    i.init();
+    let mut logged_at = Vec::new();
+    for p in 0..20 {
+        if p == 10 {
+            assert_eq!(i.set_real("k_thetaP", 2.0 * ktheta), Status::Ok);
+            assert_eq!(i.set_real("K_pP[1]", 1.5 * kp), Status::Ok);
+        }
+        run_points(&i, 0.001, p..p + 1, |_, _| {});
+        logged_at.extend(gain_events(&i).into_iter().map(|m| (p, m)));
+        i.clear_log();
+    }
+    let want = format!(
+        "t = 0.012 s: gains applied: K_pP[1] {kp} -> {}, k_thetaP {ktheta} -> {}",
+        1.5 * kp,
+        2.0 * ktheta
+    );
+    assert_eq!(logged_at, [(12, want)], "logged by the step of 12 ms only");
+    // logEvents off: nothing is logged; switched on later, only later changes are.
+    let i = k.instantiate_logging(false);
+    i.init();
+    run_points(&i, 0.001, 0..20, set_at(10, "k_thetaP", 2.0 * ktheta));
+    assert_eq!(gain_events(&i), Vec::<String>::new());
+    assert_eq!(i.set_debug_logging(true, &["logEvents"]), Status::Ok);
+    run_points(&i, 0.001, 20..30, set_at(25, "k_thetaP", 3.0 * ktheta));
+    assert_eq!(
+        gain_events(&i),
+        [format!(
+            "t = 0.028 s: gains applied: k_thetaP {} -> {}",
+            2.0 * ktheta,
+            3.0 * ktheta
+        )]
+    );
+}
+
+/// Only the gains are tunable: setting `period`, the RBF layout, `preset` or another fixed
+/// parameter after initialisation is still refused (and changes nothing); a tunable gain set
+/// to a value that the controller rejects (`beta` = 0, within its declared range) is an
+/// fmi2Error at the sample that would use it, naming the gain, not before.
+#[test]
+fn only_the_gains_are_tunable_and_invalid_gains_fail_at_the_sample() {
+    let k = kit();
+    for name in [
+        "period",
+        "rbf_width",
+        "rbf_centre[1,1]",
+        "nominal_factor",
+        "filter_time_constant",
+        "lyapunov_b_ratio",
+    ] {
+        let i = k.initialized();
+        let s = i.set_real(name, 2.0 * start(&k, name));
+        i.assert_error(s, &[&format!("`{name}` is a fixed parameter")]);
+    }
+    let i = k.initialized();
+    let s = i.set_integer("preset", 2);
+    i.assert_error(s, &["`preset` is a fixed parameter"]);
+    let i = k.initialized();
+    let s = i.set_boolean("adaptive_enabled", false);
+    i.assert_error(s, &["`adaptive_enabled` is a fixed parameter"]);
+    // beta = 0 is in beta's range [0, ...) but the update law (37) needs beta > 0.
+    let i = k.initialized();
+    run_points(&i, 0.001, 0..10, |_, _| {});
+    assert_eq!(i.set_real("beta", 0.0), Status::Ok, "{:?}", i.errors());
+    run_points(&i, 0.001, 10..12, |_, _| {});
+    (k.drive)(&i, 12);
+    let (s, _) = i.get_reals_vr(&[i.vr("rotor_thrust[1]")]);
+    i.assert_error(s, &["t = 0.012 s", "tuned gains", "beta"]);
+}
+
+/// FMU state save/restore of a tuned run reproduces the continuation: a state saved with a
+/// change set but not yet applied applies it (and logs it) at the next sample after restore; a
+/// state saved after the change replays it; and a pending change reverted after restore leaves
+/// the run untouched (the restored controller runs with the gains of its last sample, not with
+/// those of the restored parameter values).
+#[test]
+fn a_tuned_run_restores_from_its_fmu_state() {
+    let k = kit();
+    let ktheta = start(&k, "k_thetaP");
+    let untouched = run_points(&k.initialized(), 0.001, 0..30, |_, _| {});
+    let i = k.instantiate_logging(false);
+    assert_eq!(i.set_debug_logging(true, &["logEvents"]), Status::Ok);
+    i.init();
+    run_points(&i, 0.001, 0..10, |_, _| {});
+    assert_eq!(i.set_real("k_thetaP", 1.5 * ktheta), Status::Ok);
+    let pending = i.state_bytes();
+    let a = run_points(&i, 0.001, 10..30, |_, _| {});
+    let applied = i.state_bytes();
+    assert_eq!(gain_events(&i).len(), 1);
+    let tail = run_points(&i, 0.001, 30..40, |_, _| {});
+    assert_ne!(a[2], untouched[12], "the change applies at 12 ms");
+    // Restored with the change pending: the same continuation, the change logged again.
+    i.clear_log();
+    i.restore_bytes(&pending);
+    assert_eq!(run_points(&i, 0.001, 10..30, |_, _| {}), a);
+    assert_eq!(gain_events(&i).len(), 1);
+    // Restored after the change: the same continuation, nothing applied again.
+    i.clear_log();
+    i.restore_bytes(&applied);
+    assert_eq!(run_points(&i, 0.001, 30..40, |_, _| {}), tail);
+    assert_eq!(gain_events(&i), Vec::<String>::new());
+    // Restored with the change pending, then reverted before the sample: as untouched.
+    i.restore_bytes(&pending);
+    assert_eq!(i.set_real("k_thetaP", ktheta), Status::Ok);
+    assert_eq!(run_points(&i, 0.001, 10..30, |_, _| {}), untouched[10..30]);
+    // The same through a fresh instance (fmi2SetFMUstate on another instance of the FMU).
+    let j = k.initialized();
+    j.restore_bytes(&pending);
+    assert_eq!(run_points(&j, 0.001, 10..30, |_, _| {}), a);
+}
+
+/// The controller's inputs as the FMU holds them, as the in-process types.
+fn inputs_of(
+    i: &Instance<'_>,
+) -> (
+    aerial_arm_control::Reference,
+    aerial_arm_control::Measurement,
+) {
+    use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
+    let names = |v: Vec<String>| i.get_reals(&v.iter().map(String::as_str).collect::<Vec<_>>());
+    let r = names(testkit::closed_loop::reference_names());
+    let m = names(testkit::closed_loop::measurement_names());
+    let v3 = |x: &[f64], k: usize| Vector3::new(x[k], x[k + 1], x[k + 2]);
+    let q = Quaternion::new(r[9], r[10], r[11], r[12]);
+    (
+        aerial_arm_control::Reference {
+            position: v3(&r, 0),
+            velocity: v3(&r, 3),
+            acceleration: v3(&r, 6),
+            orientation: UnitQuaternion::new_unchecked(q),
+            angular_velocity: v3(&r, 13),
+            angular_acceleration: v3(&r, 16),
+        },
+        aerial_arm_control::Measurement {
+            p_b: v3(&m, 0),
+            phi_b: v3(&m, 3),
+            dphi_b: v3(&m, 6),
+            q: SVector::from_column_slice(&m[9..14]),
+        },
+    )
+}
+
+/// The FMU's retune equals the in-process controller rebuilt at that sample: a controller run
+/// in process on the FMU's inputs at each sample instant, its configuration replaced at the
+/// sample of 12 ms by a new controller with the tuned gains and the old one's state
+/// (`Controller::new` then `restore`), gives the FMU's commands at every point of a 1 ms
+/// master to 1e-12 N (N.m).
+#[test]
+fn a_tuned_run_equals_the_in_process_controller_retuned_at_that_sample() {
+    use aerial_arm_control::{Controller as Ctrl, ControllerConfig};
+    let k = kit();
+    let i = k.initialized();
+    let u = command_names();
+    let u: Vec<&str> = u.iter().map(String::as_str).collect();
+    let mut config = ControllerConfig::default();
+    let mut ctrl = Ctrl::new(config.clone()).expect("default configuration");
+    // The same inputs without the retune (the inputs do not depend on the outputs: open loop).
+    let mut plain = ctrl.clone();
+    let commands = |c: aerial_arm_control::Command| -> Vec<f64> {
+        c.rotor_thrust
+            .iter()
+            .chain(&c.joint_torque)
+            .copied()
+            .collect()
+    };
+    let mut held = Vec::new();
+    let mut worst: f64 = 0.0;
+    for p in 0..40 {
+        if p == 10 {
+            assert_eq!(
+                i.set_real("k_thetaP", 1.7 * config.gains.pitch_p),
+                Status::Ok
+            );
+            assert_eq!(
+                i.set_real("K_qV[2]", 0.8 * config.gains.joint_v[1]),
+                Status::Ok
+            );
+        }
+        (k.drive)(&i, p);
+        if p % 4 == 0 {
+            if p == 12 {
+                config.gains.pitch_p *= 1.7;
+                config.gains.joint_v[1] *= 0.8;
+                let mut retuned = Ctrl::new(config.clone()).expect("tuned configuration");
+                assert!(retuned.restore(&ctrl.state()));
+                ctrl = retuned;
+            }
+            let (r, y) = inputs_of(&i);
+            held = commands(ctrl.step(&r, &y).expect("a sample").command);
+            let untuned = commands(plain.step(&r, &y).expect("a sample").command);
+            assert_eq!(
+                held == untuned,
+                p < 12,
+                "the retune changes the commands from 12 ms"
+            );
+        }
+        let fmu = i.get_reals(&u);
+        for (a, b) in fmu.iter().zip(&held) {
+            worst = worst.max((a - b).abs());
+        }
+        let t = i.time();
+        assert_eq!(i.step(t, 0.001), Status::Ok, "{:?}", i.errors());
+    }
+    eprintln!("tuned FMU run against the in-process controller: max difference {worst:.1e}");
+    assert!(worst <= 1e-12, "{worst:e}");
 }

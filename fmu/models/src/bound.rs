@@ -85,8 +85,9 @@ impl Declaring {
         Bound { table, vrs, start }
     }
 
-    /// Declares every variable of `p` as a fixed parameter, with its value in `p.defaults` as
-    /// start value, after the enumeration types it uses.
+    /// Declares every variable of `p` as a parameter, with its value in `p.defaults` as start
+    /// value, after the enumeration types it uses: tunable where the table says so
+    /// ([`Variable::tunable`], `Real` parameters only), fixed otherwise.
     pub fn parameters<T: 'static>(&mut self, p: Parameters<T>) -> Bound<T> {
         let b = &mut self.b;
         let Parameters {
@@ -109,8 +110,14 @@ impl Declaring {
             .map(|(v, s)| {
                 let (n, d) = (v.name.as_str(), v.description.as_str());
                 let vr = match (v.kind, s) {
+                    (Kind::Real { unit, min }, NamedValue::Real(x)) if v.tunable => {
+                        b.tunable_parameter_in(n, unit, x, min, None, d)
+                    }
                     (Kind::Real { unit, min }, NamedValue::Real(x)) => {
                         b.parameter_in(n, unit, x, min, None, d)
+                    }
+                    (k, _) if v.tunable => {
+                        panic!("parameter `{n}` of kind {k:?} cannot be tunable (Real only)")
                     }
                     (Kind::Integer { min, max }, NamedValue::Integer(x)) => {
                         b.int_parameter(n, x, min, max, d)
@@ -258,6 +265,42 @@ impl<T: 'static> Bound<T> {
         self.store(t, values, only, true);
     }
 
+    /// The name and value reference of every tunable variable (all `Real`), in table order.
+    pub fn tunable(&self) -> Vec<(String, u32)> {
+        self.table
+            .variables()
+            .zip(&self.vrs)
+            .filter(|(v, _)| v.tunable)
+            .map(|(v, &(_, vr))| (v.name.clone(), vr))
+            .collect()
+    }
+
+    /// The values in `t` of the tunable variables, in the order of [`Bound::tunable`].
+    pub fn tunable_values(&self, t: &T) -> Vec<f64> {
+        self.table
+            .variables()
+            .zip(self.table.get(t))
+            .filter(|(v, _)| v.tunable)
+            .map(|(_, x)| x.real())
+            .collect()
+    }
+
+    /// `t` with its tunable variables set to `gains` (in the order of [`Bound::tunable`]); the
+    /// rest of `t` as it is.
+    pub fn with_tunable(&self, t: &T, gains: &[f64]) -> T
+    where
+        T: Clone,
+    {
+        let mut values = self.table.get(t);
+        let tunable = self.table.variables().zip(values.iter_mut());
+        for ((_, x), g) in tunable.filter(|(v, _)| v.tunable).zip(gains) {
+            *x = NamedValue::Real(*g);
+        }
+        let mut out = t.clone();
+        self.table.set_only(&mut out, &values, |v| v.tunable);
+        out
+    }
+
     /// The value reference of the variable `name`. Panics if there is none.
     pub fn vr(&self, name: &str) -> u32 {
         let k = self
@@ -302,6 +345,46 @@ mod tests {
         d.outputs(outputs(), false);
         d.b.output("w", "m", false, "Declared by hand, never written");
         d.finish(());
+    }
+
+    #[test]
+    fn tunable_parameters_are_declared_tunable() {
+        use aerial_arm_modeldescription::Variability;
+        use aerial_arm_params::Parameters;
+        let mut table: Table<[f64; 2]> = Table::default();
+        table
+            .scalar("a", "m", "A", |x: &[f64; 2]| x[0], |x, v| x[0] = v)
+            .scalar("b", "1/s", "B", |x: &[f64; 2]| x[1], |x, v| x[1] = v)
+            .tunable();
+        let mut d = Declaring::new("M", "");
+        let p = d.parameters(Parameters {
+            model: "M",
+            table,
+            defaults: [1.0, 2.0],
+        });
+        assert_eq!(p.tunable(), [("b".to_owned(), 1)]);
+        assert_eq!(p.tunable_values(&[3.0, 4.0]), [4.0]);
+        assert_eq!(p.with_tunable(&[3.0, 4.0], &[5.0]), [3.0, 5.0]);
+        let d = d.finish(()).described.declaration;
+        let variability = |n: &str| d.variable(n).expect("declared").variability;
+        assert_eq!(variability("a"), Variability::Fixed);
+        assert_eq!(variability("b"), Variability::Tunable);
+    }
+
+    #[test]
+    #[should_panic(expected = "parameter `on` of kind Boolean cannot be tunable")]
+    fn only_real_parameters_can_be_tunable() {
+        use aerial_arm_params::Parameters;
+        let mut table: Table<bool> = Table::default();
+        table
+            .boolean("on", "On", |x: &bool| *x, |x, v| *x = v)
+            .tunable();
+        let mut d = Declaring::new("M", "");
+        d.parameters(Parameters {
+            model: "M",
+            table,
+            defaults: false,
+        });
     }
 
     #[test]

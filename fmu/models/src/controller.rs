@@ -13,6 +13,12 @@
 //!   [`MAX_SAMPLES_PER_STEP`] samples per step.
 //! - The first sample initialises the controller ([`Controller::start`]) from the inputs it
 //!   sees then, whether or not the master exchanged values in Initialization Mode.
+//! - The gains that make sense to change mid-run are tunable (SPEC §5; which ones:
+//!   `aerial_arm_params`): the master may set them between steps, and a change applies at the
+//!   next sample the controller takes, not before (set at `t_k` before the step, it applies at
+//!   sample `k`, as new inputs would). That sample runs on the controller rebuilt with the new
+//!   gains and its dynamic state kept ([`Ctrl::new`] then [`Ctrl::restore`]); committing it
+//!   logs the change under `logEvents`. Invalid gains are an `fmi2Error` at that sample.
 //!
 //! So feedthrough-aware masters (set inputs, get outputs, step) and plain sequential ones (set
 //! inputs, step, get outputs) get the same closed loop, at any communication step.
@@ -39,6 +45,8 @@ struct Vars {
     params: Bound<ControllerConfig>,
     /// The value reference of the parameter `preset`.
     preset: u32,
+    /// Name and value reference of every tunable parameter (all `Real`), in table order.
+    tunable: Vec<(String, u32)>,
     outputs: Bound<Output>,
 }
 
@@ -133,6 +141,7 @@ fn declare() -> Model<Vars> {
         reference,
         measurement,
         preset: params.vr(PRESET),
+        tunable: params.tunable(),
         params,
         outputs: d.outputs(outputs(), true),
     };
@@ -142,7 +151,7 @@ fn declare() -> Model<Vars> {
 once!(Vars, declare);
 
 /// The documentation's overview paragraph (HTML).
-pub const OVERVIEW: &str = "A sampled controller: it samples its inputs at t_k = start + k <code>period</code> and holds each output until the next sample (zero-order hold). Outputs have direct feedthrough: a master may set the inputs at t_k and read the outputs before fmi2DoStep (that evaluates sample k, and the step commits it), or set the inputs, step, and read the held output after; both give the same closed loop. A get without new inputs returns the held output. Any communication step works: a step spanning several sample instants runs each with the inputs as set, a shorter step holds and samples when an instant falls inside it (at most 100000 samples per step). The first sample initialises the controller from the inputs it sees then. Setting <code>preset</code> resets every gain and choice that has not been set explicitly to the preset's value.";
+pub const OVERVIEW: &str = "A sampled controller: it samples its inputs at t_k = start + k <code>period</code> and holds each output until the next sample (zero-order hold). Outputs have direct feedthrough: a master may set the inputs at t_k and read the outputs before fmi2DoStep (that evaluates sample k, and the step commits it), or set the inputs, step, and read the held output after; both give the same closed loop. A get without new inputs returns the held output. Any communication step works: a step spanning several sample instants runs each with the inputs as set, a shorter step holds and samples when an instant falls inside it (at most 100000 samples per step). The first sample initialises the controller from the inputs it sees then. Setting <code>preset</code> resets every gain and choice that has not been set explicitly to the preset's value. The gains marked tunable (the PD gains of every channel, the CLIK gains <code>K_p</code>, <code>K_v</code>, <code>k_N</code>, <code>k_NP</code>, <code>beta</code>) may also be set between communication steps: a change takes effect at the next sample (set at a sample instant before fmi2DoStep, at that sample) and is logged under logEvents; invalid gains are an error at that sample.";
 
 /// The reference of the inputs, its orientation `q_ed` checked: within rounding of a unit
 /// quaternion the value is used as given, so that an FMU master reproduces the in-process run
@@ -171,11 +180,27 @@ fn measurement(values: &Values) -> Measurement {
 /// step is refused with a message rather than run for minutes.
 pub const MAX_SAMPLES_PER_STEP: u64 = 100_000;
 
-/// A sample evaluated by a get, to be committed by the step: for the first sample, the
-/// controller started from that sample's measurement.
+/// A sample evaluated by a get, to be committed by the step.
 struct Evaluated {
-    started: Option<Box<Ctrl>>,
+    /// The controller the sample runs on when it is not the committed one: retuned (new gains,
+    /// same dynamic state), started from the first sample's measurement, or both.
+    ctrl: Option<Box<Ctrl>>,
+    /// The new gains, if the sample retunes the controller.
+    retune: Option<Retune>,
     pending: Pending,
+}
+
+/// Gains a sample applies: their values (in the order of `Vars::tunable`) and the message that
+/// committing the sample logs.
+struct Retune {
+    gains: Vec<f64>,
+    message: String,
+}
+
+/// A time for messages (s): rounded to the nanosecond, so that `k period` reads `1.004`, not
+/// `1.0040000000000002`.
+fn seconds(t: f64) -> f64 {
+    (t * 1e9).round() / 1e9
 }
 
 /// The Controller FMU.
@@ -190,14 +215,22 @@ pub struct Controller {
     evaluated: Option<Evaluated>,
     /// Inputs were set since the last committed sample.
     fresh: bool,
+    /// The values of the tunable parameters (`Vars::tunable`) that `ctrl` runs with: those of
+    /// the last committed sample (before the first, those it was built with). A sample whose
+    /// parameter values differ runs on the retuned controller.
+    gains: Vec<f64>,
+    /// Messages of committed samples, for [`Slave::events`].
+    events: Vec<String>,
 }
 
-/// The FMU state of the controller beyond [`ControllerState`]: the sample clock.
+/// The FMU state of the controller beyond [`ControllerState`]: the sample clock and the gains
+/// of the last sample.
 #[derive(serde::Serialize, serde::Deserialize)]
 struct SavedController {
     controller: ControllerState,
     next: u64,
     fresh: bool,
+    gains: Vec<f64>,
 }
 
 impl Controller {
@@ -217,30 +250,75 @@ impl Controller {
         self.start_time + k as f64 * self.period()
     }
 
-    /// Evaluates sample `next` from the inputs in `values` and writes its outputs; the first
-    /// sample is evaluated on a copy started from its measurement.
+    /// The controller rebuilt with the tunable parameters' values in `values`, if they differ
+    /// from those of the last sample: a new controller of that configuration with the dynamic
+    /// state of the current one. Comparing a few dozen floats is all it costs when nothing
+    /// changed.
+    fn retune(&self, values: &Values) -> Result<Option<(Ctrl, Retune)>, SlaveError> {
+        let tunable = &fmu().vars.tunable;
+        let changed = |(&(_, vr), &g): (&(String, u32), &f64)| values.real(vr) != g;
+        if !tunable.iter().zip(&self.gains).any(changed) {
+            return Ok(None);
+        }
+        let t = seconds(self.sample_time(self.next));
+        let mut c = Ctrl::new(fmu().vars.params.read(values)).map_err(|e| {
+            SlaveError::error(format!(
+                "t = {t} s: the tuned gains cannot be applied at this sample: {e}"
+            ))
+        })?;
+        // The RBF layout is fixed, so the state always fits; refused all the same if it did not.
+        if !c.restore(&self.ctrl.state()) {
+            return Err(SlaveError::error(format!(
+                "t = {t} s: the controller's state does not fit the tuned configuration"
+            )));
+        }
+        let changes: Vec<String> = tunable
+            .iter()
+            .zip(&self.gains)
+            .filter(|&x| changed(x))
+            .map(|((name, vr), g)| format!("{name} {g} -> {}", values.real(*vr)))
+            .collect();
+        let retune = Retune {
+            gains: tunable.iter().map(|(_, vr)| values.real(*vr)).collect(),
+            message: format!("t = {t} s: gains applied: {}", changes.join(", ")),
+        };
+        Ok(Some((c, retune)))
+    }
+
+    /// Evaluates sample `next` from the inputs in `values` and writes its outputs; a sample
+    /// with new gains is evaluated on the retuned controller, the first sample on a copy
+    /// started from its measurement.
     fn evaluate(&self, values: &mut Values) -> Result<Evaluated, SlaveError> {
         let r = reference(values)?;
         let y = measurement(values);
-        let started = if self.ctrl.started() {
-            None
-        } else {
-            let mut c = self.ctrl.clone();
-            c.start(&y).map_err(control_error)?;
-            Some(Box::new(c))
+        let (mut ctrl, retune) = match self.retune(values)? {
+            Some((c, retune)) => (Some(Box::new(c)), Some(retune)),
+            None => (None, None),
         };
-        let (out, pending) = started
+        if !self.ctrl.started() {
+            let c = ctrl.get_or_insert_with(|| Box::new(self.ctrl.clone()));
+            c.start(&y).map_err(control_error)?;
+        }
+        let (out, pending) = ctrl
             .as_deref()
             .unwrap_or(&self.ctrl)
             .evaluate(&r, &y)
             .map_err(control_error)?;
         fmu().vars.outputs.write(&out, values);
-        Ok(Evaluated { started, pending })
+        Ok(Evaluated {
+            ctrl,
+            retune,
+            pending,
+        })
     }
 
     fn commit(&mut self, e: Evaluated) {
-        if let Some(c) = e.started {
+        if let Some(c) = e.ctrl {
             self.ctrl = *c;
+        }
+        if let Some(r) = e.retune {
+            self.gains = r.gains;
+            self.events.push(r.message);
         }
         self.ctrl.commit(e.pending);
         self.next += 1;
@@ -257,15 +335,18 @@ impl Slave for Controller {
     }
 
     fn build(values: &Values, start_time: f64) -> Result<Self, SlaveError> {
-        let ctrl = Ctrl::new(fmu().vars.params.read(values))
-            .map_err(|e| SlaveError::error(e.to_string()))?;
+        let v = &fmu().vars;
+        let ctrl =
+            Ctrl::new(v.params.read(values)).map_err(|e| SlaveError::error(e.to_string()))?;
         Ok(Controller {
+            gains: v.params.tunable_values(ctrl.config()),
             ctrl,
             start_time,
             next: 0,
             evaluated: None,
             // The inputs as they are now are the first sample's, until the master sets others.
             fresh: true,
+            events: Vec::new(),
         })
     }
 
@@ -280,6 +361,10 @@ impl Slave for Controller {
 
     fn inputs_set(&mut self) {
         self.fresh = true;
+    }
+
+    fn events(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.events)
     }
 
     fn do_step(&mut self, values: &mut Values, time: f64, h: f64) -> Result<(), SlaveError> {
@@ -322,6 +407,7 @@ impl Slave for Controller {
             next: self.next,
             // A sample evaluated but not committed is evaluated again from the same inputs.
             fresh: self.fresh || self.evaluated.is_some(),
+            gains: self.gains.clone(),
         };
         serde_json::to_vec(&saved).expect("a controller state always serialises")
     }
@@ -329,10 +415,29 @@ impl Slave for Controller {
     fn restore(&mut self, state: &[u8]) -> Result<(), SlaveError> {
         let s: SavedController = serde_json::from_slice(state)
             .map_err(|e| SlaveError::error(format!("controller state does not parse: {e}")))?;
+        // The model was built from the restored values, whose tunable parameters may hold gains
+        // set after the last sample: it runs again with the gains of that sample, so the next
+        // sample applies (and logs) the new ones, as it would have without the save.
+        let v = &fmu().vars;
+        let n = v.tunable.len();
+        if s.gains.len() != n || !s.gains.iter().all(|g| g.is_finite()) {
+            return Err(SlaveError::error(format!(
+                "controller state rejected: it must hold {n} finite gains, got {:?}",
+                s.gains
+            )));
+        }
+        if s.gains != self.gains {
+            let config = v.params.with_tunable(self.ctrl.config(), &s.gains);
+            self.ctrl = Ctrl::new(config).map_err(|e| {
+                SlaveError::error(format!("controller state rejected: its gains: {e}"))
+            })?;
+        }
         if self.ctrl.restore(&s.controller) {
             self.next = s.next;
             self.fresh = s.fresh;
             self.evaluated = None;
+            self.gains = s.gains;
+            self.events.clear();
             Ok(())
         } else {
             Err(SlaveError::error(

@@ -392,3 +392,47 @@ fn guids_and_spec_names() {
         assert_eq!(var(1, n).causality, Causality::Input, "{n}");
     }
 }
+
+/// In the generated XML exactly the controller's gains are `tunable` (SPEC §5): the PD gains
+/// of every channel, the CLIK gains K_p, K_v, k_N, k_NP and beta, each a Real parameter with
+/// initial exact; every other parameter of the three FMUs (period, the RBF layout, preset, ...)
+/// is fixed.
+#[test]
+fn exactly_the_controller_gains_are_tunable() {
+    let elements = |n: &'static str, k: usize| (1..=k).map(move |i| format!("{n}[{i}]"));
+    let mut gains: BTreeSet<String> = [("K_pP", 3), ("K_pV", 3), ("K_qP", 5), ("K_qV", 5)]
+        .into_iter()
+        .chain([("K_p", 6), ("K_v", 6)])
+        .flat_map(|(n, k)| elements(n, k))
+        .collect();
+    gains.extend(
+        [
+            "k_psiP", "k_psiV", "k_thetaP", "k_thetaV", "k_phiP", "k_phiV", "k_N", "k_NP", "beta",
+        ]
+        .map(String::from),
+    );
+    for p in packages() {
+        let d = &p.described.declaration;
+        let xml = model_description(d);
+        let md = Fmi2ModelDescription::from_str(&xml).expect("fmi_schema parses it");
+        let raw = type_attributes(&xml);
+        let tunable: BTreeSet<String> = md
+            .model_variables
+            .variables
+            .iter()
+            .filter(|x| x.variability == Some(XVariability::Tunable))
+            .map(|x| {
+                assert_eq!(x.causality, XCausality::Parameter, "`{}`", x.name);
+                assert_eq!(x.initial, Some(XInitial::Exact), "`{}`", x.name);
+                assert_eq!(raw[&x.name]["element"], "Real", "`{}`", x.name);
+                x.name.clone()
+            })
+            .collect();
+        let want = if d.model_identifier == "AerialArmController" {
+            gains.clone()
+        } else {
+            BTreeSet::new()
+        };
+        assert_eq!(tunable, want, "{}", d.model_identifier);
+    }
+}

@@ -18,7 +18,7 @@ pub(super) fn set_one(i: &Instance<'_>, v: &Variable, x: f64) -> Status {
 }
 
 /// Input validation: unknown value references; setting an output, a fixed parameter after
-/// initialisation (or a constant: none is declared); non-finite and out-of-range values;
+/// initialisation (a tunable one is accepted then), or a constant (none is declared); non-finite and out-of-range values;
 /// every rejection is fmi2Error with a message naming the variable or value, and a rejected
 /// call changes nothing.
 pub fn input_validation(kit: &Kit) {
@@ -101,20 +101,22 @@ pub fn input_validation(kit: &Kit) {
         "{}: a constant is declared: add a test that setting it is rejected",
         kit.id()
     );
-    // Fixed parameters: settable before fmi2ExitInitializationMode (Instantiated and
-    // Initialization Mode), rejected after it.
+    // Parameters: settable before fmi2ExitInitializationMode (Instantiated and Initialization
+    // Mode); after it, fixed ones are rejected and tunable ones (Real only) accepted.
     for v in d
         .variables
         .iter()
         .filter(|v| v.causality == Causality::Parameter)
     {
-        assert_eq!(
-            v.variability,
-            Variability::Fixed,
-            "{}: `{}`",
-            kit.id(),
-            v.name
-        );
+        let tunable = match v.variability {
+            Variability::Fixed => false,
+            Variability::Tunable if v.base_type() == BaseType::Real => true,
+            other => panic!(
+                "{}: `{}` is a parameter of variability {other:?}",
+                kit.id(),
+                v.name
+            ),
+        };
         let x = start_f64(v);
         assert_eq!(
             set_one(&i, v, x),
@@ -135,13 +137,31 @@ pub fn input_validation(kit: &Kit) {
         );
         assert_eq!(i.exit(), Status::Ok);
         let s = set_one(&i, v, x);
-        i.assert_error(
-            s,
-            &[
-                &format!("`{}` is a fixed parameter", v.name),
-                "fmi2ExitInitializationMode",
-            ],
-        );
+        if tunable {
+            assert_eq!(
+                s,
+                Status::Ok,
+                "{}: tunable `{}` in Step Complete: {:?}",
+                kit.id(),
+                v.name,
+                i.errors()
+            );
+            assert_eq!(
+                i.get_real(&v.name),
+                x,
+                "{}: `{}` read back",
+                kit.id(),
+                v.name
+            );
+        } else {
+            i.assert_error(
+                s,
+                &[
+                    &format!("`{}` is a fixed parameter", v.name),
+                    "fmi2ExitInitializationMode",
+                ],
+            );
+        }
         back(&i);
     }
     // Non-finite values: every Real parameter (Instantiated) and input (Step Complete).
