@@ -77,3 +77,39 @@ def test_simulate_ssp_cannot_run_the_ssp_and_says_why(ssp):
     wiring error); the closed-loop FMU is the stock one-call path instead."""
     with pytest.raises(Exception, match="fmi2DoStep"):
         simulate_ssp(ssp, stop_time=0.1, step_size=0.004)
+
+
+def _run_slave(path, tune_at=None, steps=100, h=0.004):
+    """The closed-loop FMU through fmpy's FMU2Slave; controller.k_thetaP doubled at step
+    `tune_at` (before the outputs are read there). Returns rotor_thrust[1] at every point."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipdir = extract(path)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="loop")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    k = vr["controller.k_thetaP"]
+    out, t = [], 0.0
+    for n in range(steps + 1):
+        if n == tune_at:
+            fmu.setReal([k], [2.0 * fmu.getReal([k])[0]])
+        out.append(fmu.getReal([vr["controller.rotor_thrust[1]"]])[0])
+        if n < steps:
+            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+            t += h
+    fmu.terminate()
+    fmu.freeInstance()
+    return np.array(out)
+
+
+def test_a_tunable_gain_changed_between_steps_applies_at_that_sample(fmus):
+    path = fmus["AerialArmClosedLoop"]
+    a = _run_slave(path)
+    b = _run_slave(path, tune_at=50)
+    assert np.array_equal(a[:50], b[:50]), "nothing changes before the sample"
+    assert a[50] != b[50], "the sample at the change uses the new gain"

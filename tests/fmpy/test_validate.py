@@ -76,3 +76,26 @@ def test_ssp_is_schema_valid_and_connects_the_loop(ssp):
     ends = {(c.endElement, c.endConnector) for c in ssd.system.connections}
     assert len([e for e in ends if e[0] == "controller"]) == 3 + 3 + 3 + 4 + 3 + 3 + 3 + 3 + 3 + 5
     assert len([e for e in ends if e[0] == "plant"]) == 4 + 5
+
+
+TUNABLE = (
+    [f"K_pP[{k}]" for k in (1, 2, 3)] + [f"K_pV[{k}]" for k in (1, 2, 3)]
+    + ["k_psiP", "k_psiV", "k_thetaP", "k_thetaV", "k_phiP", "k_phiV"]
+    + [f"K_qP[{k}]" for k in range(1, 6)] + [f"K_qV[{k}]" for k in range(1, 6)]
+    + [f"K_p[{k}]" for k in range(1, 7)] + [f"K_v[{k}]" for k in range(1, 7)]
+    + ["k_N", "k_NP", "beta"]
+)
+
+
+def test_exactly_the_controller_gains_are_tunable(fmus):
+    """As fmpy reads the XML: the PD gains of every channel, the CLIK gains, k_N, k_NP and beta
+    are tunable parameters, nothing else of the three FMUs is; the closed loop keeps them."""
+    _, v = _vars(fmus["AerialArmController"])
+    tunable = sorted(n for n, x in v.items() if x.variability == "tunable")
+    assert tunable == sorted(TUNABLE)
+    assert all(v[n].causality == "parameter" and v[n].initial in (None, "exact") for n in TUNABLE)
+    for name in ("AerialArmTrajectory", "AerialArmPlant"):
+        _, w = _vars(fmus[name])
+        assert not [n for n, x in w.items() if x.variability == "tunable"], name
+    _, c = _vars(fmus["AerialArmClosedLoop"])
+    assert sorted(n for n, x in c.items() if x.variability == "tunable") == sorted(f"controller.{n}" for n in TUNABLE)

@@ -273,13 +273,14 @@ pub fn run(
         .map_err(|e| config_error(&fmus.controller, e))?;
     let plant =
         aerial_arm_params::plant_config(&named[2]).map_err(|e| config_error(&fmus.plant, e))?;
-    // The controller steps at its own period: a scenario with another step would only fail at
-    // the first fmi2DoStep.
+    // The Controller FMU accepts any communication step (SPEC §5), but the harness's checks read
+    // one row per controller sample (V_o, V_i along the run, the error series): it steps at the
+    // controller's period. A harness choice, not an FMU restriction.
     if (controller.period - e.step).abs() > 1e-9 * e.step {
         return Err(HarnessError::Scenario {
             path: s.path.clone(),
             problem: format!(
-                "experiment.step = {} s differs from the Controller FMU's period {} s (set its parameter `period` too)",
+                "experiment.step = {} s differs from the Controller FMU's period {} s: the harness records one row per controller sample (set the controller's `period` too)",
                 e.step, controller.period
             ),
         });

@@ -343,3 +343,52 @@ fn embedded_instances_keep_the_calling_sequence_and_their_messages() {
         "{warnings:?}"
     );
 }
+
+/// A tunable gain of the controller set on the closed loop between steps reaches its controller
+/// at the next point: the loop is the untouched one, bit for bit, before that sample and
+/// another one from it on; the controller's event is the closed loop's, with its name.
+#[test]
+fn a_tuned_controller_gain_reaches_the_controller_at_the_next_sample() {
+    let k = kit();
+    let untouched = {
+        let i = k.initialized();
+        run_closed_loop(&i, 0.004, 100)
+    };
+    let ktheta = aerial_arm_params::preset_config(1).gains.pitch_p;
+    let i = k.instantiate_logging(false);
+    assert_eq!(i.set_debug_logging(true, &["logEvents"]), Status::Ok);
+    i.init();
+    let first = run_closed_loop(&i, 0.004, 50);
+    assert_eq!(i.set_real("controller.k_thetaP", 2.0 * ktheta), Status::Ok);
+    assert_eq!(i.get_real("controller.k_thetaP"), 2.0 * ktheta);
+    let names = [
+        prefixed("controller", &command_names()),
+        prefixed("plant", &true_xi_names()),
+    ]
+    .concat();
+    let names = strs(&names);
+    let mut t = first.last().expect("rows").0;
+    let mut rows = first[..50].to_vec();
+    for _ in 50..=100 {
+        rows.push((t, i.get_reals(&names)));
+        assert_eq!(i.step(t, 0.004), Status::Ok, "{:?}", i.errors());
+        t += 0.004;
+    }
+    assert_eq!(bits(&rows[..50]), bits(&untouched[..50]));
+    assert_ne!(
+        bits(&rows[50..51]),
+        bits(&untouched[50..51]),
+        "applied at the 50th sample"
+    );
+    let events: Vec<String> = i
+        .records()
+        .into_iter()
+        .filter_map(|r| r.message)
+        .filter(|m| m.contains("gains applied"))
+        .collect();
+    assert_eq!(events.len(), 1, "{events:?}");
+    assert!(
+        events[0].starts_with("controller: t = 0.2") && events[0].contains("k_thetaP"),
+        "{events:?}"
+    );
+}

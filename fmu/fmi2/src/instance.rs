@@ -302,6 +302,10 @@ impl<M: Slave> Instance<M> {
             Causality::Parameter => match (self.state, v.variability) {
                 (State::Instantiated | State::InitializationMode, _) => Ok(()),
                 (State::StepComplete, Variability::Tunable) => Ok(()),
+                (_, Variability::Tunable) => Err(err(format!(
+                    "`{}` is a tunable parameter: it can be set before fmi2ExitInitializationMode or between steps (state {:?})",
+                    v.name, self.state
+                ))),
                 _ => Err(err(format!(
                     "`{}` is a fixed parameter: it can only be set before fmi2ExitInitializationMode",
                     v.name
@@ -338,9 +342,15 @@ impl<M: Slave> Instance<M> {
                 M::on_set(&mut self.values, t, vr);
             }
         }
-        // Outputs change with a parameter, or with an input when some output has direct
-        // feedthrough; otherwise the inputs only matter to the next step.
-        if before_init || self.described.feedthrough {
+        // Outputs change with a parameter (before initialisation, or a tunable one after), or
+        // with an input when some output has direct feedthrough; otherwise the inputs only
+        // matter to the next step.
+        let parameter = vrs.iter().any(|&vr| {
+            self.described
+                .variable(t, vr)
+                .is_some_and(|v| v.causality == Causality::Parameter)
+        });
+        if before_init || parameter || self.described.feedthrough {
             self.dirty = true;
         }
         if !vrs.is_empty()

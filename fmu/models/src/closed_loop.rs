@@ -535,7 +535,9 @@ impl ClosedLoop {
     /// The exchange at the components' current time `t` (s): trajectory and plant outputs to
     /// the controller's inputs, the controller's outputs (its sample at `t`) to the plant's.
     fn exchange(&mut self, values: &Values, t: f64) -> Result<(), SlaveError> {
-        if self.exchanged.as_ref().is_some_and(|e| e.time == t) {
+        // A tunable parameter set since the exchange at `t` makes it again (the controller's
+        // sample at `t` is not committed until the step).
+        if !self.params_set && self.exchanged.as_ref().is_some_and(|e| e.time == t) {
             return Ok(());
         }
         self.forward_tuned(values)?;
