@@ -230,6 +230,20 @@ pub struct Scenario {
     pub campaign: CampaignSection,
 }
 
+/// A TOML error on one line: where (line and column, 1-based) and what.
+fn toml_error(text: &str, e: &toml::de::Error) -> String {
+    let what = e.message().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let column = before.len() - before.rfind('\n').map_or(0, |k| k + 1) + 1;
+            format!("line {line}, column {column}: {what}")
+        }
+        None => what,
+    }
+}
+
 impl Scenario {
     /// Reads a scenario file; relative FMU paths are resolved against its folder.
     pub fn load(path: &Path) -> Result<Self, HarnessError> {
@@ -238,7 +252,7 @@ impl Scenario {
             problem,
         };
         let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
-        let mut s: Scenario = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
+        let mut s: Scenario = toml::from_str(&text).map_err(|e| bad(toml_error(&text, &e)))?;
         s.path = path.to_owned();
         let base = path.parent().unwrap_or(Path::new("."));
         for p in [
