@@ -11,6 +11,7 @@ use aerial_arm_fmus::{ClosedLoop, Controller, Plant, Trajectory};
 use aerial_arm_modeldescription::BaseType;
 use std::ffi::CString;
 
+pub mod calls;
 pub mod state;
 
 /// `fmi2Fatal`.
@@ -218,9 +219,9 @@ impl Drop for Fuzzed {
     }
 }
 
-/// A communication step from a fuzzed number: at most 50 ms, so that an execution stays short
+/// A communication step from a fuzzed number: at most 10 ms, so that an execution stays short
 /// (a step spanning many samples is refused or slow by design, and tested elsewhere); zero,
 /// negative and non-finite steps kept as they are (error paths).
 pub fn step_size(h: f64) -> f64 {
-    if h.is_finite() && h > 0.05 { 0.05 } else { h }
+    if h.is_finite() && h > 0.01 { 0.01 } else { h }
 }
