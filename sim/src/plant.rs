@@ -633,6 +633,16 @@ impl Plant {
             }
             if sensing && (self.time - sensor).abs() <= eps {
                 self.sense();
+            } else if b <= t_end && sensing && sensor < self.time - eps {
+                // A sensor instant behind the time can never be reached: an inconsistent clock
+                // (restore refuses one), reported rather than looped over.
+                return Err(PlantError::Integration {
+                    time: self.time,
+                    reason: format!(
+                        "sensor sample {} at {sensor} s is behind the time {} s",
+                        self.next_sensor, self.time
+                    ),
+                });
             }
         }
         self.time = t_end;
@@ -751,6 +761,24 @@ impl Plant {
         positive_finite("saved tolerance", s.tolerance)?;
         if s.next_step < 0.0 {
             return Err(bad("saved next_step", "must be >= 0"));
+        }
+        // The sensor clock must agree with the time: every sensor instant up to the time taken,
+        // the next one after it (a state that disagrees would never reach its next instant).
+        let eps = 1e-6 * self.config.sensor_period;
+        let consistent = s.time >= 0.0
+            && s.next_sensor >= 1
+            && self.sensor_time(s.next_sensor - 1) <= s.time + eps
+            && self.sensor_time(s.next_sensor) > s.time + eps;
+        if !consistent {
+            return Err(bad(
+                "saved sensor clock",
+                &format!(
+                    "next sensor sample {} (at {} s) does not follow the time {} s",
+                    s.next_sensor,
+                    self.sensor_time(s.next_sensor),
+                    s.time
+                ),
+            ));
         }
         let m = &s.measurement;
         self.measurement = Measurement {

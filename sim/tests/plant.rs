@@ -127,6 +127,47 @@ fn save_and_restore_replay_bit_for_bit() {
     assert_eq!(p.save(), before);
 }
 
+/// Regression (found by the `fmu_state` fuzzer: a plant FMU state with one bit of `time` flipped
+/// and its checksum recomputed made the next step loop forever): a state whose sensor clock does
+/// not follow its time is refused, and nothing changes.
+#[test]
+fn a_state_whose_sensor_clock_disagrees_with_its_time_is_refused() {
+    let mut p = Plant::new(PlantConfig::default()).unwrap();
+    let (f, tau) = hover_inputs(&p);
+    for _ in 0..7 {
+        p.step(&f, &tau, 0.004).unwrap();
+    }
+    let saved = p.save();
+    assert_eq!(saved.next_sensor, 8, "instants 0..=7 (0 to 28 ms) taken");
+    let before = p.save();
+    let mut cases = Vec::new();
+    for next in [0, 7, 9, 1000] {
+        let mut s = saved.clone();
+        s.next_sensor = next;
+        cases.push((format!("next_sensor = {next}"), s));
+    }
+    for time in [1.0, 1e6, -0.004, saved.time + 0.0041] {
+        let mut s = saved.clone();
+        s.time = time;
+        cases.push((format!("time = {time}"), s));
+    }
+    for (what, s) in cases {
+        let e = p.restore(&s).expect_err(&what);
+        assert!(e.to_string().contains("sensor clock"), "{what}: {e}");
+        assert_eq!(p.save(), before, "{what}: the plant changed");
+    }
+    // Consistent: between two instants, and a whole second later with its clock.
+    let mut s = saved.clone();
+    s.time += 0.002;
+    p.restore(&s).unwrap();
+    p.step(&f, &tau, 0.004).unwrap();
+    let mut s = saved.clone();
+    s.time += 1.0;
+    s.next_sensor += 250;
+    p.restore(&s).unwrap();
+    p.step(&f, &tau, 0.004).unwrap();
+}
+
 #[test]
 fn bad_configuration_and_steps_are_rejected() {
     let cfg = PlantConfig {
