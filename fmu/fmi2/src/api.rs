@@ -676,9 +676,7 @@ pub unsafe fn serialized_fmu_state_size<M: Slave>(
             if size.is_null() {
                 return Err(SlaveError::error("size is NULL"));
             }
-            *size = i
-                .serialize_checked(snapshot_ref(state, &i.described.guid)?)?
-                .len();
+            *size = i.serialized(snapshot_ref(state, &i.described.guid)?)?.len();
             Ok(())
         })
     }
@@ -696,7 +694,7 @@ pub unsafe fn serialize_fmu_state<M: Slave>(
 ) -> fmi2Status {
     unsafe {
         guard::<M>(c, Function::SerializeFMUstate, |i| {
-            let data = i.serialize_checked(snapshot_ref(state, &i.described.guid)?)?;
+            let data = i.serialized(snapshot_ref(state, &i.described.guid)?)?;
             if data.len() != size {
                 return Err(SlaveError::error(format!(
                     "size = {size} but the serialized state has {} bytes (fmi2SerializedFMUstateSize)",

@@ -56,6 +56,27 @@ pub struct Snapshot {
     tolerance: Option<f64>,
     values: Values,
     model: Option<Vec<u8>>,
+    /// The checked serialisation, made at the first `fmi2SerializedFMUstateSize` or
+    /// `fmi2SerializeFMUstate` of this state and reused by the other (a master calls both).
+    #[serde(skip)]
+    pub(crate) serialized: Serialized,
+}
+
+/// A cache of a snapshot's serialisation: not part of its value (equal snapshots compare equal
+/// whether or not they were serialised; a copy serialises afresh).
+#[derive(Debug, Default)]
+pub(crate) struct Serialized(std::sync::OnceLock<Vec<u8>>);
+
+impl Clone for Serialized {
+    fn clone(&self) -> Self {
+        Serialized::default()
+    }
+}
+
+impl PartialEq for Serialized {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 fn err(message: impl Into<String>) -> SlaveError {
@@ -412,6 +433,7 @@ impl<M: Slave> Instance<M> {
             tolerance: self.tolerance,
             values: self.values.clone(),
             model: self.model.as_ref().map(|m| m.save()),
+            serialized: Serialized::default(),
         }
     }
 
@@ -513,6 +535,15 @@ impl<M: Slave> Instance<M> {
 
     /// `fmi2SerializeFMUstate`'s bytes, refused when they would not read back (a non-finite
     /// value, which JSON cannot carry): what serialises always deserialises.
+    /// [`Instance::serialize_checked`], made once per snapshot.
+    pub(crate) fn serialized<'a>(&self, s: &'a Snapshot) -> Result<&'a [u8], SlaveError> {
+        if let Some(b) = s.serialized.0.get() {
+            return Ok(b);
+        }
+        let bytes = self.serialize_checked(s)?;
+        Ok(s.serialized.0.get_or_init(|| bytes))
+    }
+
     pub(crate) fn serialize_checked(&self, s: &Snapshot) -> Result<Vec<u8>, SlaveError> {
         let bytes = Self::serialize(s);
         self.deserialize(&bytes).map_err(|e| {

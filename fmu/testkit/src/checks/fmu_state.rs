@@ -56,9 +56,25 @@ pub fn state_overwrite_and_free(kit: &Kit) {
     let i = kit.initialized();
     let mut s = i.get_state();
     let at0 = s;
+    // Serialised once (the FMU may keep the bytes with the state), then overwritten: the
+    // bytes must then be the new state's, not the kept ones.
+    let bytes0 = i.serialize(s);
     i.run(3);
     let t3 = i.time();
     assert_eq!(i.get_state_into(&mut s), Status::Ok);
+    let bytes3 = i.serialize(s);
+    assert_ne!(
+        bytes3,
+        bytes0,
+        "{}: an overwritten state serializes as the old one",
+        kit.id()
+    );
+    assert_eq!(
+        bytes3,
+        i.state_bytes(),
+        "{}: an overwritten state serializes as a fresh one of the same instant",
+        kit.id()
+    );
     assert_eq!(
         s,
         at0,
