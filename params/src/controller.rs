@@ -105,13 +105,20 @@ const PROJECTION_RADIUS_WHEN_OFF: f64 = 5.0;
 /// preset's, and the entries after it overwrite what they set.
 pub fn parameters() -> Parameters<ControllerConfig> {
     let mut f: Table<ControllerConfig> = Table::default();
+    // Building a preset's configuration places the RBF centres along the case study (hundreds
+    // of trajectory samples): a configuration that already is the default preset's is kept.
+    let default = ControllerConfig::default();
     f.enumeration(
         PRESET,
         &PRESET_TYPE,
         "Gain preset; sets every gain and choice below that is not set explicitly",
         // A configuration does not record its preset: the start is `default`.
         |_| 1,
-        |c, v| *c = preset_config(v),
+        move |c, v| {
+            if !(v == 1 && *c == default) {
+                *c = preset_config(v);
+            }
+        },
     )
     .enumeration(
         "attitude_law",
