@@ -702,7 +702,7 @@ pub unsafe fn serialize_fmu_state<M: Slave>(
                 )));
             }
             let out = slice_mut(bytes.cast::<u8>(), size, "serializedState[]")?;
-            out.copy_from_slice(&data);
+            out.copy_from_slice(data);
             Ok(())
         })
     }
