@@ -47,12 +47,7 @@ pub(crate) unsafe fn guard<M: Slave>(
         if inst.logger.wants("logCalls") {
             inst.logger.log(Status::Ok, "logCalls", f.name());
         }
-        if !f.allowed_in(inst.state) {
-            return Err(SlaveError::error(format!(
-                "illegal call sequence: not allowed in state {:?}",
-                inst.state
-            )));
-        }
+        inst.allowed(f)?;
         body(inst)
     }));
     // SAFETY: as above; the closure's borrow has ended.
@@ -65,14 +60,7 @@ pub(crate) unsafe fn guard<M: Slave>(
                 e.status.category(),
                 &format!("{}: {}", f.name(), e.message),
             );
-            if inst.state != State::Fatal {
-                match e.status {
-                    Status::Error => inst.state = State::Error,
-                    Status::Fatal => inst.state = State::Fatal,
-                    Status::Discard if f == Function::DoStep => inst.state = State::StepFailed,
-                    _ => {}
-                }
-            }
+            inst.failed(f, e.status);
             inst.worst.max(e.status).raw()
         }
         Err(p) => {
@@ -192,8 +180,9 @@ pub unsafe fn instantiate<M: Slave>(
         }
         // SAFETY: non-NULL and, per the standard, a valid fmi2CallbackFunctions; copied.
         let cb = unsafe { *functions };
-        // The logger first, with the categories every FMU of this project declares, so that
-        // even a declaration that cannot be built is reported through the importer's logger.
+        // The logger first, with the categories every FMU of this project declares (checked by
+        // `Described::new`), so that even a declaration that cannot be built is reported
+        // through the importer's logger.
         let categories: Vec<String> = standard_log_categories()
             .into_iter()
             .map(|c| c.name)
@@ -224,31 +213,6 @@ pub unsafe fn instantiate<M: Slave>(
                     "the FMU's declaration cannot be built (internal error): {why}"
                 ));
             }
-        };
-        let declared: Vec<String> = described
-            .declaration
-            .log_categories
-            .iter()
-            .map(|c| c.name.clone())
-            .collect();
-        let logger = if declared == categories {
-            logger
-        } else {
-            Logger::new(
-                cb.logger,
-                cb.componentEnvironment,
-                name.as_deref().unwrap_or("?"),
-                &declared,
-                logging_on != 0,
-            )
-        };
-        let fail = |why: String| {
-            logger.log(
-                Status::Error,
-                "logStatusError",
-                &format!("fmi2Instantiate: {why}"),
-            );
-            std::ptr::null_mut()
         };
         let Some(name) = name.filter(|n| !n.is_empty()) else {
             return fail("instanceName is NULL, empty or not UTF-8".into());

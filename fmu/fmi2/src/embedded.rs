@@ -55,23 +55,8 @@ impl<M: Slave> Embedded<M> {
     ) -> Result<(), SlaveError> {
         let inst = &mut self.inst;
         inst.worst = Status::Ok;
-        let result = if f.allowed_in(inst.state) {
-            body(inst)
-        } else {
-            Err(SlaveError::error(format!(
-                "illegal call sequence: not allowed in state {:?}",
-                inst.state
-            )))
-        };
-        result.map_err(|e| {
-            if inst.state != State::Fatal {
-                match e.status {
-                    Status::Error => inst.state = State::Error,
-                    Status::Fatal => inst.state = State::Fatal,
-                    Status::Discard if f == Function::DoStep => inst.state = State::StepFailed,
-                    _ => {}
-                }
-            }
+        inst.allowed(f).and_then(|()| body(inst)).map_err(|e| {
+            inst.failed(f, e.status);
             SlaveError {
                 status: e.status,
                 message: format!("{}: {}: {}", self.name, f.name(), e.message),
@@ -184,14 +169,9 @@ impl<M: Slave> Embedded<M> {
             status: e.status,
             message: format!("{}: fmi2SerializeFMUstate: {}", self.name, e.message),
         };
-        if !Function::SerializeFMUstate.allowed_in(self.inst.state) {
-            return Err(named(SlaveError::error(format!(
-                "illegal call sequence: not allowed in state {:?}",
-                self.inst.state
-            ))));
-        }
         self.inst
-            .serialize_checked(&self.inst.snapshot())
+            .allowed(Function::SerializeFMUstate)
+            .and_then(|()| self.inst.serialize_checked(&self.inst.snapshot()))
             .map_err(named)
     }
 

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::Status;
 use crate::logger::Logger;
 use crate::slave::{Described, Slave, SlaveError, Values, slot};
-use crate::state::State;
+use crate::state::{Function, State};
 
 /// An instance of the FMU of model `M`. Everything it needs lives here: no global mutable
 /// state, so any number of instances can run in any threads.
@@ -126,6 +126,31 @@ impl<M: Slave> Instance<M> {
             stop_time: None,
             tolerance: None,
             worst: Status::Ok,
+        }
+    }
+
+    /// Whether `f` may be called now (the calling-sequence table).
+    pub(crate) fn allowed(&self, f: Function) -> Result<(), SlaveError> {
+        if f.allowed_in(self.state) {
+            Ok(())
+        } else {
+            Err(err(format!(
+                "illegal call sequence: not allowed in state {:?}",
+                self.state
+            )))
+        }
+    }
+
+    /// The state after `f` failed with `status`: `fmi2Error` and `fmi2Fatal` move the instance
+    /// to their states, `fmi2Discard` from `fmi2DoStep` to Step Failed; Fatal is final.
+    pub(crate) fn failed(&mut self, f: Function, status: Status) {
+        if self.state != State::Fatal {
+            match status {
+                Status::Error => self.state = State::Error,
+                Status::Fatal => self.state = State::Fatal,
+                Status::Discard if f == Function::DoStep => self.state = State::StepFailed,
+                _ => {}
+            }
         }
     }
 

@@ -22,7 +22,15 @@ pub struct Described {
 
 impl Described {
     /// Derives the lookup tables of a declaration.
+    /// Panics if the declaration's log categories are not the standard ones (the logger of
+    /// `fmi2Instantiate` is made from those before the declaration exists).
     pub fn new(declaration: Declaration) -> Self {
+        assert_eq!(
+            declaration.log_categories,
+            aerial_arm_modeldescription::standard_log_categories(),
+            "{}: the log categories must be the standard ones",
+            declaration.model_name
+        );
         let mut index: [Vec<usize>; 3] = Default::default();
         for t in [BaseType::Real, BaseType::Integer, BaseType::Boolean] {
             let mut v = vec![usize::MAX; declaration.count(t)];
