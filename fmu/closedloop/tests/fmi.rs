@@ -392,3 +392,36 @@ fn a_tuned_controller_gain_reaches_the_controller_at_the_next_sample() {
         "{events:?}"
     );
 }
+
+/// Regression (found by the closed_loop_state fuzzer, input in
+/// fuzz/regressions/closed_loop_state-components-missing): a closed-loop state whose
+/// `components` key is gone (one bit flipped, checksum recomputed) reads as "never started";
+/// the next step then indexed the tunable parameters it had never forwarded and panicked
+/// (fmi2Fatal). It must start the components from the restored values instead.
+#[test]
+fn a_state_without_components_starts_them_instead_of_panicking() {
+    let k = kit();
+    let i = k.instantiate();
+    i.setup(0.0, None);
+    i.enter();
+    assert_eq!(i.exit(), Status::Ok, "{:?}", i.errors());
+    assert_eq!(i.step(0.0, 0.004), Status::Ok);
+    let mut st = i.get_state();
+    let blob = i.serialize(st);
+    i.free_state(&mut st);
+    i.free();
+    let forged = testkit::blob::forge(&blob, r#"\"components\":"#, r#"\"componentz\":"#);
+    let j = k.instantiate();
+    let (s, mut st) = j.deserialize(&forged);
+    assert_eq!(s, Status::Ok, "{:?}", j.errors());
+    assert_eq!(j.set_state(st), Status::Ok, "{:?}", j.errors());
+    j.free_state(&mut st);
+    // Tuned parameters pending, components not started: the step must not panic.
+    let s = j.step(0.004, 0.004);
+    assert!(
+        matches!(s, Status::Ok | Status::Error),
+        "{s:?}: {:?}",
+        j.errors()
+    );
+    j.free();
+}

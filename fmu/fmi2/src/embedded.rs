@@ -162,26 +162,25 @@ impl<M: Slave> Embedded<M> {
         self.call(Function::DoStep, |i| i.do_step(t, h))
     }
 
-    /// `fmi2GetFMUstate` then `fmi2SerializeFMUstate`: the instance's whole state as bytes
-    /// (refused after a fatal error, or when the bytes would not read back). Changes nothing.
-    pub fn save(&self) -> Result<Vec<u8>, SlaveError> {
-        let named = |e: SlaveError| SlaveError {
-            status: e.status,
-            message: format!("{}: fmi2SerializeFMUstate: {}", self.name, e.message),
-        };
+    /// `fmi2GetFMUstate` then `fmi2SerializeFMUstate` without the header: the instance's whole
+    /// state as its JSON payload, to be nested in the enclosing FMU's state (whose header,
+    /// checksum and read-back check cover it: a component state that would not read back makes
+    /// the enclosing serialisation fail). Refused after a fatal error. Changes nothing.
+    pub fn save(&self) -> Result<String, SlaveError> {
         self.inst
             .allowed(Function::SerializeFMUstate)
-            .and_then(|()| self.inst.serialize_checked(&self.inst.snapshot()))
-            .map_err(named)
+            .map(|()| self.inst.save_json())
+            .map_err(|e| SlaveError {
+                status: e.status,
+                message: format!("{}: fmi2SerializeFMUstate: {}", self.name, e.message),
+            })
     }
 
-    /// `fmi2DeSerializeFMUstate` then `fmi2SetFMUstate`: the bytes are validated completely
-    /// before anything changes.
-    pub fn restore(&mut self, bytes: &[u8]) -> Result<(), SlaveError> {
-        self.call(Function::SetFMUstate, |i| {
-            let s = i.deserialize(bytes)?;
-            i.restore(&s)
-        })
+    /// `fmi2DeSerializeFMUstate` then `fmi2SetFMUstate` of a [`Embedded::save`] payload: the
+    /// payload is validated completely (GUID, dimensions, values, the model state) before
+    /// anything changes, and the model is built once.
+    pub fn restore(&mut self, json: &str) -> Result<(), SlaveError> {
+        self.call(Function::SetFMUstate, |i| i.restore_json(json))
     }
 
     /// The warnings and events the instance logged since the last call, with its name.

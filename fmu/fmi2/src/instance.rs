@@ -39,6 +39,55 @@ pub(crate) fn snapshot_magic(guid: &str) -> u64 {
 /// Header of a serialised state.
 const SERIAL_MAGIC: &[u8; 8] = b"AAFMU2S1";
 const SERIAL_VERSION: u32 = 1;
+
+/// How a snapshot carries its model's state ([`Slave::save`]'s bytes): as a JSON string when
+/// the bytes are UTF-8 (every model here saves JSON), else as an array of bytes; reading accepts
+/// both. A string costs about one character a byte to write and parse, an array about four.
+mod model_state {
+    use serde::de::{self, SeqAccess, Visitor};
+    use serde::{Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(m: &Option<Vec<u8>>, s: S) -> Result<S::Ok, S::Error> {
+        match m.as_deref().map(std::str::from_utf8) {
+            None => s.serialize_none(),
+            Some(Ok(text)) => s.serialize_some(text),
+            Some(Err(_)) => s.serialize_some(m.as_deref().expect("Some")),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec<u8>>, D::Error> {
+        struct Bytes;
+        impl<'de> Visitor<'de> for Bytes {
+            type Value = Option<Vec<u8>>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("null, a string or an array of bytes")
+            }
+            fn visit_none<E: de::Error>(self) -> Result<Self::Value, E> {
+                Ok(None)
+            }
+            fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
+                Ok(None)
+            }
+            fn visit_some<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+                d.deserialize_any(self)
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                Ok(Some(v.as_bytes().to_vec()))
+            }
+            fn visit_bytes<E: de::Error>(self, v: &[u8]) -> Result<Self::Value, E> {
+                Ok(Some(v.to_vec()))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut a: A) -> Result<Self::Value, A::Error> {
+                let mut out = Vec::with_capacity(a.size_hint().unwrap_or(0).min(1 << 20));
+                while let Some(b) = a.next_element::<u8>()? {
+                    out.push(b);
+                }
+                Ok(Some(out))
+            }
+        }
+        d.deserialize_option(Bytes)
+    }
+}
 const HEADER_LEN: usize = 8 + 4 + 8 + 4;
 
 /// A saved FMU state (`fmi2FMUstate` points to one).
@@ -55,6 +104,7 @@ pub struct Snapshot {
     #[serde(default)]
     tolerance: Option<f64>,
     values: Values,
+    #[serde(with = "model_state")]
     model: Option<Vec<u8>>,
     /// The checked serialisation, made at the first `fmi2SerializedFMUstateSize` or
     /// `fmi2SerializeFMUstate` of this state and reused by the other (a master calls both).
@@ -546,6 +596,12 @@ impl<M: Slave> Instance<M> {
 
     pub(crate) fn restore(&mut self, s: &Snapshot) -> Result<(), SlaveError> {
         let model = self.rebuild(s)?;
+        self.restore_built(s, model);
+        Ok(())
+    }
+
+    /// [`Instance::restore`] with the model [`Instance::rebuild`] already made from `s`.
+    fn restore_built(&mut self, s: &Snapshot, model: Option<M>) {
         self.state = s.state;
         self.time = s.time;
         self.start_time = s.start_time;
@@ -555,6 +611,23 @@ impl<M: Slave> Instance<M> {
         self.model = model;
         self.dirty = true;
         self.event(|| format!("FMU state restored at t = {} s", s.time));
+    }
+
+    /// The current state as its JSON payload alone (no header, no checksum, unchecked): for a
+    /// state nested in another FMU's state, which carries the header and checks the whole
+    /// ([`crate::Embedded::save`]).
+    pub(crate) fn save_json(&self) -> String {
+        serde_json::to_string(&self.snapshot()).expect("a snapshot always serialises")
+    }
+
+    /// Restores a payload of [`Instance::save_json`], validated completely (GUID, dimensions,
+    /// the model state) before anything changes, with one rebuild of the model.
+    pub(crate) fn restore_json(&mut self, json: &str) -> Result<(), SlaveError> {
+        let mut s: Snapshot = serde_json::from_str(json)
+            .map_err(|e| err(format!("FMU state does not parse: {e}")))?;
+        s.magic = snapshot_magic(&self.described.guid);
+        let model = self.rebuild(&s)?;
+        self.restore_built(&s, model);
         Ok(())
     }
 
@@ -622,5 +695,41 @@ impl<M: Slave> Instance<M> {
         snapshot.magic = snapshot_magic(&self.described.guid);
         self.rebuild(&snapshot)?;
         Ok(snapshot)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::model_state;
+    use serde::{Deserialize, Serialize};
+
+    #[derive(Debug, PartialEq, Serialize, Deserialize)]
+    struct Holder(#[serde(with = "model_state")] Option<Vec<u8>>);
+
+    #[test]
+    fn a_model_state_is_a_string_when_utf8_and_bytes_otherwise_and_reads_back() {
+        let cases: [(Option<Vec<u8>>, &str); 4] = [
+            (None, "null"),
+            (
+                Some(br#"{"x":[1.5,"a\"b"]}"#.to_vec()),
+                r#""{\"x\":[1.5,\"a\\\"b\"]}""#,
+            ),
+            (Some(vec![0xff, 0x00, 0x80]), "[255,0,128]"),
+            (Some(Vec::new()), r#""""#),
+        ];
+        for (bytes, json) in cases {
+            let h = Holder(bytes);
+            assert_eq!(serde_json::to_string(&h).unwrap(), json);
+            assert_eq!(serde_json::from_str::<Holder>(json).unwrap(), h);
+        }
+        // The array form of UTF-8 bytes (what format 1 wrote) still reads.
+        assert_eq!(
+            serde_json::from_str::<Holder>("[123,125]").unwrap(),
+            Holder(Some(b"{}".to_vec()))
+        );
+        // Not bytes: refused.
+        for bad in ["[256]", "[-1]", "1.5", "{}", "[\"a\"]"] {
+            assert!(serde_json::from_str::<Holder>(bad).is_err(), "{bad}");
+        }
     }
 }

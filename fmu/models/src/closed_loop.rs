@@ -28,6 +28,7 @@ use aerial_arm_modeldescription::{BaseType, Builder, Causality, Declaration, Sim
 use aerial_arm_params::{NamedValue, preset_config};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
+use serde_json::value::RawValue;
 
 use crate::{Controller, Model, Plant, Trajectory, once};
 
@@ -426,7 +427,10 @@ struct Exchanged {
 /// The closed loop's state beyond its components'.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct Saved {
-    components: [Vec<u8>; 3],
+    /// The components' states as their JSON payloads, nested as JSON (not as byte arrays: a
+    /// byte array costs about four characters a byte to write and parse); `None` when they
+    /// were never started.
+    components: Option<[Box<RawValue>; 3]>,
     exchanged: Option<Exchanged>,
     max_e_p: f64,
     max_e_o: f64,
@@ -518,6 +522,10 @@ impl ClosedLoop {
     /// Gives the components the tunable parameters the master changed since the last point.
     fn forward_tuned(&mut self, values: &Values) -> Result<(), SlaveError> {
         if !std::mem::take(&mut self.params_set) {
+            return Ok(());
+        }
+        if self.components.is_none() {
+            // They start from the current values.
             return Ok(());
         }
         let changed: Vec<(usize, usize, &Link)> = tunable_links()
@@ -740,14 +748,14 @@ impl Slave for ClosedLoop {
         // (after a fatal error) is saved as not started.
         let saved = match self.save_components() {
             Some(Ok(components)) => Saved {
-                components,
+                components: Some(components),
                 exchanged: self.exchanged.clone(),
                 max_e_p: self.max_e_p,
                 max_e_o: self.max_e_o,
                 forwarded: self.forwarded.clone(),
             },
             None | Some(Err(_)) => Saved {
-                components: Default::default(),
+                components: None,
                 exchanged: None,
                 max_e_p: self.max_e_p,
                 max_e_o: self.max_e_o,
@@ -760,18 +768,15 @@ impl Slave for ClosedLoop {
     fn restore(&mut self, state: &[u8]) -> Result<(), SlaveError> {
         let s: Saved = serde_json::from_slice(state)
             .map_err(|e| SlaveError::error(format!("closed-loop state does not parse: {e}")))?;
-        if s.components.iter().all(Vec::is_empty) {
-            self.components = None;
-            self.exchanged = None;
-        } else {
+        if let Some(states) = &s.components {
             let mut c = Components {
                 trajectory: Embedded::new("trajectory"),
                 controller: Embedded::new("controller"),
                 plant: Embedded::new("plant"),
             };
-            c.trajectory.restore(&s.components[TRAJECTORY])?;
-            c.controller.restore(&s.components[CONTROLLER])?;
-            c.plant.restore(&s.components[PLANT])?;
+            c.trajectory.restore(states[TRAJECTORY].get())?;
+            c.controller.restore(states[CONTROLLER].get())?;
+            c.plant.restore(states[PLANT].get())?;
             let v = &fmu().vars;
             if let Some(e) = &s.exchanged {
                 let ok = (0..3).all(|k| {
@@ -792,6 +797,11 @@ impl Slave for ClosedLoop {
             self.components = Some(c);
             self.exchanged = s.exchanged;
             self.forwarded = s.forwarded;
+        } else {
+            // Not started: they start from the restored values (which sets `forwarded`).
+            self.components = None;
+            self.exchanged = None;
+            self.forwarded = Vec::new();
         }
         if !(s.max_e_p.is_finite() && s.max_e_o.is_finite()) {
             return Err(SlaveError::error(
@@ -808,10 +818,17 @@ impl Slave for ClosedLoop {
 
 impl ClosedLoop {
     /// The serialised state of each component (`None` when they were never started).
-    fn save_components(&self) -> Option<Result<[Vec<u8>; 3], SlaveError>> {
+    fn save_components(&self) -> Option<Result<[Box<RawValue>; 3], SlaveError>> {
         let c = self.components.as_ref()?;
+        let raw = |json: String| {
+            RawValue::from_string(json).expect("a component state is JSON (serde_json made it)")
+        };
         Some((|| {
-            Ok([c.trajectory.save()?, c.controller.save()?, c.plant.save()?])
+            Ok([
+                raw(c.trajectory.save()?),
+                raw(c.controller.save()?),
+                raw(c.plant.save()?),
+            ])
         })())
     }
 }
