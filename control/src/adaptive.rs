@@ -135,6 +135,10 @@ pub struct Adaptive {
     /// Scratch for the basis values.
     #[serde(skip)]
     basis: Vec<f64>,
+    /// The update law with its sign reversed: a negative control of the verification
+    /// ([`Adaptive::reverse_update_law`]); no configuration or FMU parameter reaches it.
+    #[serde(skip)]
+    reversed: bool,
 }
 
 impl Adaptive {
@@ -148,7 +152,24 @@ impl Adaptive {
             beta,
             b,
             radius,
+            reversed: false,
         }
+    }
+
+    /// Reverses the sign of the update law, `chi_hat' = -(1/beta) Lambda^T B^T Q z`: the
+    /// adaptation then pushes the wrong way. Only for the negative controls of the Lyapunov
+    /// decision (a wrong controller it must reject); nothing else calls it.
+    #[doc(hidden)]
+    pub fn reverse_update_law(&mut self) {
+        self.reversed = true;
+    }
+
+    /// The basis values `Lambda(xi)` (36) at vehicle position `p_b` (m), one per weight of a
+    /// channel (the bias term last).
+    pub fn basis_at(&self, p_b: &Vector3<f64>) -> Vec<f64> {
+        let mut out = vec![0.0; self.rbf.basis_len()];
+        self.rbf.evaluate(p_b, &mut out);
+        out
     }
 
     /// The RBF set.
@@ -209,7 +230,7 @@ impl Adaptive {
         let mut r = vec![0.0; NDOF * n];
         for i in 0..NDOF {
             for h in 0..n {
-                r[i * n + h] = s[i] * self.basis[h] / self.beta;
+                r[i * n + h] = if self.reversed { -s[i] } else { s[i] } * self.basis[h] / self.beta;
             }
         }
         r
@@ -226,7 +247,7 @@ impl Adaptive {
         let basis = &self.basis;
         for (i, chi) in self.chi.chunks_exact_mut(n).enumerate() {
             // The channel's rate is (s_i / beta) lambda: a scalar times the basis vector.
-            let gain = s[i] / self.beta;
+            let gain = if self.reversed { -s[i] } else { s[i] } / self.beta;
             let mut radial = 0.0;
             if let Some(radius) = self.radius {
                 let norm2: f64 = chi.iter().map(|x| x * x).sum();

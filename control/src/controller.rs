@@ -320,6 +320,12 @@ impl Controller {
         &self.adaptive
     }
 
+    /// [`Adaptive::reverse_update_law`]: a negative control of the verification only.
+    #[doc(hidden)]
+    pub fn reverse_update_law(&mut self) {
+        self.adaptive.reverse_update_law();
+    }
+
     /// Back to the just-constructed state (not started, zero estimate, fresh filters).
     pub fn reset(&mut self) {
         self.filters = Self::fresh_filters(&self.config);

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use aerial_arm_control::{
     CaseStudy, CaseStudyParams, ControlError, Controller, ControllerConfig, Diagnostics, Output,
+    wrap_angle,
 };
 use aerial_arm_model::{ModelError, index};
 
@@ -32,6 +33,11 @@ pub struct Scenario {
     pub divergence_position: f64,
     /// ... or when `|theta|` or `|phi|` exceeds this (rad).
     pub divergence_tilt: f64,
+    /// The adaptive update law with its sign reversed: a negative control of the Lyapunov
+    /// decision only ([`aerial_arm_control::Adaptive::reverse_update_law`]); never read from a
+    /// file.
+    #[serde(skip)]
+    pub reversed_update_law: bool,
 }
 
 impl Default for Scenario {
@@ -45,6 +51,7 @@ impl Default for Scenario {
             transient: 2.0,
             divergence_position: limits.position,
             divergence_tilt: limits.tilt,
+            reversed_update_law: false,
         }
     }
 }
@@ -60,7 +67,7 @@ impl Scenario {
 }
 
 /// One recorded sample at a communication point, before the step from it.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
     /// Time (s).
     pub time: f64,
@@ -86,6 +93,47 @@ pub struct Sample {
     pub v_i: f64,
     /// `||chi_hat||`.
     pub chi_norm: f64,
+    /// The inner loop's quantities of the Lyapunov function (40) at this sample.
+    pub inner: InnerSample,
+    /// The CLIK's errors (44) at this sample.
+    pub outer: OuterSample,
+}
+
+/// The CLIK's errors at one controller sample, as the outer Lyapunov decision needs them
+/// (SPEC §4.4, paper (43)-(45)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OuterSample {
+    /// Time (s).
+    pub time: f64,
+    /// `[e_P; e_O]` of the CLIK's kinematics (15) (m; quaternion error, 1).
+    pub e: [f64; 6],
+    /// `v_e,d - v_e` (m/s, rad/s).
+    pub v_err: [f64; 6],
+    /// `V_o` (45) as the controller computes it.
+    pub v_o: f64,
+}
+
+/// The inner loop at one controller sample, as the Lyapunov decision needs it (SPEC §4.4): the
+/// motion errors on the TRUE state (not the filtered, noisy measurement the controller sees),
+/// the estimate the controller applied, and its weights and regressor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InnerSample {
+    /// Time (s).
+    pub time: f64,
+    /// `xi_r - xi` with the true `xi` (yaw wrapped) (m, rad).
+    pub xi_err: [f64; 11],
+    /// `xi_r' - xi'` with the true `xi'` (m/s, rad/s).
+    pub xi_err_dot: [f64; 11],
+    /// `xi_r - xi` as the controller sees it (measured `xi`) (m, rad): the `z` of its update law.
+    pub measured_err: [f64; 11],
+    /// `xi_r' - xi'` as the controller sees it (filtered velocities) (m/s, rad/s).
+    pub measured_err_dot: [f64; 11],
+    /// `delta_hat = Lambda chi_hat` the controller applied over the next period (m/s^2, rad/s^2).
+    pub delta_hat: [f64; 11],
+    /// `chi_hat` before this sample's update, channel-major (11 x basis functions).
+    pub chi_hat: Vec<f64>,
+    /// `Lambda`: the basis values (36) at the measured vehicle position.
+    pub basis: Vec<f64>,
 }
 
 /// A finished run.
@@ -117,12 +165,32 @@ pub enum SetupError {
     Trajectory,
 }
 
-fn sample(time: f64, plant: &Plant, traj: &CaseStudy, out: &Output) -> Sample {
+fn sample(
+    time: f64,
+    plant: &Plant,
+    traj: &CaseStudy,
+    controller: &Controller,
+    chi_hat: Vec<f64>,
+    out: &Output,
+) -> Sample {
     let r = traj.at(time);
     let pose = plant.end_effector_pose();
     let q_e = pose.quaternion();
-    let xi = plant.state().xi;
+    let state = plant.state();
+    let xi = state.xi;
     let d: &Diagnostics = &out.diagnostics;
+    let mut xi_err = d.xi_r - xi;
+    xi_err[index::PSI] = wrap_angle(xi_err[index::PSI]);
+    let inner = InnerSample {
+        time,
+        xi_err: xi_err.into(),
+        xi_err_dot: (d.xi_r_dot - state.xi_dot).into(),
+        measured_err: d.xi_err.into(),
+        measured_err_dot: d.xi_err_dot.into(),
+        delta_hat: d.delta_hat.into(),
+        chi_hat,
+        basis: controller.adaptive().basis_at(&plant.measurement().p_b),
+    };
     let errors = ErrorNorms::new(
         &r.position,
         &r.orientation,
@@ -144,6 +212,20 @@ fn sample(time: f64, plant: &Plant, traj: &CaseStudy, out: &Output) -> Sample {
         v_o: d.v_o,
         v_i: d.v_i,
         chi_norm: d.chi_norm,
+        inner,
+        outer: OuterSample {
+            time,
+            e: [
+                d.clik.e_p[0],
+                d.clik.e_p[1],
+                d.clik.e_p[2],
+                d.clik.e_o[0],
+                d.clik.e_o[1],
+                d.clik.e_o[2],
+            ],
+            v_err: d.clik.v_err.into(),
+            v_o: d.v_o,
+        },
     }
 }
 
@@ -152,6 +234,9 @@ fn sample(time: f64, plant: &Plant, traj: &CaseStudy, out: &Output) -> Sample {
 pub fn simulate(s: &Scenario) -> Result<Run, SetupError> {
     let traj = CaseStudy::new(s.trajectory.clone()).ok_or(SetupError::Trajectory)?;
     let mut controller = Controller::new(s.controller.clone())?;
+    if s.reversed_update_law {
+        controller.reverse_update_law();
+    }
     let mut plant = Plant::new(s.plant.clone())?;
     let h = s.controller.period;
     let steps = (s.stop_time / h).round() as usize;
@@ -167,6 +252,7 @@ pub fn simulate(s: &Scenario) -> Result<Run, SetupError> {
             t += h;
         }
         let r = traj.at(t);
+        let chi_hat = controller.adaptive().weights().to_vec();
         let out = match controller.step(&r, plant.measurement()) {
             Ok(o) => o,
             Err(e) => {
@@ -174,7 +260,7 @@ pub fn simulate(s: &Scenario) -> Result<Run, SetupError> {
                 break;
             }
         };
-        let smp = sample(t, &plant, &traj, &out);
+        let smp = sample(t, &plant, &traj, &controller, chi_hat, &out);
         if let Some(reason) =
             limits.exceeded(smp.errors.e_p, smp.xi[index::THETA], smp.xi[index::PHI])
         {

@@ -21,6 +21,7 @@ mod hurwitz;
 mod linearization;
 mod lyapunov;
 mod tracking;
+mod ultimate_bound;
 
 pub use condition48::condition_48;
 pub use hurwitz::{ChannelEigen, clik_orientation_matrix, hurwitz, hurwitz_channels};
@@ -33,6 +34,9 @@ pub use lyapunov::{
     lyapunov_matrix_figures, lyapunov_series,
 };
 pub use tracking::tracking;
+pub use ultimate_bound::{
+    ChannelDecision, InnerDecision, MARGIN, Verdict, Violation, inner_decision,
+};
 
 /// Declares [`Check`] once: each check's variant, id (scenario files, JSON), report title, and
 /// whether it is decided on a simulated run's figures.
