@@ -83,6 +83,39 @@ fn lyapunov_along_the_run(s: &Scenario, rec: &RunRecord) -> CheckResult {
     let series =
         checks::lyapunov_series(&e.time, &e.v_o, &e.v_i, exact, s.experiment.transient_end());
     let mut lyap = checks::lyapunov(&rec.controller, Some(&series));
+    let law = aerial_arm_control::Controller::new(rec.controller.clone()).ok();
+    let decision = law.as_ref().and_then(|c| {
+        checks::inner_decision(
+            &rec.inner,
+            c.channels(),
+            c.adaptive().beta(),
+            rec.controller.adaptive_enabled,
+            rec.controller.projection_radius,
+            s.experiment.transient_end(),
+        )
+    });
+    match &decision {
+        Some(d) => {
+            lyap.passed &= d.passed();
+            lyap.summary = format!("{} {}.", lyap.summary, capitalise(&d.sentence()));
+            lyap.rows.extend(d.rows());
+            lyap.notes.push(checks::DECISION_NOTE.to_owned());
+        }
+        None => {
+            lyap.passed = false;
+            lyap.summary = format!(
+                "{} The inner-loop decision is NOT EVALUATED: fewer than 4 samples after the \
+                 transient.",
+                lyap.summary
+            );
+        }
+    }
+    if let serde_json::Value::Object(m) = &mut lyap.details {
+        m.insert(
+            "inner_decision".into(),
+            serde_json::to_value(&decision).unwrap_or(serde_json::Value::Null),
+        );
+    }
     if let Some(min) = s.checks.lyapunov_min_decrease_fraction {
         let frac = series.v_i.decrease_fraction;
         lyap.rows.push((
@@ -182,4 +215,11 @@ pub enum HarnessError {
         /// Why.
         problem: String,
     },
+}
+
+fn capitalise(s: &str) -> String {
+    let mut c = s.chars();
+    c.next()
+        .map(|f| f.to_uppercase().chain(c).collect())
+        .unwrap_or_default()
 }

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use aerial_arm_control::{CaseStudyParams, ControllerConfig};
 use aerial_arm_params::NamedValue;
-use aerial_arm_sim::PlantConfig;
+use aerial_arm_sim::{InnerSample, PlantConfig};
 use fmi::fmi2::schema::Causality;
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
@@ -95,6 +95,12 @@ pub struct RunRecord {
     pub plant: PlantConfig,
     /// The trajectory parameters.
     pub trajectory: CaseStudyParams,
+    /// The inner loop at every sample, for the Lyapunov decision: the true errors (plant), the
+    /// controller's errors (its references against its measured inputs and filtered
+    /// velocities), the estimate the Controller FMU applied, and the weights and regressor of
+    /// the update law (37) integrated here from the controller's errors with the control
+    /// crate's `Adaptive` (the decision checks that the FMU's estimate equals them).
+    pub inner: Vec<InnerSample>,
 }
 
 /// Parameters of the three FMUs from the scenario, with the campaign's overrides.
@@ -286,7 +292,8 @@ pub fn run(
         });
     }
 
-    // What is read every step: everything when recording, otherwise what the errors need.
+    // What is read every step: everything when recording, otherwise what the errors and the
+    // Lyapunov decision need.
     let (traj_names, ctrl_names, plant_names) = if record {
         (
             real_outputs(&fmus.trajectory),
@@ -302,6 +309,14 @@ pub fn run(
                 arr("q_r", 5),
                 arr("rotor_thrust", 4),
                 vec!["V_o".into(), "V_i".into()],
+                arr("p_r_dot", 3),
+                vec!["psi_r_dot".into(), "theta_r_dot".into(), "phi_r_dot".into()],
+                arr("q_r_dot", 5),
+                arr("p_b_dot_f", 3),
+                arr("q_dot_f", 5),
+                arr("delta_hat_p", 3),
+                arr("delta_hat_phi", 3),
+                arr("delta_hat_q", 5),
             ]
             .concat(),
             [
@@ -310,6 +325,13 @@ pub fn run(
                 arr("true_p_b", 3),
                 arr("true_phi_b", 3),
                 arr("true_q", 5),
+                arr("true_v_b", 3),
+                arr("true_dphi_b", 3),
+                arr("true_dq", 5),
+                arr("p_b", 3),
+                arr("phi_b", 3),
+                arr("dphi_b", 3),
+                arr("q", 5),
             ]
             .concat(),
         )
@@ -340,6 +362,41 @@ pub fn run(
         ix(&plant_names, "true_phi_b", 3),
         ix(&plant_names, "true_q", 5),
     );
+    let i_xi_dot = [
+        ix(&plant_names, "true_v_b", 3),
+        ix(&plant_names, "true_dphi_b", 3),
+        ix(&plant_names, "true_dq", 5),
+    ];
+    let i_y = [
+        ix(&plant_names, "p_b", 3),
+        ix(&plant_names, "phi_b", 3),
+        ix(&plant_names, "q", 5),
+    ];
+    let i_dphi_meas = ix(&plant_names, "dphi_b", 3);
+    let i_xi_r_dot = [
+        ix(&ctrl_names, "p_r_dot", 3),
+        vec![
+            idx(&ctrl_names, "psi_r_dot"),
+            idx(&ctrl_names, "theta_r_dot"),
+            idx(&ctrl_names, "phi_r_dot"),
+        ],
+        ix(&ctrl_names, "q_r_dot", 5),
+    ];
+    let (i_pdot_f, i_qdot_f) = (
+        ix(&ctrl_names, "p_b_dot_f", 3),
+        ix(&ctrl_names, "q_dot_f", 5),
+    );
+    let i_delta_hat = [
+        ix(&ctrl_names, "delta_hat_p", 3),
+        ix(&ctrl_names, "delta_hat_phi", 3),
+        ix(&ctrl_names, "delta_hat_q", 5),
+    ];
+    // The update law (37) as the control crate integrates it, from the controller's errors.
+    let mut law = aerial_arm_control::Controller::new(controller.clone())
+        .map_err(|e| config_error(&fmus.controller, e.to_string()))?
+        .adaptive()
+        .clone();
+    let mut inner: Vec<InnerSample> = Vec::with_capacity(steps_hint(e));
 
     let mut names = vec!["time".to_owned()];
     for (prefix, list) in [
@@ -395,6 +452,46 @@ pub fn run(
         errors.push(t, &norms);
         errors.v_o.push(ct.values[i_vo]);
         errors.v_i.push(ct.values[i_vi]);
+        {
+            let g =
+                |v: &[f64], parts: &[Vec<usize>; 3]| gather(v, [&parts[0], &parts[1], &parts[2]]);
+            let xi_r_dot = g(&ct.values, &i_xi_r_dot);
+            let xi_dot = g(&pl.values, &i_xi_dot);
+            let y = g(&pl.values, &i_y);
+            let y_dot = gather(&ct.values, [&i_pdot_f, &[], &[]]);
+            let q_dot_f: Vec<f64> = i_qdot_f.iter().map(|&i| ct.values[i]).collect();
+            let mut err = [0.0; 11];
+            let mut err_dot = [0.0; 11];
+            let mut meas = [0.0; 11];
+            let mut meas_dot = [0.0; 11];
+            for j in 0..11 {
+                err[j] = xi_r[j] - xi[j];
+                err_dot[j] = xi_r_dot[j] - xi_dot[j];
+                meas[j] = xi_r[j] - y[j];
+                let rate = match j {
+                    0..=2 => y_dot[j],
+                    3..=5 => pl.values[i_dphi_meas[j - 3]],
+                    _ => q_dot_f[j - 6],
+                };
+                meas_dot[j] = xi_r_dot[j] - rate;
+            }
+            err[3] = aerial_arm_control::wrap_angle(err[3]);
+            meas[3] = aerial_arm_control::wrap_angle(meas[3]);
+            let p_b = Vector3::new(y[0], y[1], y[2]);
+            inner.push(InnerSample {
+                time: t,
+                xi_err: err,
+                xi_err_dot: err_dot,
+                measured_err: meas,
+                measured_err_dot: meas_dot,
+                delta_hat: g(&ct.values, &i_delta_hat),
+                chi_hat: law.weights().to_vec(),
+                basis: law.basis_at(&p_b),
+            });
+            if controller.adaptive_enabled {
+                law.update(&p_b, &meas.into(), &meas_dot.into(), controller.period);
+            }
+        }
         if record {
             columns[0].push(t);
             let mut c = 1;
@@ -442,5 +539,11 @@ pub fn run(
         controller,
         plant,
         trajectory,
+        inner,
     })
+}
+
+/// Samples a run of the experiment takes (a capacity hint).
+fn steps_hint(e: &crate::scenario::Experiment) -> usize {
+    (((e.stop_time - e.start_time) / e.step).round().max(0.0) as usize).min(1 << 24) + 1
 }

@@ -298,3 +298,54 @@ fn fmu_messages_are_per_run() {
         "finished runs leave their messages behind"
     );
 }
+
+/// The Lyapunov decision's data through the FMUs equal the in-process run's (the weights the
+/// harness integrates from the controller's errors are the controller's own), the decision
+/// passes, and an estimate that is not the update law's fails it (negative control of the
+/// check that ties the FMU's adaptation to the theory's law).
+#[test]
+fn the_lyapunov_decision_sees_the_controllers_adaptation() {
+    let s = scenario("case-study");
+    let rec = run(&s, &fmus(&s), None, &[], false, "", &|_| {}).unwrap();
+    let reference = aerial_arm_sim::simulate(&aerial_arm_sim::Scenario::default()).unwrap();
+    assert_eq!(rec.inner.len(), reference.samples.len());
+    let mut worst = [0.0f64; 3];
+    for (a, b) in rec.inner.iter().zip(&reference.samples) {
+        let b = &b.inner;
+        let d = |x: &[f64], y: &[f64]| {
+            x.iter()
+                .zip(y)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f64::max)
+        };
+        worst[0] = worst[0].max(d(&a.chi_hat, &b.chi_hat));
+        worst[1] = worst[1].max(d(&a.xi_err, &b.xi_err).max(d(&a.xi_err_dot, &b.xi_err_dot)));
+        worst[2] = worst[2].max(
+            d(&a.measured_err, &b.measured_err)
+                .max(d(&a.measured_err_dot, &b.measured_err_dot))
+                .max(d(&a.delta_hat, &b.delta_hat)),
+        );
+    }
+    assert!(worst.iter().all(|w| *w <= 1e-9), "{worst:?}");
+    let lyap = |rec: &aerial_arm_verification::run::RunRecord| {
+        decide(&s, rec)
+            .into_iter()
+            .find(|c| c.id == "lyapunov")
+            .expect("the Lyapunov check is decided")
+    };
+    let ok = lyap(&rec);
+    assert!(ok.passed, "{}", ok.summary);
+    assert!(
+        ok.summary.contains("inner-loop decision passes"),
+        "{}",
+        ok.summary
+    );
+    // An estimate pushed the wrong way (the sign of what the controller applied reversed).
+    let mut wrong = rec.clone();
+    for x in &mut wrong.inner {
+        x.delta_hat.iter_mut().for_each(|d| *d = -*d);
+    }
+    let bad = lyap(&wrong);
+    assert!(!bad.passed, "{}", bad.summary);
+    assert!(bad.summary.contains("not the law"), "{}", bad.summary);
+}

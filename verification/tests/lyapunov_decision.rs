@@ -23,6 +23,7 @@ fn decide(s: &Scenario, r: &Run) -> InnerDecision {
         c.channels(),
         c.adaptive().beta(),
         s.controller.adaptive_enabled,
+        s.controller.projection_radius,
         s.transient,
     )
     .expect("enough samples")

@@ -29,7 +29,7 @@ use aerial_arm_control::{
 };
 use aerial_arm_fmi2::{Described, Slave, SlaveError, Values};
 use aerial_arm_model::Vector11;
-use aerial_arm_model::index::{PHI, THETA};
+use aerial_arm_model::index::{PHI, PSI, THETA};
 use aerial_arm_modeldescription::BaseType;
 use aerial_arm_params::{PRESET, Table, preset_config};
 use nalgebra::UnitQuaternion;
@@ -118,6 +118,68 @@ fn outputs() -> Table<Output> {
         "1",
         "Smallest singular value of J_zeta",
         |o| o.diagnostics.clik.sigma_min,
+    )
+    // What the Lyapunov decision of the harness needs (SPEC 4.4): the reference rates, the
+    // filtered velocities the bottom layer used, and the adaptive estimate applied.
+    .array_out(
+        "p_r_dot",
+        "m/s",
+        "Vehicle velocity reference p_r' from the CLIK",
+        |o| part::<3>(o.diagnostics.xi_r_dot.as_slice(), 0),
+    )
+    .scalar_out(
+        "psi_r_dot",
+        "rad/s",
+        "Yaw rate reference from the CLIK",
+        |o| o.diagnostics.xi_r_dot[PSI],
+    )
+    .scalar_out(
+        "theta_r_dot",
+        "rad/s",
+        "Pitch reference rate (filtered derivative of theta_r)",
+        |o| o.diagnostics.xi_r_dot[THETA],
+    )
+    .scalar_out(
+        "phi_r_dot",
+        "rad/s",
+        "Roll reference rate (filtered derivative of phi_r)",
+        |o| o.diagnostics.xi_r_dot[PHI],
+    )
+    .array_out(
+        "q_r_dot",
+        "rad/s",
+        "Joint rate references from the CLIK",
+        |o| part::<5>(o.diagnostics.xi_r_dot.as_slice(), 6),
+    )
+    .array_out(
+        "p_b_dot_f",
+        "m/s",
+        "Vehicle velocity from the measurement filter, as the bottom layer used it",
+        |o| part::<3>(o.diagnostics.xi_dot.as_slice(), 0),
+    )
+    .array_out(
+        "q_dot_f",
+        "rad/s",
+        "Joint rates from the measurement filter, as the bottom layer used them",
+        |o| part::<5>(o.diagnostics.xi_dot.as_slice(), 6),
+    )
+    .array_out(
+        "delta_hat_p",
+        "m/s2",
+        "Adaptive estimate delta_hat = Lambda chi_hat, vehicle position rows, eq. (35)",
+        |o| part::<3>(o.diagnostics.delta_hat.as_slice(), 0),
+    )
+    .array_out(
+        "delta_hat_phi",
+        "rad/s2",
+        "Adaptive estimate, yaw, pitch and roll rows, eq. (35)",
+        |o| part::<3>(o.diagnostics.delta_hat.as_slice(), 3),
+    )
+    .array_out(
+        "delta_hat_q",
+        "rad/s2",
+        "Adaptive estimate, joint rows, eq. (35)",
+        |o| part::<5>(o.diagnostics.delta_hat.as_slice(), 6),
     );
     f
 }

@@ -35,7 +35,8 @@ pub use lyapunov::{
 };
 pub use tracking::tracking;
 pub use ultimate_bound::{
-    ChannelDecision, InnerDecision, MARGIN, Verdict, Violation, inner_decision,
+    ChannelDecision, DECISION_NOTE, ESTIMATE_TOLERANCE, InnerDecision, MARGIN, Verdict, Violation,
+    inner_decision,
 };
 
 /// Declares [`Check`] once: each check's variant, id (scenario files, JSON), report title, and

@@ -121,9 +121,11 @@ pub struct InnerDecision {
     /// The channels.
     pub channels: Vec<ChannelDecision>,
     /// Largest `|delta_hat - Lambda chi_hat|` (the estimate the controller reported against
-    /// its weights and the regressor: they must agree, or the regressor here is not the
-    /// controller's).
+    /// its weights and the regressor: they must agree, or the adaptation is not the update law
+    /// the theory assumes, or the regressor here is not the controller's).
     pub estimate_mismatch: f64,
+    /// Largest `|delta_hat|` (the scale of the mismatch).
+    pub estimate_scale: f64,
 }
 
 /// The worst tested interval of a channel.
@@ -149,6 +151,7 @@ pub fn inner_decision(
     channels: &[ChannelGains; NDOF],
     beta: f64,
     adaptive: bool,
+    projection: Option<f64>,
     transient: f64,
 ) -> Option<InnerDecision> {
     let start = samples
@@ -166,15 +169,20 @@ pub fn inner_decision(
     {
         return None;
     }
-    let mut mismatch = 0.0f64;
+    let (mut mismatch, mut scale) = (0.0f64, 0.0f64);
     for s in w {
         for i in 0..NDOF {
-            let est: f64 = (0..n).map(|j| s.chi_hat[i * n + j] * s.basis[j]).sum();
+            let est: f64 = if adaptive {
+                (0..n).map(|j| s.chi_hat[i * n + j] * s.basis[j]).sum()
+            } else {
+                0.0
+            };
             mismatch = mismatch.max((est - s.delta_hat[i]).abs());
+            scale = scale.max(s.delta_hat[i].abs());
         }
     }
     let decisions = (0..NDOF)
-        .map(|i| channel(w, i, &channels[i], beta, adaptive))
+        .map(|i| channel(w, i, &channels[i], beta, adaptive, projection))
         .collect::<Vec<_>>();
     let verdict = if let Some(f) = decisions
         .iter()
@@ -198,6 +206,7 @@ pub fn inner_decision(
         intervals: w.len() - 1,
         channels: decisions,
         estimate_mismatch: mismatch,
+        estimate_scale: scale,
     })
 }
 
@@ -208,6 +217,7 @@ fn channel(
     c: &ChannelGains,
     beta: f64,
     adaptive: bool,
+    projection: Option<f64>,
 ) -> ChannelDecision {
     // Without adaptation there is no regressor: chi* is empty, eps = delta, V_i = 1/2 z^T Q z.
     let n = if adaptive { w[0].basis.len() } else { 0 };
@@ -232,9 +242,7 @@ fn channel(
     let chi_star = if n == 0 {
         DVector::zeros(0)
     } else {
-        let svd = gram.svd(true, true);
-        let tol = RCOND * svd.singular_values.max().max(f64::MIN_POSITIVE);
-        svd.solve(&rhs, tol).unwrap_or_else(|_| DVector::zeros(n))
+        ideal_weight(gram, &rhs, projection)
     };
     let lambda_dot =
         |k: usize, x: &dyn Fn(usize) -> f64| -> f64 { (0..n).map(|j| x(j) * w[k].basis[j]).sum() };
@@ -376,4 +384,147 @@ fn channel(
 fn radius(p_min: f64, cb: f64, eps: f64, d: f64) -> f64 {
     let (a, b) = (MARGIN * cb * eps.abs(), MARGIN * d);
     (a + (a * a + 2.0 * p_min * b).sqrt()) / p_min
+}
+
+/// The estimate the controller applied may differ from the update law's weights times the
+/// regressor by round-off only (relative to the largest estimate, plus this floor in m/s^2 or
+/// rad/s^2).
+pub const ESTIMATE_TOLERANCE: f64 = 1e-9;
+
+impl InnerDecision {
+    /// Whether the controller's estimate is the update law's (within [`ESTIMATE_TOLERANCE`]).
+    pub fn estimate_is_the_laws(&self) -> bool {
+        self.estimate_mismatch <= ESTIMATE_TOLERANCE * (1.0 + self.estimate_scale)
+    }
+
+    /// Passed: the verdict passed and the estimate is the law's.
+    pub fn passed(&self) -> bool {
+        self.verdict == Verdict::Passed && self.estimate_is_the_laws()
+    }
+
+    /// One sentence for the check's summary.
+    pub fn sentence(&self) -> String {
+        if !self.estimate_is_the_laws() {
+            return format!(
+                "the estimate the controller applied differs from the update law (37) by up to \
+                 {} (the adaptation is not the law the theory assumes)",
+                g4(self.estimate_mismatch)
+            );
+        }
+        let worst_bound = self
+            .channels
+            .iter()
+            .take(3)
+            .map(|c| c.bound)
+            .fold(0.0, f64::max);
+        match &self.verdict {
+            Verdict::Passed => format!(
+                "the inner-loop decision passes: V_i' < 0 wherever the theory promises it, in all \
+                 {} channels, and every channel's error inside its ultimate bound (position \
+                 channels: |z| <= {})",
+                self.channels.len(),
+                g4(worst_bound)
+            ),
+            Verdict::Failed(why) => format!("the inner-loop decision FAILS: {why}"),
+            Verdict::NotYetDecided => {
+                let open: Vec<&str> = self
+                    .channels
+                    .iter()
+                    .filter(|c| c.verdict == Verdict::NotYetDecided)
+                    .map(|c| c.name)
+                    .collect();
+                format!(
+                    "the inner-loop decision is NOT YET DECIDED: no violation, but the error of {} \
+                     never entered its bound in the window",
+                    open.join(", ")
+                )
+            }
+        }
+    }
+
+    /// Table rows, one per channel.
+    pub fn rows(&self) -> Vec<(String, String)> {
+        let mut rows = vec![(
+            "inner decision: estimate applied vs update law (37)".to_owned(),
+            format!(
+                "max |delta_hat - Lambda chi_hat| = {} ({})",
+                g4(self.estimate_mismatch),
+                if self.estimate_is_the_laws() {
+                    "the law's"
+                } else {
+                    "NOT the law's"
+                }
+            ),
+        )];
+        for c in &self.channels {
+            let verdict = match &c.verdict {
+                Verdict::Passed => "passed".to_owned(),
+                Verdict::Failed(_) => "FAILED".to_owned(),
+                Verdict::NotYetDecided => "not yet decided".to_owned(),
+            };
+            rows.push((
+                format!("inner decision, channel {}", c.name),
+                format!(
+                    "{verdict}: residual eps max {} (RMS {}, chi* explains {} of delta's \
+                     variance); ultimate bound |z| <= {}, max |z| {}; V_i' > 0 in {} of {} \
+                     intervals where the theory promises a decrease (worst {} x the decrease{})",
+                    g4(c.eps_max),
+                    g4(c.eps_rms),
+                    g4(c.explained),
+                    g4(c.bound),
+                    g4(c.max_z),
+                    c.violations,
+                    c.tested,
+                    c.worst.map_or("-".to_owned(), |w| g4(w.relative)),
+                    c.worst
+                        .map_or(String::new(), |w| format!(" at t = {} s", g4(w.time)))
+                ),
+            ));
+        }
+        rows
+    }
+}
+
+/// The report's note on the decision.
+pub const DECISION_NOTE: &str = "Inner-loop decision (SPEC 4.4): per channel, V_i = 1/2 z^T Q z + beta/2 |chi* - chi_hat|^2 on the TRUE errors z, with chi* the fixed weight that fits the measured uncertainty delta (the error dynamics (38) solved for it, plus the estimate applied) best over the window, and the residual eps = delta - Lambda chi*. Over each controller period, exactly, V_i' = -1/2 z^T P z + s eps + the terms of sampling and measuring (the law's z is the controller's filtered one; the roll/pitch reference rates are filtered; forward Euler). Where 1/2 z^T P z exceeds twice those terms the theory promises V_i' <= -1/4 z^T P z: there V_i' must be negative. The error must enter its ultimate bound r(max eps) and stay within sqrt(cond Q) of it. The weights are those of the update law (37) integrated from the controller's errors; the estimate the Controller FMU applied must equal them (else the adaptation is not the theory's law). The bound is only as small as the residual: with measurement noise, eps carries the noise the roll/pitch references pass on, and the bound lies far above the tracking limits: the theory then does not promise the tracking, the tracking check decides it.";
+
+/// `chi*_i`: the least-squares fit `argmin sum_k (delta_k - Lambda_k chi)^2` over the window,
+/// minimum norm (eigenvalues of the Gram matrix `G` below `RCOND` of the largest left out),
+/// and, with the controller's projection of radius `R`, constrained to `|chi| <= R` (the ideal
+/// weight of the projected law lies in its ball: Ioannou and Sun 1996, 8.5.5; then the
+/// projection never lengthens `chi~`). The constrained fit is the ridge solution `(G + mu I)^-1
+/// b` with the `mu >= 0` that puts it on the sphere, found by bisection (`|chi(mu)|` decreases
+/// in `mu`).
+fn ideal_weight(gram: DMatrix<f64>, rhs: &DVector<f64>, radius: Option<f64>) -> DVector<f64> {
+    let e = gram.symmetric_eigen();
+    let top = e.eigenvalues.max().max(f64::MIN_POSITIVE);
+    let c = e.eigenvectors.transpose() * rhs;
+    let kept: Vec<bool> = e.eigenvalues.iter().map(|&l| l > RCOND * top).collect();
+    let at = |mu: f64| {
+        let scaled = DVector::from_iterator(
+            c.len(),
+            c.iter()
+                .zip(e.eigenvalues.iter())
+                .zip(&kept)
+                .map(|((ci, l), k)| if *k { ci / (l + mu) } else { 0.0 }),
+        );
+        &e.eigenvectors * scaled
+    };
+    let free = at(0.0);
+    let Some(r) = radius.filter(|r| r.is_finite() && *r > 0.0) else {
+        return free;
+    };
+    if free.norm() <= r {
+        return free;
+    }
+    let (mut lo, mut hi) = (0.0, c.norm() / r);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if at(mid).norm() > r {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    at(hi)
 }
