@@ -83,17 +83,7 @@ fn lyapunov_along_the_run(s: &Scenario, rec: &RunRecord) -> CheckResult {
     let series =
         checks::lyapunov_series(&e.time, &e.v_o, &e.v_i, exact, s.experiment.transient_end());
     let mut lyap = checks::lyapunov(&rec.controller, Some(&series));
-    let law = aerial_arm_control::Controller::new(rec.controller.clone()).ok();
-    let decision = law.as_ref().and_then(|c| {
-        checks::inner_decision(
-            &rec.inner,
-            c.channels(),
-            c.adaptive().beta(),
-            rec.controller.adaptive_enabled,
-            rec.controller.projection_radius,
-            s.experiment.transient_end(),
-        )
-    });
+    let decision = inner_decision_of(s, rec);
     match &decision {
         Some(d) => {
             lyap.passed &= d.passed();
@@ -222,4 +212,18 @@ fn capitalise(s: &str) -> String {
     c.next()
         .map(|f| f.to_uppercase().chain(c).collect())
         .unwrap_or_default()
+}
+
+/// The inner-loop Lyapunov decision of a run ([`checks::inner_decision`]) with the gains the
+/// Controller FMU ran with; `None` when fewer than 4 samples follow the transient.
+pub fn inner_decision_of(s: &Scenario, rec: &RunRecord) -> Option<checks::InnerDecision> {
+    let law = aerial_arm_control::Controller::new(rec.controller.clone()).ok()?;
+    checks::inner_decision(
+        &rec.inner,
+        law.channels(),
+        law.adaptive().beta(),
+        rec.controller.adaptive_enabled,
+        rec.controller.projection_radius,
+        s.experiment.transient_end(),
+    )
 }

@@ -164,7 +164,8 @@ fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, 
         write_csv(off, &dir.join("signals_no_adaptive.csv"))?;
         files.push("signals_no_adaptive.csv".into());
     }
-    let plot_files = plots::write_plots(&dir, &on, off.as_ref())?;
+    let decision = aerial_arm_verification::inner_decision_of(&s, &on);
+    let plot_files = plots::write_plots(&dir, &on, off.as_ref(), decision.as_ref())?;
     files.extend(plot_files.iter().cloned());
     let mut runs = vec![sum_on];
     runs.extend(sum_off);

@@ -16,6 +16,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::HarnessError;
+use crate::checks::InnerDecision;
 use crate::run::{Outcome, RunRecord};
 
 /// Size of every image (pixels).
@@ -43,6 +44,8 @@ const FIG4: &str = "fig4_end_effector_errors.png";
 const FIG5: &str = "fig5_motion_errors.png";
 /// File of the Lyapunov functions.
 const LYAPUNOV: &str = "lyapunov.png";
+/// The inner-loop Lyapunov decision: the errors against their ultimate bounds.
+const DECISION: &str = "lyapunov_decision.png";
 
 /// A drawing area on a PNG file.
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
@@ -61,6 +64,7 @@ pub fn write_plots(
     dir: &Path,
     on: &RunRecord,
     off: Option<&RunRecord>,
+    decision: Option<&InnerDecision>,
 ) -> Result<Vec<String>, HarnessError> {
     std::fs::create_dir_all(dir).map_err(|e| HarnessError::Output {
         path: dir.to_path_buf(),
@@ -93,6 +97,9 @@ pub fn write_plots(
     write(FIG4, &|p| draw_end_effector_errors(p, &runs))?;
     write(FIG5, &|p| draw_motion_errors(p, &runs))?;
     write(LYAPUNOV, &|p| draw_lyapunov(p, on))?;
+    if let Some(d) = decision {
+        write(DECISION, &|p| draw_decision(p, on, d))?;
+    }
     Ok(written)
 }
 
@@ -515,6 +522,68 @@ fn draw_lyapunov(path: &Path, r: &RunRecord) -> DrawResult {
             )?;
         }
     }
+    root.present()?;
+    Ok(())
+}
+
+/// The inner-loop decision of a run: per group of channels (vehicle position; yaw, pitch, roll;
+/// joints), the largest `|z_i| / r_i` (error over its channel's ultimate bound) against time on
+/// a logarithmic axis, with the bound at 1.
+fn draw_decision(path: &Path, r: &RunRecord, d: &InnerDecision) -> DrawResult {
+    let groups: [(&str, std::ops::Range<usize>, RGBColor); 3] = [
+        ("vehicle position channels", 0..3, ON_COLOR),
+        ("yaw, pitch, roll channels", 3..6, RGBColor(0, 150, 60)),
+        ("joint channels", 6..11, OFF_COLOR),
+    ];
+    let series: Vec<Vec<f64>> = groups
+        .iter()
+        .map(|(_, range, _)| {
+            (0..d.time.len())
+                .map(|k| {
+                    d.channels[range.clone()]
+                        .iter()
+                        .map(|c| c.z_over_bound.get(k).copied().unwrap_or(f64::NAN))
+                        .fold(f64::NEG_INFINITY, f64::max)
+                })
+                .collect()
+        })
+        .collect();
+    let mut entries: Vec<(String, RGBColor)> = groups
+        .iter()
+        .map(|(l, _, c)| ((*l).to_owned(), *c))
+        .collect();
+    entries.push(("ultimate bound".to_owned(), BLACK));
+    let title = format!("Inner-loop Lyapunov decision: {}", run_label(r));
+    let (root, body) = figure(path, &title, &entries)?;
+    let floor = 1e-6;
+    let mut lines: Vec<Line> = groups
+        .iter()
+        .zip(&series)
+        .map(|((_, _, color), v)| {
+            let v: Vec<f64> = v.iter().map(|&x| x.max(floor)).collect();
+            Line::new(*color, &d.time, &v)
+        })
+        .collect();
+    let (t0, t1) = (
+        d.time.first().copied().unwrap_or(0.0),
+        d.time.last().copied().unwrap_or(1.0),
+    );
+    lines.push(Line::new(BLACK, &[t0, t1], &[1.0, 1.0]));
+    let hi = bounds(lines.iter().flat_map(Line::points).map(|p| p.1))
+        .map_or(10.0, |b| b.1)
+        .max(1.0)
+        * 3.0;
+    let lo = bounds(lines.iter().flat_map(Line::points).map(|p| p.1))
+        .map_or(floor, |b| b.0)
+        .max(floor)
+        / 3.0;
+    draw_panel(
+        &body,
+        "largest |z_i| / r_i of each group after the transient (below 1: inside the bound its residual implies; log scale)",
+        "|z| / r [1]",
+        ((lo..hi).log_scale(), &log_ticks),
+        &lines,
+    )?;
     root.present()?;
     Ok(())
 }

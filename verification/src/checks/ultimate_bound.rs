@@ -106,6 +106,9 @@ pub struct ChannelDecision {
     pub violations: usize,
     /// The worst relative `V_i' / (1/2 z_i^T P_i z_i)` among the tested intervals.
     pub worst: Option<Violation>,
+    /// `|z_i| / bound` at every sample of the window (for the plot).
+    #[serde(skip)]
+    pub z_over_bound: Vec<f64>,
 }
 
 /// Figures and series of the decision.
@@ -126,6 +129,9 @@ pub struct InnerDecision {
     pub estimate_mismatch: f64,
     /// Largest `|delta_hat|` (the scale of the mismatch).
     pub estimate_scale: f64,
+    /// The window's sample times (s) (for the plot).
+    #[serde(skip)]
+    pub time: Vec<f64>,
 }
 
 /// The worst tested interval of a channel.
@@ -207,6 +213,7 @@ pub fn inner_decision(
         channels: decisions,
         estimate_mismatch: mismatch,
         estimate_scale: scale,
+        time: w.iter().map(|s| s.time).collect(),
     })
 }
 
@@ -377,6 +384,7 @@ fn channel(
         tested,
         violations,
         worst,
+        z_over_bound: (0..=last).map(|k| norm(k) / bound).collect(),
     }
 }
 
