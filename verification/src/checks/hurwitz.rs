@@ -216,8 +216,12 @@ pub fn hurwitz(cfg: &ControllerConfig) -> CheckResult {
              [e_O; omega~]' = [[0, 1/2], [-Kp, -Kv]] [e_O; omega~], characteristic polynomial \
              s^2 + Kv s + Kp/2."
                 .to_owned(),
-            "Hurwitz is necessary for each layer on its own; it says nothing about the cascade \
-             (see the linearisation check)."
+            "What this covers: each layer's continuous-time error dynamics on its own. Every \
+             matrix here is second order with positive-definite structure, so it is Hurwitz \
+             exactly when the gains are positive: the check catches a zero or negative gain and \
+             nothing else. The cascade, the sampling at the controller period, the measurement \
+             and reference filters and the delay they add are decided by the linearisation \
+             check."
                 .to_owned(),
         ],
         rows,
