@@ -97,8 +97,9 @@ proptest! {
 }
 
 /// Tracking the case study from its initial pose (the CLIK starts exactly on the reference):
-/// only the sampling errs. Measured over 60 s: max ||e_p|| = 1.9e-5 m, max ||e_o|| = 7.5e-8;
-/// bounds 1e-4 m and 5e-7.
+/// only the sampling errs. A regression test, not a derived bound: measured over 60 s (commit
+/// 26b7a71 and after) max ||e_p|| = 1.93e-5 m, max ||e_o|| = 7.45e-8; the limits 1e-4 m and
+/// 5e-7 are about 5x and 7x those figures.
 #[test]
 fn clik_tracks_case_study() {
     let model = common::default_model();

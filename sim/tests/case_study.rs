@@ -70,6 +70,12 @@ fn default_preset_tracks_the_case_study_on_several_seeds() {
 }
 
 /// Noise off, the tracking is limited only by the controller: a few millimetres.
+///
+/// A regression test, not a derived bound: the limits are the measured figures (commit 26b7a71
+/// and after, whole run: max ||e_p|| 0.00168 m, max ||e_o|| 0.00478) with about 1.7x headroom,
+/// so that a change of the controller that doubles the noise-free error fails here. What the
+/// theory bounds is decided by the inner Lyapunov decision
+/// (verification/tests/lyapunov_decision.rs), not by these numbers.
 #[test]
 fn noise_free_tracking_is_millimetric() {
     let r = run(1, true, false);
