@@ -210,6 +210,16 @@ pub struct ControllerConfig {
     pub dls_threshold: f64,
     /// Physical parameters of the controller's internal model (defaults equal the plant's).
     pub params: Params,
+    /// A factor on the tilt [`ClikTilt::Predicted`] feeds the CLIK (1: the prediction). A
+    /// negative control of the linearisation only (it must find the factor at which the loop
+    /// goes unstable); no file or FMU parameter reaches it.
+    #[doc(hidden)]
+    #[serde(skip, default = "unit")]
+    pub predicted_tilt_scale: f64,
+}
+
+fn unit() -> f64 {
+    1.0
 }
 
 impl ControllerConfig {
@@ -260,6 +270,7 @@ impl ControllerConfig {
             min_thrust: 0.1 * params.total_mass() * params.gravity,
             dls_threshold: 1e-3,
             params,
+            predicted_tilt_scale: 1.0,
         }
     }
 

@@ -406,7 +406,7 @@ impl Controller {
         // along a + g0 e_z; then (23)-(25).
         let f = Vector3::new(a[0], a[1], a[2] + self.config.params.gravity);
         let (_, theta, phi) = thrust_and_tilt(&f, self.clik.state().0[3]);
-        Sigma::new(theta, phi)
+        Sigma::new(theta, phi) * self.config.predicted_tilt_scale
     }
 
     /// One controller period: reads the reference and the measurement at sample `k`, returns

@@ -125,7 +125,16 @@ fn default_linearization_is_stable_with_margin_and_an_exact_equilibrium() {
         l.elapsed * 1e3
     );
     show(&check_lin(&cfg));
-    assert!(!l.clik_linearised, "Predicted tilt: the CLIK is held");
+    assert!(
+        l.clik_linearised,
+        "the CLIK is part of the loop in every mode"
+    );
+    assert!(
+        l.state_labels
+            .iter()
+            .any(|n| n.starts_with("zeta_r''(k-1)")),
+        "the predicted tilt's feedback (the last zeta_r'') is part of the state"
+    );
     assert!(
         l.equilibrium_residual < 1e-10,
         "residual {}",
@@ -135,8 +144,9 @@ fn default_linearization_is_stable_with_margin_and_an_exact_equilibrium() {
     assert!(l.hover_tilt_reference.0.abs() < 1e-12 && l.hover_tilt_reference.1.abs() < 1e-12);
     assert!(l.stable());
     assert_eq!(l.structural_count(), 0);
-    // Margin: every mode decays faster than 0.5 1/s.
-    assert!(l.max_rate < -0.5, "max rate {}", l.max_rate);
+    // Margin: every mode decays faster than 0.2 1/s (measured -0.293 1/s, the CLIK's slowest
+    // internal mode; the bottom layer's slowest is -0.61 1/s): a regression bound.
+    assert!(l.max_rate < -0.2, "max rate {}", l.max_rate);
     let r = check_lin(&cfg);
     assert!(r.passed, "{}", r.summary);
     assert_eq!(r.id, "linearization");
@@ -299,4 +309,89 @@ fn lyapunov_series_noise_is_bounded() {
     let s = checks::lyapunov_series(&time, &v, &v, false, 2.0);
     assert!(s.passed());
     assert!(s.v_o.decrease_fraction > 0.3 && s.v_o.decrease_fraction < 0.7);
+}
+
+/// The tilt factor `k` (test-only `predicted_tilt_scale`) at which the linearisation of the
+/// default loop, with the CLIK and its predicted-tilt feedback part of the state, turns unstable
+/// (bisection, to 1e-3 relative).
+fn destabilising_tilt_factor() -> f64 {
+    let stable = |k: f64| {
+        let mut c = default_cfg();
+        c.predicted_tilt_scale = k;
+        lin(&c).stable()
+    };
+    let (mut lo, mut hi) = (1.0, 20.0);
+    assert!(stable(lo) && !stable(hi));
+    while hi - lo > 1e-3 * lo {
+        let mid = 0.5 * (lo + hi);
+        if stable(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// A case the linearisation must get right: scaling the tilt that the CLIK predicts from its
+/// own acceleration reference closes a loop through the arm's lever (a tilt moves the end
+/// effector 0.13 m below the centre of mass, the CLIK answers with an acceleration, which
+/// predicts more tilt): large enough, it must destabilise. The linearisation finds the factor
+/// k* (the predicted-tilt gain margin of the default loop), and the nonlinear simulation at
+/// hover (noise off, adaptation off, the plant's own integrator, started 2 cm off the
+/// reference) agrees: 10 % below k* the error dies out, 10 % above it grows.
+#[test]
+fn the_linearisation_finds_the_tilt_factor_that_destabilises_the_simulation() {
+    let k = destabilising_tilt_factor();
+    println!("the linearised loop turns unstable at predicted_tilt_scale = {k:.4}");
+    assert!(
+        k > 2.0,
+        "the default loop has little predicted-tilt margin: {k}"
+    );
+    // Hover (the reference held at its start), the vehicle started 2 cm off it: the CLIK starts
+    // on the measured configuration, so its own loop (the one the factor scales) is excited.
+    let sim = |factor: f64| {
+        let mut s = aerial_arm_sim::Scenario {
+            stop_time: 20.0,
+            ..aerial_arm_sim::Scenario::default()
+        };
+        s.trajectory.turns = 0.0;
+        s.trajectory.amplitude_x = 0.0;
+        s.trajectory.amplitude_y = 0.0;
+        s.trajectory.climb = 0.0;
+        s.trajectory.rotation = 0.0;
+        s.plant.initial_xi[0] += 0.02;
+        s.plant.noise.enabled = false;
+        s.controller.adaptive_enabled = false;
+        s.controller.predicted_tilt_scale = factor;
+        let run = aerial_arm_sim::simulate(&s).expect("valid scenario");
+        // The largest ||e_p|| over the last 5 s.
+        let late = run
+            .samples
+            .iter()
+            .filter(|x| x.time >= 15.0)
+            .map(|x| x.errors.e_p)
+            .fold(0.0, f64::max);
+        (run, late)
+    };
+    let ((below, late_below), (above, late_above)) = (sim(0.9 * k), sim(1.1 * k));
+    println!(
+        "0.9 k*: {:?}, max e_p over the last 5 s {late_below:.3e}; 1.1 k*: {:?}, {late_above:.3e}",
+        below.outcome, above.outcome
+    );
+    assert_eq!(
+        below.outcome,
+        aerial_arm_sim::Outcome::Completed,
+        "{:?}",
+        below.outcome
+    );
+    // Below k* the error dies out; above, it grows into divergence or a large limit cycle.
+    assert!(late_below < 1e-4, "{late_below}");
+    let diverged =
+        matches!(above.outcome, aerial_arm_sim::Outcome::Stopped { .. }) || late_above > 1e-2;
+    assert!(
+        diverged,
+        "10 % above k* = {k}: {:?}, max e_p over the last 5 s {late_above}",
+        above.outcome
+    );
 }

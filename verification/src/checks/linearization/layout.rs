@@ -25,6 +25,7 @@ pub(super) enum Part {
     SigmaRLowPass,
     ClikZeta,
     ClikZetaDot,
+    ClikLastZetaDdot,
 }
 
 /// The state of the closed loop.
@@ -79,6 +80,7 @@ impl Part {
             Part::SigmaRLowPass => "roll/pitch reference low-pass",
             Part::ClikZeta => "CLIK zeta_r",
             Part::ClikZetaDot => "CLIK zeta_r'",
+            Part::ClikLastZetaDdot => "CLIK zeta_r'' of the previous sample (ClikTilt::Predicted)",
         }
     }
 
@@ -101,6 +103,10 @@ impl Part {
             Part::SigmaRLowPass => tilt.iter().map(|n| format!("sigma_r_lp.{n}")).collect(),
             Part::ClikZeta => ZETA_NAMES.iter().map(|n| format!("zeta_r.{n}")).collect(),
             Part::ClikZetaDot => ZETA_NAMES.iter().map(|n| format!("zeta_r'.{n}")).collect(),
+            Part::ClikLastZetaDdot => ZETA_NAMES
+                .iter()
+                .map(|n| format!("zeta_r''(k-1).{n}"))
+                .collect(),
         }
     }
 
@@ -118,6 +124,7 @@ impl Part {
             Part::SigmaRLowPass => lp_read(&f.sigma_r, out)?,
             Part::ClikZeta => out.extend(s.c.zeta.iter()),
             Part::ClikZetaDot => out.extend(s.c.zeta_dot.iter()),
+            Part::ClikLastZetaDdot => out.extend(s.c.last_zeta_ddot.iter()),
         }
         Ok(())
     }
@@ -136,6 +143,7 @@ impl Part {
             Part::SigmaRLowPass => lp_write(&mut f.sigma_r, x),
             Part::ClikZeta => s.c.zeta.copy_from_slice(x),
             Part::ClikZetaDot => s.c.zeta_dot.copy_from_slice(x),
+            Part::ClikLastZetaDdot => s.c.last_zeta_ddot.copy_from_slice(x),
         }
     }
 
@@ -158,10 +166,11 @@ pub(super) struct Layout {
 impl Layout {
     /// The layout for a configuration.
     pub(super) fn of(cfg: &ControllerConfig) -> Layout {
-        let clik = matches!(
-            cfg.clik_tilt,
-            ClikTilt::Measured | ClikTilt::Filtered { .. }
-        );
+        // The CLIK's state is linearised in every mode: with the measured or filtered tilt it
+        // closes the loop through the plant; with the predicted tilt it feeds back its own last
+        // acceleration reference; level, it is a cascade whose internal motions (null-space
+        // damping and posture) still belong to the loop that runs.
+        let clik = true;
         let mut used = vec![
             Part::Xi,
             Part::XiDot,
@@ -190,10 +199,12 @@ impl Layout {
             cfg.reference_lowpass_time_constant > 0.0,
             Part::SigmaRLowPass,
         );
-        if clik {
-            used.push(Part::ClikZeta);
-            used.push(Part::ClikZetaDot);
-        }
+        pick(clik, Part::ClikZeta);
+        pick(clik, Part::ClikZetaDot);
+        pick(
+            matches!(cfg.clik_tilt, ClikTilt::Predicted),
+            Part::ClikLastZetaDdot,
+        );
         Layout {
             parts: used,
             unread,

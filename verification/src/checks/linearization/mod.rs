@@ -18,13 +18,16 @@
 //! nothing reads is decoupled: leaving it out removes only its own (stable) filter pole, which
 //! would otherwise show among the "slowest modes" without meaning anything.
 //!
-//! **The top layer.** When the CLIK reads the measured tilt (`ClikTilt::Measured` or
-//! `Filtered`), its reference state `(zeta_r, zeta_r')` is part of `x` and the whole two-layer
-//! loop is linearised. Otherwise (`Level`, `Predicted`) the CLIK is an autonomous system driven
-//! only by the reference (a cascade: its own stability is check 1), and it is held at its
-//! equilibrium (`zeta_r` the initial `zeta`, `zeta_r' = 0`, last `zeta_r'' = 0`) every period:
-//! the linearisation is then that of the bottom layer with the plant and the filters. The last
-//! `zeta_r''` is read only by `ClikTilt::Predicted`, whose CLIK is held, so it is never a state.
+//! **The top layer.** The CLIK's reference state `(zeta_r, zeta_r')` is part of `x` in every
+//! mode, so the loop that runs is linearised whole: with the measured or filtered tilt
+//! (`ClikTilt::Measured`, `Filtered`) the CLIK closes a loop through the plant; with the
+//! predicted tilt (`ClikTilt::Predicted`, the `default` preset) it feeds back its own last
+//! `zeta_r''` (then part of `x` too) through the tilt it predicts from it; level
+//! (`ClikTilt::Level`) it is a cascade driven only by the reference, whose internal motions
+//! (null-space damping, the posture term) still belong to the loop. The reference is held.
+//! Check: scaling the predicted tilt by a test-only factor, the linearisation turns unstable at
+//! k* = 9.11, and the nonlinear simulation agrees (10 % below k* an offset dies out, 10 % above
+//! it grows; verification/tests/checks.rs).
 //!
 //! **The numbers.** The equilibrium `x*` is the state after one controller period at hover
 //! (filters primed), with the CLIK set to its equilibrium; `||F(x*) - x*||` is reported. The

@@ -203,14 +203,13 @@ fn notes(lin: &Linearization) -> Vec<String> {
             lin.linearised_parts.join("; ")
         ),
         if lin.clik_linearised {
-            "The CLIK reads the measured roll/pitch: its reference state (zeta_r, zeta_r') is part \
-             of the loop (both layers linearised)."
+            "The CLIK's reference state (zeta_r, zeta_r', and with the predicted tilt its last \
+             zeta_r'') is part of the loop: both layers linearised, whatever the CLIK reads."
                 .to_owned()
         } else {
-            "The CLIK does not read the measurements (level or predicted tilt): it is an \
-             autonomous cascade stage (its stability is check 1), held at its equilibrium \
-             (zeta_r = initial zeta, zeta_r' = 0, last zeta_r'' = 0) every period; the bottom \
-             layer, the filters and the plant are linearised."
+            "The CLIK is held at its equilibrium (zeta_r = initial zeta, zeta_r' = 0, last \
+             zeta_r'' = 0) every period; the bottom layer, the filters and the plant are \
+             linearised."
                 .to_owned()
         },
         "Noise off, measurement exact (Measurement::exact); adaptive estimate frozen at zero \
