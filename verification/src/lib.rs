@@ -70,9 +70,18 @@ fn decide_all(
         .collect()
 }
 
+/// Times along the case-study reference (s) the linearisation is also decided about: the
+/// quarters of its motion.
+pub const LINEARISATION_TIMES: [f64; 4] = [13.75, 27.5, 41.25, 55.0];
+
 fn linearization_of(rec: &RunRecord) -> CheckResult {
-    let reference = checks::hover_reference(&rec.plant, &rec.plant.params);
-    checks::linearization(&rec.controller, &rec.plant, &reference)
+    checks::linearization_along(
+        &rec.controller,
+        &rec.plant,
+        &rec.plant.params,
+        &rec.trajectory,
+        &LINEARISATION_TIMES,
+    )
 }
 
 /// The Lyapunov check with the run's `V_o(t)`, `V_i(t)` after the transient, and the

@@ -395,3 +395,37 @@ fn the_linearisation_finds_the_tilt_factor_that_destabilises_the_simulation() {
         above.outcome
     );
 }
+
+/// The linearisation about the configurations along the reference: the default loop is stable
+/// at each of the four (and they differ from hover: the CLIK moved the vehicle 6 m up); the slow
+/// attitude loop fails at each.
+#[test]
+fn the_linearisation_along_the_reference_decides_every_point() {
+    let plant = PlantConfig::default();
+    let traj = aerial_arm_control::CaseStudyParams::default();
+    let times = aerial_arm_verification::LINEARISATION_TIMES;
+    let points = checks::points_along_reference(&default_cfg(), &plant, &traj, &times)
+        .expect("the CLIK runs along the reference");
+    assert_eq!(points.len(), times.len());
+    let last = points.last().unwrap().1;
+    assert!(
+        (last[2] - plant.initial_xi[2] - 6.0).abs() < 0.1,
+        "the CLIK followed the climb: {last:?}"
+    );
+    let along = |cfg: &ControllerConfig| {
+        checks::linearization_along(cfg, &plant, &plant.params, &traj, &times)
+    };
+    let good = along(&default_cfg());
+    show(&good);
+    assert!(good.passed, "{}", good.summary);
+    let rows = |r: &CheckResult, needle: &str| {
+        r.rows
+            .iter()
+            .filter(|(k, v)| k.starts_with("along the reference") && v.starts_with(needle))
+            .count()
+    };
+    assert_eq!(rows(&good, "stable"), times.len());
+    let bad = along(&slow_attitude_cfg());
+    assert!(!bad.passed, "{}", bad.summary);
+    assert_eq!(rows(&bad, "NOT stable"), times.len());
+}

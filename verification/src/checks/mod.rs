@@ -5,7 +5,8 @@
 //! (never the FMUs):
 //! - [`hurwitz`]: check 1, every inner-loop channel's `Omega` and the CLIK error dynamics;
 //! - [`condition_48`]: check 2, the sufficient condition (48) on the CLIK orientation gains;
-//! - [`linearization`]: check 3, the closed loop linearised about hover (one controller period);
+//! - [`linearization`]: check 3, the closed loop linearised about hover and points along the
+//!   reference (one controller period);
 //! - [`lyapunov`]: check 4, `Q`, `P_z` positive definite and the `V_o`, `V_i` series of a run
 //!   ([`lyapunov_matrices`], [`lyapunov_series`]);
 //! - [`tracking`]: check 5, the error figures of a run (Figs. 4-5) against the scenario's limits.
@@ -27,7 +28,8 @@ pub use condition48::condition_48;
 pub use hurwitz::{ChannelEigen, clik_orientation_matrix, hurwitz, hurwitz_channels};
 pub use linearization::{
     EquilibriumDirection, Linearization, LinearizationOptions, Mode, hover_reference,
-    linearization, linearization_with, linearize, try_hover_reference,
+    linearization, linearization_along, linearization_with, linearize, points_along_reference,
+    try_hover_reference,
 };
 pub use lyapunov::{
     GROWTH_FACTOR, LyapunovMatrices, LyapunovSeries, SignalAnalysis, lyapunov, lyapunov_matrices,
@@ -85,7 +87,7 @@ checks! {
     Condition48("condition48", "Condition (48) on the CLIK orientation gains", run: false);
     /// Check 3 ([`linearization`]).
     Linearization(
-        "linearization", "Linearised closed loop about hover (one controller period)", run: false
+        "linearization", "Linearised closed loop about hover and along the reference (one controller period)", run: false
     );
     /// Check 4 ([`lyapunov`]).
     Lyapunov("lyapunov", "Lyapunov: Q, P_z positive definite; V_o, V_i along the run", run: false);

@@ -138,3 +138,55 @@ pub(super) fn largest_residual(r: &DVector<f64>, labels: &[String]) -> (f64, Str
     });
     (rmax, labels[imax].clone())
 }
+
+/// Configurations along the reference to linearise about (SPEC 4.3, "several points along the
+/// reference"): the CLIK of `cfg` run on its own (level tilt, the controller's model) along the
+/// case-study reference `trajectory` from the plant's initial configuration, and its `zeta_r` at
+/// each time of `times` (s) turned into a hover configuration (the vehicle level: roll and
+/// pitch 0). Each is the configuration the top layer commands at that point of the path.
+pub fn points_along_reference(
+    cfg: &aerial_arm_control::ControllerConfig,
+    plant: &PlantConfig,
+    trajectory: &aerial_arm_control::CaseStudyParams,
+    times: &[f64],
+) -> Result<Vec<(f64, [f64; 11])>, String> {
+    use aerial_arm_control::{CaseStudy, Clik, ClikGains, TiltInput, Zeta};
+    let model = Model::new(cfg.params.clone()).map_err(|e| e.to_string())?;
+    let traj = CaseStudy::new(trajectory.clone()).ok_or("invalid trajectory parameters")?;
+    let g = &cfg.gains;
+    let xi0 = Vector11::from(plant.initial_xi);
+    let mut zeta0 = Zeta::zeros();
+    for (k, &i) in index::ZETA.iter().enumerate() {
+        zeta0[k] = xi0[i];
+    }
+    let mut clik = Clik::new(
+        model,
+        ClikGains {
+            kp: g.clik_p,
+            kv: g.clik_v,
+            k_n: g.null_space_damping,
+            k_np: g.null_space_posture,
+            dls_threshold: cfg.dls_threshold,
+        },
+        zeta0,
+    );
+    let h = cfg.period;
+    let mut out = Vec::with_capacity(times.len());
+    let mut t = 0.0;
+    for &target in times {
+        while t + 0.5 * h < target {
+            let o = clik
+                .evaluate(&traj.at(t), &TiltInput::default())
+                .map_err(|e| format!("CLIK along the reference at t = {t} s: {e}"))?;
+            clik.advance(&o.zeta_ddot, h);
+            t += h;
+        }
+        let (zeta, _) = clik.state();
+        let mut xi = [0.0; 11];
+        for (k, &i) in index::ZETA.iter().enumerate() {
+            xi[i] = zeta[k];
+        }
+        out.push((t, xi));
+    }
+    Ok(out)
+}

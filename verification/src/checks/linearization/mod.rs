@@ -71,8 +71,8 @@ mod report;
 mod spectrum;
 mod structural;
 
-pub use equilibrium::{hover_reference, try_hover_reference};
-pub use report::{linearization, linearization_with};
+pub use equilibrium::{hover_reference, points_along_reference, try_hover_reference};
+pub use report::{linearization, linearization_along, linearization_with};
 pub use spectrum::Mode;
 pub use structural::EquilibriumDirection;
 

@@ -276,3 +276,105 @@ fn details(lin: &Linearization, remaining: &[&Mode], slowest: usize) -> serde_js
         "elapsed_s": lin.elapsed,
     })
 }
+
+/// Check 3 about hover at the plant's initial configuration and about the configurations the
+/// top layer commands at `times` (s) along the case-study reference `trajectory`
+/// ([`super::points_along_reference`]), each held as a hover reference (the end-effector pose
+/// there, from a model with `params`). Passes when every one is stable; the worst decides and
+/// the report lists each point.
+pub fn linearization_along(
+    cfg: &ControllerConfig,
+    plant: &PlantConfig,
+    params: &aerial_arm_model::Params,
+    trajectory: &aerial_arm_control::CaseStudyParams,
+    times: &[f64],
+) -> CheckResult {
+    let options = LinearizationOptions::default();
+    let hover_ref = match super::try_hover_reference(plant, params) {
+        Ok(r) => r,
+        Err(e) => {
+            return CheckResult {
+                summary: format!("The hover reference could not be computed: {e}."),
+                ..CheckResult::new(Check::Linearization)
+            };
+        }
+    };
+    let mut result = linearization_with(cfg, plant, &hover_ref, &options);
+    let points = match super::points_along_reference(cfg, plant, trajectory, times) {
+        Ok(p) => p,
+        Err(e) => {
+            result.passed = false;
+            result.summary = format!(
+                "{} The points along the reference could not be computed: {e}.",
+                result.summary
+            );
+            return result;
+        }
+    };
+    let mut worst: Option<(f64, f64)> = None;
+    let mut along = Vec::new();
+    for (t, xi) in points {
+        let mut p = plant.clone();
+        p.initial_xi = xi;
+        let lin = super::try_hover_reference(&p, params)
+            .map_err(|e| e.to_string())
+            .and_then(|r| linearize(cfg, &p, &r, &options));
+        match lin {
+            Ok(l) => {
+                let ok = l.stable() && l.is_equilibrium();
+                result.passed &= ok;
+                if worst.is_none_or(|(rho, _)| l.spectral_radius > rho) {
+                    worst = Some((l.spectral_radius, t));
+                }
+                result.rows.push((
+                    format!("along the reference, t = {} s", g4(t)),
+                    format!(
+                        "{}: spectral radius {} (max rate {} 1/s), equilibrium residual {}",
+                        if ok { "stable" } else { "NOT stable" },
+                        g4(l.spectral_radius),
+                        g4(l.max_rate),
+                        g4(l.equilibrium_residual)
+                    ),
+                ));
+                along.push(json!({
+                    "time": t,
+                    "spectral_radius": l.spectral_radius,
+                    "max_rate": l.max_rate,
+                    "equilibrium_residual": l.equilibrium_residual,
+                    "stable": ok,
+                }));
+            }
+            Err(e) => {
+                result.passed = false;
+                result.rows.push((
+                    format!("along the reference, t = {} s", g4(t)),
+                    format!("not computed: {e}"),
+                ));
+                along.push(json!({ "time": t, "error": e }));
+            }
+        }
+    }
+    if let Some((rho, t)) = worst {
+        result.summary = format!(
+            "{} Along the reference ({} points, the configurations the CLIK commands at t = {} s, \
+             each held at hover): worst spectral radius {} at t = {} s.",
+            result.summary,
+            times.len(),
+            times.iter().map(|t| g4(*t)).collect::<Vec<_>>().join(", "),
+            g4(rho),
+            g4(t)
+        );
+    }
+    result.notes.push(
+        "Points along the reference: the CLIK run alone along the case-study reference from the \
+         initial configuration (level tilt), its zeta_r at each time made a level hover \
+         configuration, the end-effector pose there held as the reference, and the whole loop \
+         linearised about the equilibrium next to it. The reference's motion itself is not \
+         linearised (each point is a hover)."
+            .to_owned(),
+    );
+    if let serde_json::Value::Object(m) = &mut result.details {
+        m.insert("along_reference".into(), serde_json::Value::Array(along));
+    }
+    result
+}
