@@ -536,3 +536,58 @@ fn ideal_weight(gram: DMatrix<f64>, rhs: &DVector<f64>, radius: Option<f64>) -> 
     }
     at(hi)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every channel's error following its ideal dynamics exactly (matrix exponential of
+    /// Omega), from `z(0) = [z0, 0]`, no adaptation: a run whose residual is only the
+    /// difference quotients' error.
+    fn ideal_run(seconds: f64, z0: f64) -> (Vec<InnerSample>, [ChannelGains; NDOF]) {
+        let cfg = aerial_arm_control::ControllerConfig::default();
+        let c = aerial_arm_control::Controller::new(cfg).expect("default controller");
+        let channels = *c.channels();
+        let h = 0.004;
+        let steps = (seconds / h).round() as usize;
+        let phi: Vec<nalgebra::Matrix2<f64>> =
+            channels.iter().map(|g| (g.omega() * h).exp()).collect();
+        let mut z = [nalgebra::Vector2::new(z0, 0.0); NDOF];
+        let mut out = Vec::with_capacity(steps + 1);
+        for k in 0..=steps {
+            let mut s = InnerSample {
+                time: k as f64 * h,
+                xi_err: [0.0; NDOF],
+                xi_err_dot: [0.0; NDOF],
+                measured_err: [0.0; NDOF],
+                measured_err_dot: [0.0; NDOF],
+                delta_hat: [0.0; NDOF],
+                chi_hat: Vec::new(),
+                basis: Vec::new(),
+            };
+            for i in 0..NDOF {
+                s.xi_err[i] = z[i][0];
+                s.xi_err_dot[i] = z[i][1];
+                s.measured_err[i] = z[i][0];
+                s.measured_err_dot[i] = z[i][1];
+                z[i] = phi[i] * z[i];
+            }
+            out.push(s);
+        }
+        (out, channels)
+    }
+
+    /// The ideal dynamics pass once the error has entered its bound, and are "not yet decided"
+    /// while it is still converging: a window too short to reach the bound decides nothing.
+    #[test]
+    fn converging_is_not_yet_decided_and_converged_passes() {
+        let (run, ch) = ideal_run(20.0, 1.0);
+        let d = inner_decision(&run, &ch, 4.0, false, None, 0.0).expect("decided");
+        assert_eq!(d.verdict, Verdict::Passed, "{:?}", d.channels);
+        let short: Vec<InnerSample> = run.iter().take(101).cloned().collect();
+        let d = inner_decision(&short, &ch, 4.0, false, None, 0.0).expect("decided");
+        assert_eq!(d.verdict, Verdict::NotYetDecided, "{:?}", d.channels);
+        // Where it is decided, each channel was tested and nothing violated.
+        assert!(d.channels.iter().all(|c| c.tested > 0 && c.violations == 0));
+    }
+}
