@@ -137,10 +137,20 @@ impl Fuzzed {
         // SAFETY: both arrays hold n elements.
         let s = unsafe { (self.api.get_real)(self.c, vrs.as_ptr(), n, out.as_mut_ptr()) };
         self.check("fmi2GetReal", s);
-        if s <= 1 {
-            assert!(
-                out.iter().all(|x| x.is_finite()),
-                "fmi2GetReal returned {s} with a non-finite value"
+        if s <= 1
+            && let Some(k) = out.iter().position(|x| !x.is_finite())
+        {
+            let name = self
+                .described
+                .declaration
+                .variables
+                .iter()
+                .find(|v| v.base_type() == BaseType::Real && v.value_reference as usize == k)
+                .map_or("?", |v| v.name.as_str());
+            panic!(
+                "fmi2GetReal returned {s} with a non-finite value: {name} = {} (last messages {:?})",
+                out[k],
+                self.book.records().iter().rev().take(3).collect::<Vec<_>>()
             );
         }
         let n = self.count(BaseType::Boolean);

@@ -273,8 +273,27 @@ impl<M: Slave> Instance<M> {
     }
 
     /// Computes the outputs and checks them: a non-finite output is an `fmi2Error` naming it,
-    /// never a value handed to the importer.
+    /// never a value handed to the importer. A computation that fails changes no output: the
+    /// importer keeps reading the last good ones (found by the fmi_calls fuzzer: the NaN of a
+    /// failed computation was returned with `fmi2OK` by the next `fmi2GetReal` in the Error
+    /// state).
     fn calculate(&mut self, model: &mut M) -> Result<(), SlaveError> {
+        let before: Vec<f64> = self
+            .described
+            .real_outputs
+            .iter()
+            .map(|&vr| self.values.real[vr as usize])
+            .collect();
+        let result = self.calculate_unguarded(model);
+        if result.is_err() {
+            for (&vr, &x) in self.described.real_outputs.iter().zip(&before) {
+                self.values.real[vr as usize] = x;
+            }
+        }
+        result
+    }
+
+    fn calculate_unguarded(&mut self, model: &mut M) -> Result<(), SlaveError> {
         let calculated = model.calculate(&mut self.values, self.time);
         self.log_events(model);
         calculated?;

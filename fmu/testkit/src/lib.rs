@@ -102,6 +102,10 @@ macro_rules! generic_tests {
                 checks::input_validation(&$kit);
             }
             #[test]
+            fn failed_outputs_stay_finite() {
+                checks::failed_outputs_stay_finite(&$kit);
+            }
+            #[test]
             fn step_validation() {
                 checks::step_validation(&$kit);
             }

@@ -403,3 +403,63 @@ pub fn error_state(kit: &Kit) {
         kit.id()
     );
 }
+
+/// A failed output computation leaves nothing non-finite to read: with every Real input set to a
+/// huge value in Initialization Mode (where the computation may overflow and must then fail),
+/// no `fmi2GetReal`, the failing one or any after it, returns `fmi2OK` or `fmi2Warning` with a
+/// non-finite value. Regression: the fmi_calls fuzzer (input in
+/// fuzz/regressions/fmi_calls-controller-nan-after-error) found the Controller FMU returning the
+/// NaN of its failed computation with `fmi2OK` on the next call, in the Error state.
+pub fn failed_outputs_stay_finite(kit: &Kit) {
+    let d = kit.declaration();
+    let inputs: Vec<u32> = d
+        .variables
+        .iter()
+        .filter(|v| v.causality == Causality::Input && v.base_type() == BaseType::Real)
+        .map(|v| v.value_reference)
+        .collect();
+    let all: Vec<u32> = (0..d.count(BaseType::Real) as u32).collect();
+    let name = |vr: u32| {
+        d.variables
+            .iter()
+            .find(|v| v.base_type() == BaseType::Real && v.value_reference == vr)
+            .map_or("?".to_owned(), |v| v.name.clone())
+    };
+    // Every input at once, and each input array (by its base name) alone.
+    let mut groups: Vec<Vec<u32>> = vec![inputs.clone()];
+    let base = |vr: u32| {
+        let n = name(vr);
+        n.split('[').next().unwrap_or("").to_owned()
+    };
+    for vr in &inputs {
+        match groups[1..].iter_mut().find(|g| base(g[0]) == base(*vr)) {
+            Some(g) => g.push(*vr),
+            None => groups.push(vec![*vr]),
+        }
+    }
+    for group in &groups {
+        for x in [1e300, -1.5e173, 1e155] {
+            let i = kit.instantiate();
+            assert_eq!(i.setup(0.0, None), Status::Ok);
+            assert_eq!(i.enter(), Status::Ok);
+            for vr in group {
+                // Out of a declared range, refused: the others are still set.
+                i.set_reals_vr(&[*vr], &[x]);
+            }
+            for call in 0..3 {
+                let (s, out) = i.get_reals_vr(&all);
+                if matches!(s, Status::Ok | Status::Warning)
+                    && let Some(k) = out.iter().position(|y| !y.is_finite())
+                {
+                    panic!(
+                        "{} = {x:e}: fmi2GetReal #{call} returned {s:?} with {} = {}",
+                        base(group[0]),
+                        name(all[k]),
+                        out[k]
+                    );
+                }
+            }
+            i.free();
+        }
+    }
+}
