@@ -136,7 +136,8 @@ pub struct Adaptive {
     #[serde(skip)]
     basis: Vec<f64>,
     /// The update law with its sign reversed: a negative control of the verification
-    /// ([`Adaptive::reverse_update_law`]); no configuration or FMU parameter reaches it.
+    /// ([`Adaptive::reverse_update_law`], set from
+    /// [`crate::ControllerConfig::reversed_update_law`]); no file or FMU parameter reaches it.
     #[serde(skip)]
     reversed: bool,
 }
@@ -170,6 +171,11 @@ impl Adaptive {
         let mut out = vec![0.0; self.rbf.basis_len()];
         self.rbf.evaluate(p_b, &mut out);
         out
+    }
+
+    /// The sign of the update law: 1, or -1 when reversed.
+    fn law_sign(&self) -> f64 {
+        if self.reversed { -1.0 } else { 1.0 }
     }
 
     /// The RBF set.
@@ -230,7 +236,7 @@ impl Adaptive {
         let mut r = vec![0.0; NDOF * n];
         for i in 0..NDOF {
             for h in 0..n {
-                r[i * n + h] = if self.reversed { -s[i] } else { s[i] } * self.basis[h] / self.beta;
+                r[i * n + h] = self.law_sign() * s[i] * self.basis[h] / self.beta;
             }
         }
         r
@@ -244,10 +250,11 @@ impl Adaptive {
         self.refresh_basis(p_b);
         let s = self.sliding(err, err_dot);
         let n = self.basis.len();
+        let sign = self.law_sign();
         let basis = &self.basis;
         for (i, chi) in self.chi.chunks_exact_mut(n).enumerate() {
             // The channel's rate is (s_i / beta) lambda: a scalar times the basis vector.
-            let gain = if self.reversed { -s[i] } else { s[i] } / self.beta;
+            let gain = sign * s[i] / self.beta;
             let mut radial = 0.0;
             if let Some(radius) = self.radius {
                 let norm2: f64 = chi.iter().map(|x| x * x).sum();

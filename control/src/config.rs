@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use aerial_arm_model::{NDOF, Params};
 
 use crate::adaptive::{ChannelGains, RbfConfig};
+use crate::clik::ClikGains;
 use crate::error::ConfigError;
 
 /// The gains of Table 1 (paper §5), all diagonal.
@@ -216,6 +217,11 @@ pub struct ControllerConfig {
     #[doc(hidden)]
     #[serde(skip, default = "unit")]
     pub predicted_tilt_scale: f64,
+    /// The update law (37) with its sign reversed (the adaptation pushes the wrong way). A
+    /// negative control of the Lyapunov decision only; no file or FMU parameter reaches it.
+    #[doc(hidden)]
+    #[serde(skip)]
+    pub reversed_update_law: bool,
 }
 
 fn unit() -> f64 {
@@ -223,6 +229,19 @@ fn unit() -> f64 {
 }
 
 impl ControllerConfig {
+    /// The gains of the top layer, eqs. (13)-(14), with the null-space terms and the damping
+    /// threshold of the pseudo-inverse.
+    pub fn clik_gains(&self) -> ClikGains {
+        let g = &self.gains;
+        ClikGains {
+            kp: g.clik_p,
+            kv: g.clik_v,
+            k_n: g.null_space_damping,
+            k_np: g.null_space_posture,
+            dls_threshold: self.dls_threshold,
+        }
+    }
+
     /// The configuration of a preset.
     ///
     /// `paper`: Table 1, attitude law (26)-(27), the CLIK fed the measured roll/pitch (14), no
@@ -271,6 +290,7 @@ impl ControllerConfig {
             dls_threshold: 1e-3,
             params,
             predicted_tilt_scale: 1.0,
+            reversed_update_law: false,
         }
     }
 

@@ -10,7 +10,7 @@ use aerial_arm_model::{
 };
 
 use crate::adaptive::{Adaptive, ChannelGains, inner_lyapunov};
-use crate::clik::{Clik, ClikGains, ClikOutput, Sigma, TiltInput, Zeta};
+use crate::clik::{Clik, ClikOutput, Sigma, TiltInput, Zeta};
 use crate::config::{AttitudeLaw, ClikTilt, ControllerConfig};
 use crate::error::{ConfigError, ControlError};
 use crate::filters::{FilteredDerivative, LowPass};
@@ -251,24 +251,17 @@ impl Controller {
         let model = Model::new(config.params.clone())
             .map_err(|e| ConfigError::new("params", e.to_string()))?;
         let g = &config.gains;
-        let clik = Clik::new(
-            model.clone(),
-            ClikGains {
-                kp: g.clik_p,
-                kv: g.clik_v,
-                k_n: g.null_space_damping,
-                k_np: g.null_space_posture,
-                dls_threshold: config.dls_threshold,
-            },
-            Zeta::zeros(),
-        );
+        let clik = Clik::new(model.clone(), config.clik_gains(), Zeta::zeros());
         let channels = g.channels(config.lyapunov_b_ratio);
-        let adaptive = Adaptive::new(
+        let mut adaptive = Adaptive::new(
             config.rbf.clone(),
             g.beta,
             std::array::from_fn(|i| channels[i].b),
             config.projection_radius,
         );
+        if config.reversed_update_law {
+            adaptive.reverse_update_law();
+        }
         let q_p = std::array::from_fn(|k| {
             lyapunov_2x2(g.clik_p[k].abs().max(1e-9), g.clik_v[k].abs().max(1e-9))
         });
@@ -318,12 +311,6 @@ impl Controller {
     /// The adaptive estimator.
     pub fn adaptive(&self) -> &Adaptive {
         &self.adaptive
-    }
-
-    /// [`Adaptive::reverse_update_law`]: a negative control of the verification only.
-    #[doc(hidden)]
-    pub fn reverse_update_law(&mut self) {
-        self.adaptive.reverse_update_law();
     }
 
     /// Back to the just-constructed state (not started, zero estimate, fresh filters).

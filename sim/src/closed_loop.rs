@@ -33,11 +33,6 @@ pub struct Scenario {
     pub divergence_position: f64,
     /// ... or when `|theta|` or `|phi|` exceeds this (rad).
     pub divergence_tilt: f64,
-    /// The adaptive update law with its sign reversed: a negative control of the Lyapunov
-    /// decision only ([`aerial_arm_control::Adaptive::reverse_update_law`]); never read from a
-    /// file.
-    #[serde(skip)]
-    pub reversed_update_law: bool,
 }
 
 impl Default for Scenario {
@@ -51,7 +46,6 @@ impl Default for Scenario {
             transient: 2.0,
             divergence_position: limits.position,
             divergence_tilt: limits.tilt,
-            reversed_update_law: false,
         }
     }
 }
@@ -95,22 +89,6 @@ pub struct Sample {
     pub chi_norm: f64,
     /// The inner loop's quantities of the Lyapunov function (40) at this sample.
     pub inner: InnerSample,
-    /// The CLIK's errors (44) at this sample.
-    pub outer: OuterSample,
-}
-
-/// The CLIK's errors at one controller sample, as the outer Lyapunov decision needs them
-/// (SPEC §4.4, paper (43)-(45)).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct OuterSample {
-    /// Time (s).
-    pub time: f64,
-    /// `[e_P; e_O]` of the CLIK's kinematics (15) (m; quaternion error, 1).
-    pub e: [f64; 6],
-    /// `v_e,d - v_e` (m/s, rad/s).
-    pub v_err: [f64; 6],
-    /// `V_o` (45) as the controller computes it.
-    pub v_o: f64,
 }
 
 /// The inner loop at one controller sample, as the Lyapunov decision needs it (SPEC §4.4): the
@@ -213,19 +191,6 @@ fn sample(
         v_i: d.v_i,
         chi_norm: d.chi_norm,
         inner,
-        outer: OuterSample {
-            time,
-            e: [
-                d.clik.e_p[0],
-                d.clik.e_p[1],
-                d.clik.e_p[2],
-                d.clik.e_o[0],
-                d.clik.e_o[1],
-                d.clik.e_o[2],
-            ],
-            v_err: d.clik.v_err.into(),
-            v_o: d.v_o,
-        },
     }
 }
 
@@ -234,9 +199,6 @@ fn sample(
 pub fn simulate(s: &Scenario) -> Result<Run, SetupError> {
     let traj = CaseStudy::new(s.trajectory.clone()).ok_or(SetupError::Trajectory)?;
     let mut controller = Controller::new(s.controller.clone())?;
-    if s.reversed_update_law {
-        controller.reverse_update_law();
-    }
     let mut plant = Plant::new(s.plant.clone())?;
     let h = s.controller.period;
     let steps = (s.stop_time / h).round() as usize;

@@ -10,9 +10,7 @@ mod errors;
 mod outcome;
 mod plant;
 
-pub use closed_loop::{
-    InnerSample, OuterSample, Run, Sample, Scenario, SetupError, csv_header, simulate,
-};
+pub use closed_loop::{InnerSample, Run, Sample, Scenario, SetupError, csv_header, simulate};
 pub use errors::{
     ErrorNorms, ErrorStats, Stat, WINDOW_TOLERANCE, after_transient, orientation_error,
 };

@@ -230,7 +230,7 @@ fn real_outputs(fmu: &crate::master::LoadedFmu) -> Vec<String> {
 
 /// Eleven probed values in the layout of `xi`: position (3), angles `[psi, theta, phi]` (3),
 /// joints (5), each part given by its indices into `values`.
-fn gather(values: &[f64], parts: [&[usize]; 3]) -> [f64; 11] {
+fn gather(values: &[f64], parts: &[Vec<usize>; 3]) -> [f64; 11] {
     let mut xi = [0.0; 11];
     for (x, &i) in xi.iter_mut().zip(parts.iter().flat_map(|p| p.iter())) {
         *x = values[i];
@@ -348,55 +348,40 @@ pub fn run(
             .collect()
     };
     let (i_ped, i_qed) = (ix(&traj_names, "p_ed", 3), ix(&traj_names, "q_ed", 4));
-    let (i_pr, i_qr) = (ix(&ctrl_names, "p_r", 3), ix(&ctrl_names, "q_r", 5));
-    let i_att = [
-        idx(&ctrl_names, "psi_r"),
-        idx(&ctrl_names, "theta_r"),
-        idx(&ctrl_names, "phi_r"),
+    // The positions of an 11-vector [p (3); psi, theta, phi; q (5)] assembled from three arrays.
+    let xi_parts = |names: &[String], [p, phi, q]: [&str; 3]| -> [Vec<usize>; 3] {
+        [ix(names, p, 3), ix(names, phi, 3), ix(names, q, 5)]
+    };
+    let scalars = |names: &[String], n: [&str; 3]| -> Vec<usize> {
+        n.iter().map(|x| idx(names, x)).collect()
+    };
+    let i_xi_r = [
+        ix(&ctrl_names, "p_r", 3),
+        scalars(&ctrl_names, ["psi_r", "theta_r", "phi_r"]),
+        ix(&ctrl_names, "q_r", 5),
     ];
     let i_thrust = ix(&ctrl_names, "rotor_thrust", 4);
     let (i_vo, i_vi) = (idx(&ctrl_names, "V_o"), idx(&ctrl_names, "V_i"));
     let (i_pe, i_qe) = (ix(&plant_names, "p_e", 3), ix(&plant_names, "q_e", 4));
-    let (i_pb, i_phib, i_q) = (
-        ix(&plant_names, "true_p_b", 3),
-        ix(&plant_names, "true_phi_b", 3),
-        ix(&plant_names, "true_q", 5),
-    );
-    let i_xi_dot = [
-        ix(&plant_names, "true_v_b", 3),
-        ix(&plant_names, "true_dphi_b", 3),
-        ix(&plant_names, "true_dq", 5),
-    ];
-    let i_y = [
-        ix(&plant_names, "p_b", 3),
-        ix(&plant_names, "phi_b", 3),
-        ix(&plant_names, "q", 5),
-    ];
+    let i_xi = xi_parts(&plant_names, ["true_p_b", "true_phi_b", "true_q"]);
+    let i_xi_dot = xi_parts(&plant_names, ["true_v_b", "true_dphi_b", "true_dq"]);
+    let i_y = xi_parts(&plant_names, ["p_b", "phi_b", "q"]);
     let i_dphi_meas = ix(&plant_names, "dphi_b", 3);
     let i_xi_r_dot = [
         ix(&ctrl_names, "p_r_dot", 3),
-        vec![
-            idx(&ctrl_names, "psi_r_dot"),
-            idx(&ctrl_names, "theta_r_dot"),
-            idx(&ctrl_names, "phi_r_dot"),
-        ],
+        scalars(&ctrl_names, ["psi_r_dot", "theta_r_dot", "phi_r_dot"]),
         ix(&ctrl_names, "q_r_dot", 5),
     ];
     let (i_pdot_f, i_qdot_f) = (
         ix(&ctrl_names, "p_b_dot_f", 3),
         ix(&ctrl_names, "q_dot_f", 5),
     );
-    let i_delta_hat = [
-        ix(&ctrl_names, "delta_hat_p", 3),
-        ix(&ctrl_names, "delta_hat_phi", 3),
-        ix(&ctrl_names, "delta_hat_q", 5),
-    ];
+    let i_delta_hat = xi_parts(&ctrl_names, ["delta_hat_p", "delta_hat_phi", "delta_hat_q"]);
     // The update law (37) as the control crate integrates it, from the controller's errors.
     let mut law = aerial_arm_control::Controller::new(controller.clone())
         .map_err(|e| config_error(&fmus.controller, e.to_string()))?
         .adaptive()
         .clone();
-    let mut inner: Vec<InnerSample> = Vec::with_capacity(steps_hint(e));
 
     let mut names = vec!["time".to_owned()];
     for (prefix, list) in [
@@ -409,6 +394,7 @@ pub fn run(
         }
     }
     let steps = ((e.stop_time - e.start_time) / e.step).round() as usize;
+    let mut inner: Vec<InnerSample> = Vec::with_capacity(steps + 1);
     let mut columns: Vec<Vec<f64>> = if record {
         vec![Vec::with_capacity(steps + 1); names.len()]
     } else {
@@ -439,8 +425,8 @@ pub fn run(
         let p = |v: &[f64], i: &[usize]| Vector3::new(v[i[0]], v[i[1]], v[i[2]]);
         let qd = quat(&i_qed.iter().map(|&i| tr.values[i]).collect::<Vec<_>>());
         let qe = quat(&i_qe.iter().map(|&i| pl.values[i]).collect::<Vec<_>>());
-        let xi_r = gather(&ct.values, [&i_pr, &i_att, &i_qr]);
-        let xi = gather(&pl.values, [&i_pb, &i_phib, &i_q]);
+        let xi_r = gather(&ct.values, &i_xi_r);
+        let xi = gather(&pl.values, &i_xi);
         let norms = ErrorNorms::new(
             &p(&tr.values, &i_ped),
             &qd,
@@ -453,13 +439,15 @@ pub fn run(
         errors.v_o.push(ct.values[i_vo]);
         errors.v_i.push(ct.values[i_vi]);
         {
-            let g =
-                |v: &[f64], parts: &[Vec<usize>; 3]| gather(v, [&parts[0], &parts[1], &parts[2]]);
-            let xi_r_dot = g(&ct.values, &i_xi_r_dot);
-            let xi_dot = g(&pl.values, &i_xi_dot);
-            let y = g(&pl.values, &i_y);
-            let y_dot = gather(&ct.values, [&i_pdot_f, &[], &[]]);
-            let q_dot_f: Vec<f64> = i_qdot_f.iter().map(|&i| ct.values[i]).collect();
+            let xi_r_dot = gather(&ct.values, &i_xi_r_dot);
+            let xi_dot = gather(&pl.values, &i_xi_dot);
+            let y = gather(&pl.values, &i_y);
+            // The rates the controller used: filtered velocities, measured Euler rates.
+            let y_dot: [f64; 11] = std::array::from_fn(|j| match j {
+                0..=2 => ct.values[i_pdot_f[j]],
+                3..=5 => pl.values[i_dphi_meas[j - 3]],
+                _ => ct.values[i_qdot_f[j - 6]],
+            });
             let mut err = [0.0; 11];
             let mut err_dot = [0.0; 11];
             let mut meas = [0.0; 11];
@@ -468,12 +456,7 @@ pub fn run(
                 err[j] = xi_r[j] - xi[j];
                 err_dot[j] = xi_r_dot[j] - xi_dot[j];
                 meas[j] = xi_r[j] - y[j];
-                let rate = match j {
-                    0..=2 => y_dot[j],
-                    3..=5 => pl.values[i_dphi_meas[j - 3]],
-                    _ => q_dot_f[j - 6],
-                };
-                meas_dot[j] = xi_r_dot[j] - rate;
+                meas_dot[j] = xi_r_dot[j] - y_dot[j];
             }
             err[3] = aerial_arm_control::wrap_angle(err[3]);
             meas[3] = aerial_arm_control::wrap_angle(meas[3]);
@@ -484,7 +467,7 @@ pub fn run(
                 xi_err_dot: err_dot,
                 measured_err: meas,
                 measured_err_dot: meas_dot,
-                delta_hat: g(&ct.values, &i_delta_hat),
+                delta_hat: gather(&ct.values, &i_delta_hat),
                 chi_hat: law.weights().to_vec(),
                 basis: law.basis_at(&p_b),
             });
@@ -505,7 +488,7 @@ pub fn run(
         if i_thrust.iter().any(|&i| ct.values[i] < 0.0) {
             negative += 1;
         }
-        let (theta, phi) = (pl.values[i_phib[1]], pl.values[i_phib[2]]);
+        let (theta, phi) = (pl.values[i_xi[1][1]], pl.values[i_xi[1][2]]);
         if let Some(reason) = s.checks.divergence().exceeded(norms.e_p, theta, phi) {
             outcome = Outcome::Stopped { time: t, reason };
             break;
@@ -541,9 +524,4 @@ pub fn run(
         trajectory,
         inner,
     })
-}
-
-/// Samples a run of the experiment takes (a capacity hint).
-fn steps_hint(e: &crate::scenario::Experiment) -> usize {
-    (((e.stop_time - e.start_time) / e.step).round().max(0.0) as usize).min(1 << 24) + 1
 }

@@ -126,7 +126,7 @@ fn default_linearization_is_stable_with_margin_and_an_exact_equilibrium() {
     );
     show(&check_lin(&cfg));
     assert!(
-        l.clik_linearised,
+        l.clik_linearised(),
         "the CLIK is part of the loop in every mode"
     );
     assert!(
@@ -182,7 +182,7 @@ fn paper_preset_fails_the_linearization() {
     );
     show(&check_lin(&cfg));
     assert!(
-        l.clik_linearised,
+        l.clik_linearised(),
         "Measured tilt: the CLIK is part of the loop"
     );
     assert!(l.equilibrium_residual < 1e-10);
@@ -206,7 +206,7 @@ fn null_space_equilibria_are_marginal_by_structure() {
         l.spectral_radius_all,
         l.structural_count()
     );
-    assert!(l.clik_linearised);
+    assert!(l.clik_linearised());
     assert_eq!(l.structural_count(), 3);
     assert!(l.equilibrium_directions.iter().all(|d| d.equilibrium));
     assert!((l.spectral_radius_all - 1.0).abs() < 1e-6);

@@ -90,7 +90,7 @@ fn the_exact_model_passes() {
 fn a_reversed_update_law_fails_while_it_still_tracks() {
     let (s, r) = run(|s| {
         s.plant.noise.enabled = false;
-        s.reversed_update_law = true;
+        s.controller.reversed_update_law = true;
     });
     let limits = ChecksSection::default();
     let a = &r.after_transient;
@@ -110,7 +110,7 @@ fn a_reversed_update_law_fails_while_it_still_tracks() {
 
 #[test]
 fn a_reversed_update_law_fails_with_noise() {
-    let (s, r) = run(|s| s.reversed_update_law = true);
+    let (s, r) = run(|s| s.controller.reversed_update_law = true);
     fails_in_most_tested_intervals(&decide(&s, &r));
 }
 

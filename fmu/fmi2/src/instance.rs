@@ -642,9 +642,7 @@ impl<M: Slave> Instance<M> {
     /// Restores a payload of [`Instance::save_json`], validated completely (GUID, dimensions,
     /// the model state) before anything changes, with one rebuild of the model.
     pub(crate) fn restore_json(&mut self, json: &str) -> Result<(), SlaveError> {
-        let mut s: Snapshot = serde_json::from_str(json)
-            .map_err(|e| err(format!("FMU state does not parse: {e}")))?;
-        s.magic = snapshot_magic(&self.described.guid);
+        let s = self.parse_payload(json.as_bytes())?;
         let model = self.rebuild(&s)?;
         self.restore_built(&s, model);
         Ok(())
@@ -709,10 +707,17 @@ impl<M: Slave> Instance<M> {
         if crc32fast::hash(payload) != crc {
             return Err(err("serialized FMU state is corrupt (checksum mismatch)"));
         }
+        let snapshot = self.parse_payload(payload)?;
+        self.rebuild(&snapshot)?;
+        Ok(snapshot)
+    }
+
+    /// A state's JSON payload as a snapshot of this FMU (its magic set; not yet validated:
+    /// [`Instance::rebuild`] does that).
+    fn parse_payload(&self, payload: &[u8]) -> Result<Snapshot, SlaveError> {
         let mut snapshot: Snapshot = serde_json::from_slice(payload)
             .map_err(|e| err(format!("serialized FMU state does not parse: {e}")))?;
         snapshot.magic = snapshot_magic(&self.described.guid);
-        self.rebuild(&snapshot)?;
         Ok(snapshot)
     }
 }

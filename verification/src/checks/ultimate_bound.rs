@@ -262,18 +262,23 @@ fn channel(
     let eps_max = eps.iter().map(|e| e.abs()).fold(0.0, f64::max);
     let eps_rms = (ss_res / m as f64).sqrt();
     let (p_z, q) = (c.p_z(), c.q());
-    let v = |k: usize| {
-        let (e, d) = z(k);
-        let zz = nalgebra::Vector2::new(e, d);
-        let chi2: f64 = (0..n)
-            .map(|j| (chi_star[j] - w[k].chi_hat[i * n + j]).powi(2))
-            .sum();
-        0.5 * zz.dot(&(q * zz)) + 0.5 * beta * chi2
-    };
-    let norm = |k: usize| {
-        let (e, d) = z(k);
-        e.hypot(d)
-    };
+    // V_i and |z| at every sample of the window.
+    let v: Vec<f64> = (0..=m)
+        .map(|k| {
+            let (e, d) = z(k);
+            let zz = nalgebra::Vector2::new(e, d);
+            let chi2: f64 = (0..n)
+                .map(|j| (chi_star[j] - w[k].chi_hat[i * n + j]).powi(2))
+                .sum();
+            0.5 * zz.dot(&(q * zz)) + 0.5 * beta * chi2
+        })
+        .collect();
+    let norms: Vec<f64> = (0..=m)
+        .map(|k| {
+            let (e, d) = z(k);
+            e.hypot(d)
+        })
+        .collect();
     // The discrete identity of an interval, z at its midpoint (zbar, s = b zbar_1 + zbar_2):
     //   V_i' = -1/2 zbar^T P zbar + s eps + (Lambda chi~)(s - s_c) + (Q zbar)_1 mu
     //          + h s_c^2 |Lambda|^2 / (2 beta)
@@ -286,7 +291,6 @@ fn channel(
     let (mut tested, mut violations) = (0usize, 0usize);
     let mut worst: Option<Violation> = None;
     let mut disturbance_max = 0.0f64;
-    let mut budgets = vec![0.0; m];
     let p_min = (2.0 * c.b * c.kp).min(2.0 * (c.kv - c.b));
     let cb = (c.b * c.b + 1.0).sqrt();
     for k in 0..m {
@@ -303,8 +307,7 @@ fn channel(
         let euler = h(k) * s_c * s_c * basis2 / (2.0 * beta);
         let disturbance = law + kinematic + euler;
         disturbance_max = disturbance_max.max(disturbance);
-        budgets[k] = disturbance;
-        let v_dot = (v(k + 1) - v(k)) / h(k);
+        let v_dot = (v[k + 1] - v[k]) / h(k);
         if decrease > MARGIN * ((s * eps[k]).abs() + disturbance) {
             tested += 1;
             let relative = v_dot / decrease;
@@ -323,23 +326,20 @@ fn channel(
         }
     }
     let bound = radius(p_min, cb, eps_max, disturbance_max);
-    let last = m;
     // The smallest ball containing the sublevel set of 1/2 z^T Q z that contains the bound.
     let q_eig = q.symmetric_eigenvalues();
     let kappa = (q_eig.max() / q_eig.min()).sqrt();
-    let entered_k = (0..=last).find(|&k| norm(k) <= bound);
+    let entered_k = norms.iter().position(|&zn| zn <= bound);
     let entered = entered_k.map(|k| w[k].time);
-    let (mut left, mut max_after) = (None, 0.0f64);
-    if let Some(k0) = entered_k {
-        for (k, s) in w.iter().enumerate().take(last + 1).skip(k0) {
-            let zn = norm(k);
-            max_after = max_after.max(zn);
-            if zn > kappa * bound && left.is_none() {
-                left = Some(s.time);
-            }
-        }
-    }
-    let max_z = (0..=last).map(norm).fold(0.0, f64::max);
+    let after = &norms[entered_k.unwrap_or(norms.len())..];
+    let max_after = after.iter().copied().fold(0.0, f64::max);
+    let left = entered_k.and_then(|k0| {
+        after
+            .iter()
+            .position(|&zn| zn > kappa * bound)
+            .map(|k| w[k0 + k].time)
+    });
+    let max_z = norms.iter().copied().fold(0.0, f64::max);
     let verdict = if violations > 0 {
         let x = worst.expect("a violation is a tested interval");
         Verdict::Failed(format!(
@@ -384,7 +384,7 @@ fn channel(
         tested,
         violations,
         worst,
-        z_over_bound: (0..=last).map(|k| norm(k) / bound).collect(),
+        z_over_bound: norms.iter().map(|zn| zn / bound).collect(),
     }
 }
 

@@ -6,7 +6,9 @@
 use nalgebra::{DMatrix, DVector, SVD};
 
 use aerial_arm_control::{Controller, Measurement, Reference};
-use aerial_arm_model::{Model, ModelError, Params, Vector11, index};
+use aerial_arm_model::{
+    Model, ModelError, Params, Vector11, xi_from_zeta_sigma, zeta_sigma_from_xi,
+};
 use aerial_arm_sim::PlantConfig;
 
 use super::LinearizationOptions;
@@ -54,10 +56,7 @@ pub(super) fn hover_snapshot(
         .map_err(|e| format!("controller at hover: {e}"))?;
     controller.commit(pending);
     let mut c = controller.state();
-    let mut zeta0 = [0.0; 9];
-    for (k, &i) in index::ZETA.iter().enumerate() {
-        zeta0[k] = xi0[i];
-    }
+    let zeta0: [f64; 9] = zeta_sigma_from_xi(&xi0).0.into();
     c.zeta = zeta0;
     c.zeta_dot = [0.0; 9];
     c.last_zeta_ddot = [0.0; 9];
@@ -150,26 +149,11 @@ pub fn points_along_reference(
     trajectory: &aerial_arm_control::CaseStudyParams,
     times: &[f64],
 ) -> Result<Vec<(f64, [f64; 11])>, String> {
-    use aerial_arm_control::{CaseStudy, Clik, ClikGains, TiltInput, Zeta};
+    use aerial_arm_control::{CaseStudy, Clik, Sigma, TiltInput};
     let model = Model::new(cfg.params.clone()).map_err(|e| e.to_string())?;
     let traj = CaseStudy::new(trajectory.clone()).ok_or("invalid trajectory parameters")?;
-    let g = &cfg.gains;
-    let xi0 = Vector11::from(plant.initial_xi);
-    let mut zeta0 = Zeta::zeros();
-    for (k, &i) in index::ZETA.iter().enumerate() {
-        zeta0[k] = xi0[i];
-    }
-    let mut clik = Clik::new(
-        model,
-        ClikGains {
-            kp: g.clik_p,
-            kv: g.clik_v,
-            k_n: g.null_space_damping,
-            k_np: g.null_space_posture,
-            dls_threshold: cfg.dls_threshold,
-        },
-        zeta0,
-    );
+    let (zeta0, _) = zeta_sigma_from_xi(&Vector11::from(plant.initial_xi));
+    let mut clik = Clik::new(model, cfg.clik_gains(), zeta0);
     let h = cfg.period;
     let mut out = Vec::with_capacity(times.len());
     let mut t = 0.0;
@@ -182,11 +166,7 @@ pub fn points_along_reference(
             t += h;
         }
         let (zeta, _) = clik.state();
-        let mut xi = [0.0; 11];
-        for (k, &i) in index::ZETA.iter().enumerate() {
-            xi[i] = zeta[k];
-        }
-        out.push((t, xi));
+        out.push((t, xi_from_zeta_sigma(&zeta, &Sigma::zeros()).into()));
     }
     Ok(out)
 }

@@ -152,15 +152,12 @@ impl Part {
     }
 }
 
-/// Which parts of the state are linearised, which are left out because nothing reads them,
-/// whether the CLIK is part of the loop.
+/// Which parts of the state are linearised, and which are left out because nothing reads them.
 pub(super) struct Layout {
     /// The linearised parts, in the order of the state vector.
     pub(super) parts: Vec<Part>,
     /// The parts nothing reads in this configuration.
     pub(super) unread: Vec<Part>,
-    /// Whether the CLIK's reference state is linearised (the CLIK reads the measured tilt).
-    pub(super) clik_linearised: bool,
 }
 
 impl Layout {
@@ -170,13 +167,14 @@ impl Layout {
         // closes the loop through the plant; with the predicted tilt it feeds back its own last
         // acceleration reference; level, it is a cascade whose internal motions (null-space
         // damping and posture) still belong to the loop that runs.
-        let clik = true;
         let mut used = vec![
             Part::Xi,
             Part::XiDot,
             Part::PDot,
             Part::QDot,
             Part::SigmaRDot,
+            Part::ClikZeta,
+            Part::ClikZetaDot,
         ];
         let mut unread = Vec::new();
         let mut pick = |cond: bool, p: Part| {
@@ -199,8 +197,6 @@ impl Layout {
             cfg.reference_lowpass_time_constant > 0.0,
             Part::SigmaRLowPass,
         );
-        pick(clik, Part::ClikZeta);
-        pick(clik, Part::ClikZetaDot);
         pick(
             matches!(cfg.clik_tilt, ClikTilt::Predicted),
             Part::ClikLastZetaDdot,
@@ -208,21 +204,11 @@ impl Layout {
         Layout {
             parts: used,
             unread,
-            clik_linearised: clik,
         }
     }
 
     /// The labels of the state's coordinates, in order.
     pub(super) fn labels(&self) -> Vec<String> {
         self.parts.iter().flat_map(|p| p.labels()).collect()
-    }
-
-    /// The parts held at their equilibrium every period.
-    pub(super) fn held(&self) -> Vec<&'static str> {
-        if self.clik_linearised {
-            vec![]
-        } else {
-            vec!["CLIK (zeta_r, zeta_r', last zeta_r'')"]
-        }
     }
 }

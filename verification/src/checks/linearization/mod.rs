@@ -131,13 +131,8 @@ pub struct Linearization {
     pub state_labels: Vec<String>,
     /// The parts of the state that were linearised.
     pub linearised_parts: Vec<&'static str>,
-    /// The parts held at their equilibrium every period (the CLIK when it does not read the
-    /// measured tilt).
-    pub held_parts: Vec<&'static str>,
     /// The parts nothing reads in this configuration, left out.
     pub unread_parts: Vec<&'static str>,
-    /// Whether the CLIK's reference state is part of the linearised loop.
-    pub clik_linearised: bool,
     /// `||F(x*) - x*||_inf` at nominal hover, before the equilibrium search: non-zero when the
     /// controller's model differs from the plant (e.g. in a campaign), whose loop then settles
     /// at an offset.
@@ -174,6 +169,12 @@ pub struct Linearization {
 }
 
 impl Linearization {
+    /// Whether the CLIK's reference state is part of the linearised loop.
+    pub fn clik_linearised(&self) -> bool {
+        self.linearised_parts
+            .contains(&layout::Part::ClikZeta.name())
+    }
+
     /// The verdict: `x*` is an equilibrium and the spectral radius of the non-structural modes
     /// is below 1.
     pub fn stable(&self) -> bool {
@@ -231,9 +232,7 @@ pub fn linearize(
         period: h,
         options: *options,
         linearised_parts: layout.parts.iter().map(|p| p.name()).collect(),
-        held_parts: layout.held(),
         unread_parts: layout.unread.iter().map(|p| p.name()).collect(),
-        clik_linearised: layout.clik_linearised,
         hover_residual,
         newton_iterations: equilibrium.iterations,
         equilibrium_offset,

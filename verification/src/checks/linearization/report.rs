@@ -202,16 +202,9 @@ fn notes(lin: &Linearization) -> Vec<String> {
             g4(lin.period),
             lin.linearised_parts.join("; ")
         ),
-        if lin.clik_linearised {
-            "The CLIK's reference state (zeta_r, zeta_r', and with the predicted tilt its last \
-             zeta_r'') is part of the loop: both layers linearised, whatever the CLIK reads."
-                .to_owned()
-        } else {
-            "The CLIK is held at its equilibrium (zeta_r = initial zeta, zeta_r' = 0, last \
-             zeta_r'' = 0) every period; the bottom layer, the filters and the plant are \
-             linearised."
-                .to_owned()
-        },
+        "The CLIK's reference state (zeta_r, zeta_r', and with the predicted tilt its last \
+         zeta_r'') is part of the loop: both layers linearised, whatever the CLIK reads."
+            .to_owned(),
         "Noise off, measurement exact (Measurement::exact); adaptive estimate frozen at zero \
          (adaptive_enabled = false); reference held at the end-effector pose of the initial \
          configuration; nominal inertia factor as configured (the hover equilibrium does not \
@@ -263,9 +256,8 @@ fn details(lin: &Linearization, remaining: &[&Mode], slowest: usize) -> serde_js
         "hover_thrust": lin.hover_thrust,
         "weight": lin.weight,
         "hover_tilt_reference": [lin.hover_tilt_reference.0, lin.hover_tilt_reference.1],
-        "clik_linearised": lin.clik_linearised,
+        "clik_linearised": lin.clik_linearised(),
         "linearised_parts": lin.linearised_parts,
-        "held_parts": lin.held_parts,
         "unread_parts": lin.unread_parts,
         "slowest_modes": remaining_json,
         "structural_modes": structural_json,
