@@ -44,7 +44,8 @@ pub use kinematics::{
     rotation_zyx, skew, zyx_from_rotation,
 };
 pub use model::{
-    Jacobian, JacobianSigma, JacobianZeta, Kinematics, MIN_COS_PITCH, Matrix11, Model, NDOF, NZETA,
-    Vector11, ensure_finite, index, split_jacobian, xi_from_zeta_sigma, zeta_sigma_from_xi,
+    Jacobian, JacobianSigma, JacobianZeta, Kinematics, MASS_PARAMETERS, MIN_COS_PITCH, Matrix11,
+    Model, NDOF, NZETA, Vector11, ensure_finite, index, split_jacobian, xi_from_zeta_sigma,
+    zeta_sigma_from_xi,
 };
 pub use params::{ARM_DOF, DhParams, LinkParams, Params, Payload, Q0};

@@ -58,6 +58,9 @@ pub const MIN_COS_PITCH: f64 = 1e-3;
 
 /// Number of bodies with mass: the vehicle (on joint `phi`) and the 5 arm links.
 const NBODY: usize = 1 + ARM_DOF;
+
+/// Number of columns of [`Kinematics::mass_regressor`]: the vehicle, the five links, a payload.
+pub const MASS_PARAMETERS: usize = NBODY + 1;
 /// Joint index carrying body 0 (the vehicle).
 pub(crate) const FIRST_BODY_JOINT: usize = 5;
 
@@ -440,26 +443,13 @@ impl Kinematics {
     /// Recursive Newton-Euler (Featherstone 2008, §5.3) in world coordinates:
     /// `M xi'' + C xi' + (g if with_gravity)`.
     fn rnea(&self, qd: &Vector11, qdd: &Vector11, with_gravity: bool) -> Vector11 {
-        let mut v = Motion::ZERO;
-        let mut a = Motion {
-            ang: Vector3::zeros(),
-            lin: Vector3::new(0.0, 0.0, if with_gravity { self.gravity } else { 0.0 }),
-        };
-        let mut f = [Force::ZERO; NBODY];
-        for j in 0..NDOF {
-            let vj = self.s[j].scale(qd[j]);
-            v = v.add(&vj);
-            a = a.add(&self.s[j].scale(qdd[j]));
-            if !self.base.fixed_axes(j) {
-                // S_j' q_j' = v_j x S_j q_j (Featherstone 2008, eq. 2.39 and §5.3).
-                a = a.add(&v.cross_motion(&vj));
-            }
-            if j >= FIRST_BODY_JOINT {
-                let b = j - FIRST_BODY_JOINT;
-                let inertia = &self.inertia[b];
-                f[b] = inertia.mul(&a).add(&v.cross_force(&inertia.mul(&v)));
-            }
-        }
+        let (v, a) = self.body_motions(qd, qdd, with_gravity);
+        let f: [Force; NBODY] = std::array::from_fn(|b| {
+            let inertia = &self.inertia[b];
+            inertia
+                .mul(&a[b])
+                .add(&v[b].cross_force(&inertia.mul(&v[b])))
+        });
         let mut tau = Vector11::zeros();
         let mut total = Force::ZERO;
         for j in (0..NDOF).rev() {
@@ -480,6 +470,71 @@ impl Kinematics {
         check_finite("xi_dot", xi_dot)?;
         check_finite("xi_ddot", xi_ddot)?;
         Ok(self.rnea(xi_dot, xi_ddot, true))
+    }
+
+    /// The regressor of the dynamics (10) in the bodies' masses (Slotine and Li 1987, with the
+    /// parameters restricted to masses): column `b` is `M_b xi'' + C_b xi' + g_b`, the
+    /// generalised force that one kilogram more of body `b` at its centre of mass needs (the
+    /// body's rotational inertia unchanged), for the vehicle (`b = 0`), the links 1..5, and a
+    /// point mass at `point` in the end-effector frame (the last column: a payload) (N/kg,
+    /// N m/kg). The dynamics with masses `m_b + dm_b` are the dynamics with `m_b` plus
+    /// `Y dm`. Fails on non-finite velocities or accelerations.
+    pub fn mass_regressor(
+        &self,
+        xi_dot: &Vector11,
+        xi_ddot: &Vector11,
+        point: &Vector3<f64>,
+    ) -> Result<SMatrix<f64, NDOF, MASS_PARAMETERS>, ModelError> {
+        check_finite("xi_dot", xi_dot)?;
+        check_finite("xi_ddot", xi_ddot)?;
+        let (v, a) = self.body_motions(xi_dot, xi_ddot, true);
+        let mut y = SMatrix::<f64, NDOF, MASS_PARAMETERS>::zeros();
+        let zero = Matrix3::zeros();
+        for col in 0..MASS_PARAMETERS {
+            let (b, c) = if col < NBODY {
+                let body = &self.inertia[col];
+                (col, body.h / body.mass)
+            } else {
+                (NBODY - 1, self.frames[ARM_DOF].transform_point(point))
+            };
+            let unit = SpatialInertia::from_body(1.0, &c, &zero);
+            let f = unit.mul(&a[b]).add(&v[b].cross_force(&unit.mul(&v[b])));
+            // The force acts on the chain through every joint up to the one that moves b.
+            for j in 0..=FIRST_BODY_JOINT + b {
+                y[(j, col)] = self.s[j].dot(&f);
+            }
+        }
+        Ok(y)
+    }
+
+    /// The spatial velocity and acceleration (with gravity as a base acceleration when
+    /// `with_gravity`) of every body: the forward pass of the RNEA.
+    fn body_motions(
+        &self,
+        qd: &Vector11,
+        qdd: &Vector11,
+        with_gravity: bool,
+    ) -> ([Motion; NBODY], [Motion; NBODY]) {
+        let mut v = Motion::ZERO;
+        let mut a = Motion {
+            ang: Vector3::zeros(),
+            lin: Vector3::new(0.0, 0.0, if with_gravity { self.gravity } else { 0.0 }),
+        };
+        let (mut vs, mut as_) = ([Motion::ZERO; NBODY], [Motion::ZERO; NBODY]);
+        for j in 0..NDOF {
+            let vj = self.s[j].scale(qd[j]);
+            v = v.add(&vj);
+            a = a.add(&self.s[j].scale(qdd[j]));
+            if !self.base.fixed_axes(j) {
+                // S_j' q_j' = v_j x S_j q_j (Featherstone 2008, eq. 2.39 and §5.3).
+                a = a.add(&v.cross_motion(&vj));
+            }
+            if j >= FIRST_BODY_JOINT {
+                vs[j - FIRST_BODY_JOINT] = v;
+                as_[j - FIRST_BODY_JOINT] = a;
+            }
+        }
+        (vs, as_)
     }
 
     /// `C(xi, xi') xi' + g(xi)` (N, N m): RNEA with zero acceleration.

@@ -227,3 +227,115 @@ proptest! {
         assert_relative_eq!(pose.rotation, r_b * arm.rotation, epsilon = 1e-12);
     }
 }
+
+/// `params` with one kilogram more on body `b` (0: the vehicle, 1..5: the links), centre of mass
+/// and rotational inertia unchanged.
+fn heavier(p: &Params, b: usize, dm: f64) -> Params {
+    let mut q = p.clone();
+    if b == 0 {
+        q.vehicle_mass += dm;
+    } else {
+        q.links[b - 1].mass += dm;
+    }
+    q
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    /// The mass regressor is the difference of two inverse dynamics: the dynamics with body b
+    /// heavier by dm (its centre of mass and rotational inertia kept) minus the nominal ones is
+    /// `dm` times column b, at any state and acceleration (the dynamics are linear in the mass).
+    #[test]
+    fn mass_regressor_is_the_change_of_the_inverse_dynamics(
+        p in common::params(),
+        xi in common::xi(),
+        v in common::vec11(3.0),
+        a in common::vec11(5.0),
+        dm in 0.01..1.0f64,
+    ) {
+        let m = model(p.clone());
+        let y = m.kinematics(&xi).unwrap().mass_regressor(&v, &a, &Vector3::zeros()).unwrap();
+        let base = m.inverse_dynamics(&xi, &v, &a).unwrap();
+        for b in 0..6 {
+            let moved = model(heavier(&p, b, dm)).inverse_dynamics(&xi, &v, &a).unwrap() - base;
+            let scale = moved.amax().max(1e-9);
+            assert_relative_eq!(moved / scale, y.column(b) * dm / scale, epsilon = 1e-10);
+        }
+    }
+
+    /// The payload column is what a point mass held by the end effector adds
+    /// (`Model::with_payload`, parallel-axis theorem), at any point of the end-effector frame.
+    #[test]
+    fn mass_regressor_payload_column_is_a_held_point_mass(
+        xi in common::xi(),
+        v in common::vec11(3.0),
+        a in common::vec11(5.0),
+        point in proptest::array::uniform3(-0.1..0.1f64),
+        dm in 0.01..0.5f64,
+    ) {
+        let m = model(Params::default());
+        let point = Vector3::from(point);
+        let y = m.kinematics(&xi).unwrap().mass_regressor(&v, &a, &point).unwrap();
+        // A nearly point-like payload: its own rotational inertia (1e-12 kg m^2) is negligible.
+        let held = aerial_arm_model::Payload {
+            mass: dm,
+            com: point.into(),
+            inertia: [[1e-12, 0.0, 0.0], [0.0, 1e-12, 0.0], [0.0, 0.0, 1e-12]],
+        };
+        let with = m.with_payload(&held).unwrap();
+        let moved = with.inverse_dynamics(&xi, &v, &a).unwrap()
+            - m.inverse_dynamics(&xi, &v, &a).unwrap();
+        let scale = moved.amax().max(1e-9);
+        assert_relative_eq!(moved / scale, y.column(6) * dm / scale, epsilon = 1e-9);
+    }
+}
+
+/// Physics the regressor must obey, computed without the RNEA: at rest, column b is the
+/// gradient of the potential energy that one kilogram more of body b adds, `g0 z_c(xi)`
+/// (Richardson-extrapolated finite differences of `Model::energy`); the payload column is
+/// `g0` times the gradient of the end effector's height. A wrong joint range or lever arm in
+/// the regressor fails it.
+#[test]
+fn mass_regressor_at_rest_is_the_gradient_of_the_potential_energy() {
+    let p = Params::default();
+    let m = model(p.clone());
+    let zero = Vector11::zeros();
+    let configurations = [
+        Vector11::from_column_slice(&[0.1, -0.2, 1.0, 0.3, 0.1, -0.2, 0.0, 0.7, -1.4, -0.6, 0.3]),
+        Vector11::from_column_slice(&[1.0, 0.5, 2.0, -1.2, -0.3, 0.25, 0.9, 0.2, -0.4, 0.8, -1.0]),
+    ];
+    for xi in configurations {
+        let y = m
+            .kinematics(&xi)
+            .unwrap()
+            .mass_regressor(&zero, &zero, &Vector3::zeros())
+            .unwrap();
+        for b in 0..6 {
+            let heavy = model(heavier(&p, b, 1.0));
+            let added =
+                |x: &Vector11| heavy.energy(x, &zero).unwrap() - m.energy(x, &zero).unwrap();
+            for j in 0..11 {
+                let mut dir = Vector11::zeros();
+                dir[j] = 1.0;
+                let g = richardson(added, &xi, &dir, 1e-3);
+                assert!(
+                    (g - y[(j, b)]).abs() < 1e-8,
+                    "body {b} joint {j}: {g} vs {}",
+                    y[(j, b)]
+                );
+            }
+        }
+        let height = |x: &Vector11| p.gravity * m.end_effector_pose(x).unwrap().translation.z;
+        for j in 0..11 {
+            let mut dir = Vector11::zeros();
+            dir[j] = 1.0;
+            let g = richardson(height, &xi, &dir, 1e-3);
+            assert!(
+                (g - y[(j, 6)]).abs() < 1e-8,
+                "payload joint {j}: {g} vs {}",
+                y[(j, 6)]
+            );
+        }
+    }
+}
