@@ -744,7 +744,16 @@ impl Plant {
                 &format!("floating state has {} values, not {NX}", s.floating.len()),
             ));
         }
-        let state = FloatingState::from_vector(&FloatingVector::from_column_slice(&s.floating))?;
+        let mut state =
+            FloatingState::from_vector(&FloatingVector::from_column_slice(&s.floating))?;
+        // The saved quaternion is the unit quaternion the plant held: taken as it is when it is
+        // unit to round-off, since normalising it again can move its last bits, and the run
+        // would not continue exactly as without the save.
+        let f = &s.floating;
+        let saved = nalgebra::Quaternion::new(f[3], f[4], f[5], f[6]);
+        if (saved.norm() - 1.0).abs() < 1e-12 {
+            state.attitude = nalgebra::UnitQuaternion::new_unchecked(saved);
+        }
         self.model.free_flyer_kinematics(&state)?;
         let rest = [s.time, s.next_step, s.tolerance]
             .into_iter()

@@ -127,6 +127,29 @@ fn save_and_restore_replay_bit_for_bit() {
     assert_eq!(p.save(), before);
 }
 
+/// Regression (found by the closed-loop FMU's error-state check once the joint loop got stiffer):
+/// `restore` normalised the saved attitude quaternion again, which moves its last bits for some
+/// quaternions, so a restored run drifted from the original by round-off. Along a tumble, every
+/// saved state reads back as itself: `save(restore(s)) == s`, bit for bit.
+#[test]
+fn every_saved_state_reads_back_as_itself() {
+    let mut p = Plant::new(PlantConfig::default()).unwrap();
+    let (f, tau) = hover_inputs(&p);
+    let f = f + Vector4::new(0.8, -0.5, 0.3, -0.2);
+    let tau = tau + SVector::<f64, 5>::from([0.01, -0.02, 0.01, 0.005, -0.003]);
+    let mut fresh = Plant::new(PlantConfig::default()).unwrap();
+    for k in 0..300 {
+        p.step(&f, &tau, 0.004).unwrap();
+        let saved = p.save();
+        fresh.restore(&saved).unwrap();
+        assert_eq!(
+            fresh.save(),
+            saved,
+            "state {k} does not read back as itself"
+        );
+    }
+}
+
 /// Regression (found by the `fmu_state` fuzzer: a plant FMU state with one bit of `time` flipped
 /// and its checksum recomputed made the next step loop forever): a state whose sensor clock does
 /// not follow its time is refused, and nothing changes.
