@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use aerial_arm_model::{NDOF, Params};
 
-use crate::adaptive::{ChannelGains, RbfConfig};
+use crate::adaptive::{ChannelGains, MassAdaptation, RbfConfig};
 use crate::clik::ClikGains;
 use crate::error::ConfigError;
 
@@ -83,8 +83,16 @@ impl Gains {
     /// - CLIK `K_v = 5.5` (Table 1: 0.6): condition (48) needs `K_v > K_p^2 / (2 K_p) = 3.75`.
     /// - null-space damping `k_N = 2` (the paper gives none) and a weak posture pull
     ///   `k_NP = 1` that keeps the arm near `q0` over the 6 m climb.
+    /// - joints `K_q,P = 600`, `K_q,V = 50` (Table 1: 140, 20): 24.5 rad/s, damping 1.0. A
+    ///   payload of 0.05 kg on the end effector (links of 0.04-0.08 kg) makes the arm's inertia
+    ///   several times the controller's `M`, which divides the joint loop's effective gains by
+    ///   as much; the faster loop keeps it damped and the joint noise (0.5 mrad) lets it be
+    ///   fast. Measured on the robust campaign of the crate README (40 runs, payload up to
+    ///   0.05 kg): tracking passed in 34 runs at 600/50, 26 at 140/20 (the same adaptation).
     pub fn default_preset() -> Self {
         Gains {
+            joint_p: [600.0; 5],
+            joint_v: [50.0; 5],
             pitch_p: 64.0,
             pitch_v: 11.2,
             roll_p: 64.0,
@@ -203,6 +211,16 @@ pub struct ControllerConfig {
     pub rbf: RbfConfig,
     /// `b / k_V` in each channel's `Q = [[k_P + b k_V, b], [b, 1]]`, in (0, 1).
     pub lyapunov_b_ratio: f64,
+    /// The mass-parameter regressor beside the RBF network ([`MassAdaptation`]); `None`: off.
+    #[serde(default)]
+    pub mass_adaptation: Option<MassAdaptation>,
+    /// Per-channel factor on `beta`, in `xi` order (`p` (3), `psi`, `theta`, `phi`, `q` (5)):
+    /// channel `i` adapts with `beta_i = beta * beta_factors[i]` in (37) and (40). The
+    /// uncertainty in acceleration units differs by orders of magnitude between channels (a
+    /// light link's gravity error is tens of rad/s^2, the vehicle's a fraction of m/s^2), and so
+    /// does the measurement noise the update law integrates (dimensionless).
+    #[serde(default = "unit_factors")]
+    pub beta_factors: [f64; NDOF],
     /// Radius of the projection ball of each channel's weights (m/s^2 or rad/s^2); `None`: off.
     pub projection_radius: Option<f64>,
     /// `||u_f||` below this is a vanishing-thrust error (Remark 1) (N).
@@ -228,7 +246,22 @@ fn unit() -> f64 {
     1.0
 }
 
+fn unit_factors() -> [f64; NDOF] {
+    [1.0; NDOF]
+}
+
+/// `beta_factors` of the `default` preset: the vertical position and the joints adapt 100
+/// times faster than `beta` (their uncertainty is a mass's weight, large and constant), the
+/// horizontal position, yaw and roll/pitch at `beta` (little uncertainty, noisy errors).
+const DEFAULT_BETA_FACTORS: [f64; NDOF] =
+    [1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 0.01, 0.01, 0.01, 0.01, 0.01];
+
 impl ControllerConfig {
+    /// `beta_i = beta * beta_factors[i]` of each channel's update law (37).
+    pub fn channel_beta(&self) -> [f64; NDOF] {
+        std::array::from_fn(|i| self.gains.beta * self.beta_factors[i])
+    }
+
     /// The gains of the top layer, eqs. (13)-(14), with the null-space terms and the damping
     /// threshold of the pseudo-inverse.
     pub fn clik_gains(&self) -> ClikGains {
@@ -273,6 +306,18 @@ impl ControllerConfig {
                 0.02,
             ),
         };
+        let mut rbf = RbfConfig::along_case_study(25, offset);
+        let (beta_factors, mass_adaptation, projection) = match preset {
+            Preset::Paper => (unit_factors(), None, 5.0),
+            Preset::Default => {
+                rbf.radial = false;
+                (
+                    DEFAULT_BETA_FACTORS,
+                    Some(MassAdaptation::preset(&params)),
+                    100.0,
+                )
+            }
+        };
         ControllerConfig {
             gains,
             period: 0.004,
@@ -283,9 +328,11 @@ impl ControllerConfig {
             attitude_law,
             clik_tilt,
             adaptive_enabled: true,
-            rbf: RbfConfig::along_case_study(25, offset),
+            rbf,
             lyapunov_b_ratio: 0.5,
-            projection_radius: Some(5.0),
+            beta_factors,
+            mass_adaptation,
+            projection_radius: Some(projection),
             min_thrust: 0.1 * params.total_mass() * params.gravity,
             dls_threshold: 1e-3,
             params,
@@ -316,6 +363,9 @@ impl ControllerConfig {
             self.reference_filter_time_constant,
         )?;
         positive("gains.beta", g.beta)?;
+        for (i, f) in self.beta_factors.iter().enumerate() {
+            positive(&format!("beta_factors[{}]", i + 1), *f)?;
+        }
         if !(self.reference_lowpass_time_constant >= 0.0
             && self.reference_lowpass_time_constant.is_finite())
         {
@@ -344,6 +394,10 @@ impl ControllerConfig {
         }
         if self.rbf.centres.iter().flatten().any(|c| !c.is_finite()) {
             return Err(ConfigError::new("rbf.centres", "not finite".into()));
+        }
+        if let Some(m) = &self.mass_adaptation {
+            m.validate()
+                .map_err(|e| ConfigError::new("mass_adaptation", e))?;
         }
         // Gains may be zero or negative here on purpose (the harness decides Hurwitz); they
         // must be finite.

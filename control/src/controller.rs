@@ -9,7 +9,7 @@ use aerial_arm_model::{
     ARM_DOF, Model, NDOF, RotorAllocation, Vector11, Wrench, euler_rate_matrix, index,
 };
 
-use crate::adaptive::{Adaptive, ChannelGains, inner_lyapunov};
+use crate::adaptive::{Adaptive, ChannelGains, MassAdaptation, MassRegressor, inner_lyapunov};
 use crate::clik::{Clik, ClikOutput, Sigma, TiltInput, Zeta};
 use crate::config::{AttitudeLaw, ClikTilt, ControllerConfig};
 use crate::error::{ConfigError, ControlError};
@@ -115,8 +115,12 @@ pub struct Diagnostics {
     pub thrust: f64,
     /// Body torques `mu_b^b` (31) (N m).
     pub body_torque: Vector3<f64>,
-    /// Adaptive estimate `delta_hat = Lambda chi_hat` (m/s^2, rad/s^2).
+    /// Adaptive estimate `delta_hat = Lambda chi_hat + W theta_hat` (m/s^2, rad/s^2).
     pub delta_hat: Vector11,
+    /// The mass regressor's part of it, `W theta_hat` (m/s^2, rad/s^2); zero when off.
+    pub delta_hat_mass: Vector11,
+    /// The mass regressor's estimate `theta_hat` (kg): vehicle, links 1..5, payload.
+    pub theta_hat: [f64; aerial_arm_model::MASS_PARAMETERS],
     /// `V_o` of eq. (45), of the CLIK's errors (dimensionless + m^2 weighted).
     pub v_o: f64,
     /// `V_i` of eq. (40) with the factor 1/2 (SPEC §2) at this sample, taking the true `chi` as
@@ -185,6 +189,9 @@ pub struct ControllerState {
     pub filters: FilterState,
     /// `chi_hat`.
     pub chi: Vec<f64>,
+    /// `theta_hat` of the mass regressor (kg); zeros when it is off.
+    #[serde(default)]
+    pub mass: [f64; aerial_arm_model::MASS_PARAMETERS],
 }
 
 /// The controller.
@@ -255,10 +262,14 @@ impl Controller {
         let channels = g.channels(config.lyapunov_b_ratio);
         let mut adaptive = Adaptive::new(
             config.rbf.clone(),
-            g.beta,
+            config.channel_beta(),
             std::array::from_fn(|i| channels[i].b),
             config.projection_radius,
         );
+        if let Some(m) = &config.mass_adaptation {
+            let scale = Self::mass_scale(&model, config.nominal_factor, m)?;
+            adaptive = adaptive.with_mass(m.clone(), &scale);
+        }
         if config.reversed_update_law {
             adaptive.reverse_update_law();
         }
@@ -298,6 +309,58 @@ impl Controller {
         }
     }
 
+    /// The mass regressor `W = M_hat^-1 Y(xi, xi', a)` at the configuration of `kin`.
+    fn mass_regressor(
+        kin: &aerial_arm_model::Kinematics,
+        nominal_factor: f64,
+        m: &MassAdaptation,
+        xi_dot: &Vector11,
+        a: &Vector11,
+    ) -> Result<MassRegressor, ControlError> {
+        let y = kin.mass_regressor(xi_dot, a, &Vector3::from(m.payload_point))?;
+        (kin.mass_matrix() * nominal_factor)
+            .cholesky()
+            .map(|c| c.solve(&y))
+            .ok_or(ControlError::NonFiniteOutput { name: "M_hat^-1" })
+    }
+
+    /// The largest `|W_p|^2` (at rest) of each mass parameter over the operating region (at
+    /// least 1e-6): the case study's initial posture `q0` and each joint moved by +-0.5 rad
+    /// alone, each with roll and pitch in {-0.3, 0, 0.3} rad.
+    fn mass_scale(
+        model: &Model,
+        nominal_factor: f64,
+        m: &MassAdaptation,
+    ) -> Result<[f64; aerial_arm_model::MASS_PARAMETERS], ConfigError> {
+        let mut scale = [1e-6f64; aerial_arm_model::MASS_PARAMETERS];
+        let q0 = SVector::<f64, ARM_DOF>::from(aerial_arm_model::Q0);
+        let tilts = [-0.3, 0.0, 0.3];
+        let zero = Vector11::zeros();
+        for moved in 0..=2 * ARM_DOF {
+            let mut q = q0;
+            if moved > 0 {
+                q[(moved - 1) / 2] += if moved % 2 == 1 { 0.5 } else { -0.5 };
+            }
+            for theta in tilts {
+                for phi in tilts {
+                    let mut xi = Vector11::zeros();
+                    xi[index::THETA] = theta;
+                    xi[index::PHI] = phi;
+                    xi.fixed_rows_mut::<ARM_DOF>(6).copy_from(&q);
+                    let w = model
+                        .kinematics(&xi)
+                        .map_err(ControlError::from)
+                        .and_then(|kin| Self::mass_regressor(&kin, nominal_factor, m, &zero, &zero))
+                        .map_err(|e| ConfigError::new("mass_adaptation", e.to_string()))?;
+                    for (p, s) in scale.iter_mut().enumerate() {
+                        *s = s.max(w.column(p).norm_squared());
+                    }
+                }
+            }
+        }
+        Ok(scale)
+    }
+
     /// The configuration.
     pub fn config(&self) -> &ControllerConfig {
         &self.config
@@ -318,6 +381,7 @@ impl Controller {
         self.filters = Self::fresh_filters(&self.config);
         self.adaptive
             .set_weights(&vec![0.0; self.adaptive.weights().len()]);
+        self.adaptive.set_theta(&Default::default());
         self.clik.reset(Zeta::zeros());
         self.last_zeta_ddot = Zeta::zeros();
         self.started = false;
@@ -334,6 +398,7 @@ impl Controller {
             last_zeta_ddot: self.last_zeta_ddot.into(),
             filters: self.filters,
             chi: self.adaptive.weights().to_vec(),
+            mass: *self.adaptive.theta(),
         }
     }
 
@@ -350,11 +415,13 @@ impl Controller {
             .chain(&s.posture)
             .chain(&s.last_zeta_ddot)
             .chain(&s.chi)
+            .chain(&s.mass)
             .all(|x| x.is_finite());
         if !finite || !s.filters.is_finite() {
             return false;
         }
         self.adaptive.set_weights(&s.chi);
+        self.adaptive.set_theta(&s.mass);
         self.clik.set_state(
             Zeta::from(s.zeta),
             Zeta::from(s.zeta_dot),
@@ -428,6 +495,9 @@ impl Controller {
         self.last_zeta_ddot = p.zeta_ddot;
         if self.config.adaptive_enabled {
             self.adaptive.update(&p.p_b, &p.xi_err, &p.xi_err_dot, h);
+            if let Some(w) = &p.mass_regressor {
+                self.adaptive.update_mass(w, &p.xi_err, &p.xi_err_dot, h);
+            }
         }
     }
 
@@ -492,13 +562,6 @@ impl Controller {
         // Nominal inertia (paper §5): every element of M scaled; C and g with true parameters.
         let m_hat = kin.mass_matrix() * self.config.nominal_factor;
         let bias = kin.bias_forces(&xi_dot)?;
-        let delta_hat = if self.config.adaptive_enabled {
-            self.adaptive.estimate(&y.p_b)
-        } else {
-            Vector11::zeros()
-        };
-        let d_hat = m_hat * delta_hat;
-
         let (zr, zr_dot, zr_ddot) = (clik.zeta, clik.zeta_dot, clik.zeta_ddot);
         let pr = zr.fixed_rows::<3>(0);
         let pr_dot = zr_dot.fixed_rows::<3>(0);
@@ -518,6 +581,35 @@ impl Controller {
         let psi_err = wrap_angle(zr[3] - y.phi_b[0]);
         let alpha_psi =
             zr_ddot[3] + gains.yaw_v * (zr_dot[3] - y.dphi_b[0]) + gains.yaw_p * psi_err;
+
+        // The adaptive estimate: the RBF network (35) and, if on, the mass regressor at the
+        // auxiliary accelerations, which stand for `xi''` (the roll/pitch rows, not known before
+        // (24)-(25), taken as 0).
+        let mass_regressor = match (&self.config.mass_adaptation, self.config.adaptive_enabled) {
+            (Some(m), true) => {
+                let mut a = Vector11::zeros();
+                a.fixed_rows_mut::<3>(0).copy_from(&alpha_p);
+                a[index::PSI] = alpha_psi;
+                a.fixed_rows_mut::<ARM_DOF>(6).copy_from(&alpha_q);
+                Some(Self::mass_regressor(
+                    &kin,
+                    self.config.nominal_factor,
+                    m,
+                    &xi_dot,
+                    &a,
+                )?)
+            }
+            _ => None,
+        };
+        let delta_hat_mass = mass_regressor
+            .as_ref()
+            .map_or_else(Vector11::zeros, |w| self.adaptive.mass_estimate(w));
+        let delta_hat = if self.config.adaptive_enabled {
+            self.adaptive.estimate(&y.p_b) + delta_hat_mass
+        } else {
+            Vector11::zeros()
+        };
+        let d_hat = m_hat * delta_hat;
 
         // Eq. (21): M-bar keeps only the psi column of M_p-phi.
         let u_f: Vector3<f64> = m_hat.fixed_view::<3, 3>(0, 0) * alpha_p
@@ -617,14 +709,15 @@ impl Controller {
             &xi_err,
             &xi_err_dot,
             self.adaptive.beta(),
-            chi_norm * chi_norm,
-        );
+            &self.adaptive.channel_norms2(),
+        ) + self.adaptive.mass_energy();
         let pending = Pending {
             filters,
             zeta_ddot: zr_ddot,
             p_b: y.p_b,
             xi_err,
             xi_err_dot,
+            mass_regressor,
         };
         Ok((
             Output {
@@ -643,6 +736,8 @@ impl Controller {
                     thrust,
                     body_torque,
                     delta_hat,
+                    delta_hat_mass,
+                    theta_hat: *self.adaptive.theta(),
                     v_o,
                     v_i,
                     chi_norm,
@@ -661,4 +756,5 @@ pub struct Pending {
     p_b: Vector3<f64>,
     xi_err: Vector11,
     xi_err_dot: Vector11,
+    mass_regressor: Option<MassRegressor>,
 }

@@ -18,7 +18,9 @@ mod error;
 mod filters;
 mod trajectory;
 
-pub use adaptive::{Adaptive, ChannelGains, RbfConfig, inner_lyapunov};
+pub use adaptive::{
+    Adaptive, ChannelGains, MassAdaptation, MassRegressor, MassVector, RbfConfig, inner_lyapunov,
+};
 pub use clik::{Clik, ClikGains, ClikOutput, Sigma, TiltInput, Zeta, orientation_error};
 pub use config::{AttitudeLaw, ClikTilt, ControllerConfig, Gains, Preset, vehicle_offset};
 pub use controller::{

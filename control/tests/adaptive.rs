@@ -3,8 +3,11 @@
 
 mod common;
 
-use aerial_arm_control::{Adaptive, ChannelGains, RbfConfig, inner_lyapunov, vehicle_offset};
-use aerial_arm_model::{NDOF, Vector11};
+use aerial_arm_control::{
+    Adaptive, ChannelGains, MassAdaptation, MassRegressor, MassVector, RbfConfig, inner_lyapunov,
+    vehicle_offset,
+};
+use aerial_arm_model::{MASS_PARAMETERS, NDOF, Vector11};
 use approx::{assert_relative_eq, relative_eq};
 use nalgebra::{Matrix2, Vector2, Vector3};
 use proptest::prelude::*;
@@ -60,7 +63,7 @@ proptest! {
         d in 0.0..5.0f64,
         width in 0.1..3.0f64,
     ) {
-        let rbf = RbfConfig { centres: vec![[c.x, c.y, c.z]], width, bias_term: false };
+        let rbf = RbfConfig { centres: vec![[c.x, c.y, c.z]], width, bias_term: false, radial: true };
         prop_assert_eq!(rbf.basis_len(), 1);
         let v = basis(&rbf, &(c + dir * d))[0];
         let x = d * d / (2.0 * width * width);
@@ -80,6 +83,7 @@ fn rbf_at_one_width_is_exp_minus_half() {
             centres: vec![[1.0, -2.0, 0.5]],
             width,
             bias_term: true,
+            radial: true,
         };
         let out = basis(&rbf, &Vector3::new(1.0, -2.0 + width, 0.5));
         assert_relative_eq!(out[0], (-0.5f64).exp(), max_relative = 1e-14);
@@ -180,7 +184,7 @@ proptest! {
     /// The identity of SPEC §2/§4 under the update law (37). Per channel
     /// `z_i' = Omega_i z_i + [0; lambda . chi~_i]` (the corrected (38)-(39) with
     /// `delta~_i = lambda . chi~_i`), `chi~' = -chi_hat'` (true chi constant) with `chi_hat'` from
-    /// `Adaptive::rate`. Then `V_i = sum 1/2 z^T Q z + beta/2 |chi~|^2` has
+    /// `Adaptive::rate`. Then `V_i = sum_i (1/2 z_i^T Q_i z_i + beta_i/2 |chi~_i|^2)` has
     /// `V_i' = -1/2 sum z^T P_z z` exactly.
     ///
     /// NOTE: SPEC §2 writes `V_i' = -z^T P_z z`; with `V = 1/2 z^T Q z` and
@@ -197,7 +201,7 @@ proptest! {
         p_b in common::vec3(6.0),
         err in common::vec11(10.0),
         err_dot in common::vec11(10.0),
-        beta in 0.1..10.0f64,
+        beta in prop::array::uniform11(0.1..10.0f64),
     ) {
         let b: [f64; NDOF] = std::array::from_fn(|i| channels[i].b);
         let mut adaptive = Adaptive::new(rbf.clone(), beta, b, None);
@@ -221,7 +225,9 @@ proptest! {
             expected += -0.5 * z.dot(&(c.p_z() * z));
             scale += z.dot(&(c.q() * c.omega() * z)).abs() + (z.dot(&(c.q() * Vector2::y())) * delta_tilde).abs();
         }
-        let param = beta * dot(&chi_tilde, &chi_tilde_dot);
+        let param: f64 = (0..NDOF)
+            .map(|i| beta[i] * dot(&chi_tilde[i * n..(i + 1) * n], &chi_tilde_dot[i * n..(i + 1) * n]))
+            .sum();
         vdot += param;
         scale += param.abs();
         prop_assert!(
@@ -233,8 +239,10 @@ proptest! {
         let v_at = |s: f64| {
             let e = err + zdot_all.0 * s;
             let ed = err_dot + zdot_all.1 * s;
-            let ct2: f64 = chi_tilde.iter().zip(&chi_tilde_dot).map(|(c, d)| (c + s * d).powi(2)).sum();
-            inner_lyapunov(&channels, &e, &ed, beta, ct2)
+            let ct2: [f64; NDOF] = std::array::from_fn(|i| {
+                (i * n..(i + 1) * n).map(|k| (chi_tilde[k] + s * chi_tilde_dot[k]).powi(2)).sum()
+            });
+            inner_lyapunov(&channels, &e, &ed, &beta, &ct2)
         };
         let (vp, vm) = (v_at(1.0), v_at(-1.0));
         let fd = (vp - vm) / 2.0;
@@ -244,27 +252,28 @@ proptest! {
         );
     }
 
-    /// `inner_lyapunov` is `sum_i 1/2 z_i^T Q_i z_i + beta/2 |chi~|^2`, by a direct sum written
-    /// out element by element.
+    /// `inner_lyapunov` is `sum_i (1/2 z_i^T Q_i z_i + beta_i/2 |chi~_i|^2)`, by a direct sum
+    /// written out element by element.
     #[test]
     fn inner_lyapunov_definition(
         channels in common::channels(),
         err in common::vec11(10.0),
         err_dot in common::vec11(10.0),
-        beta in 0.1..10.0f64,
-        chi2 in 0.0..100.0f64,
+        beta in prop::array::uniform11(0.1..10.0f64),
+        chi2 in prop::array::uniform11(0.0..100.0f64),
     ) {
-        let mut direct = 0.5 * beta * chi2;
+        let mut direct = 0.0;
         for (i, c) in channels.iter().enumerate() {
             let (e, ed) = (err[i], err_dot[i]);
             direct += 0.5 * ((c.kp + c.b * c.kv) * e * e + 2.0 * c.b * e * ed + ed * ed);
+            direct += 0.5 * beta[i] * chi2[i];
         }
-        let v = inner_lyapunov(&channels, &err, &err_dot, beta, chi2);
+        let v = inner_lyapunov(&channels, &err, &err_dot, &beta, &chi2);
         prop_assert!(relative_eq!(v, direct, epsilon = 0.0, max_relative = 1e-12), "{v} vs {direct}");
         prop_assert!(v >= 0.0);
     }
 
-    /// The update law's rate (37): `chi_hat'_{i,h} = (1/beta) lambda_h (B^T Q_i z_i)` with
+    /// The update law's rate (37): `chi_hat'_{i,h} = (1/beta_i) lambda_h (B^T Q_i z_i)` with
     /// `B^T Q z = b_i e_i + e_i'`; `sliding` is `B^T Q z`; without projection, `update` is one
     /// forward-Euler step of the rate; `estimate` is `Lambda chi_hat` and `norm` is `|chi_hat|`.
     #[test]
@@ -274,7 +283,7 @@ proptest! {
         p_b in common::vec3(6.0),
         err in common::vec11(10.0),
         err_dot in common::vec11(10.0),
-        beta in 0.1..10.0f64,
+        beta in prop::array::uniform11(0.1..10.0f64),
         dt in 1e-4..1e-2f64,
     ) {
         let b: [f64; NDOF] = std::array::from_fn(|i| channels[i].b);
@@ -286,6 +295,10 @@ proptest! {
         prop_assert!(a.set_weights(&chi0).is_some());
         prop_assert_eq!(a.weights(), &chi0[..]);
         prop_assert!(relative_eq!(a.norm(), dot(&chi0, &chi0).sqrt(), epsilon = 0.0, max_relative = 1e-14));
+        for (i, n2) in a.channel_norms2().iter().enumerate() {
+            let c = &chi0[i * n..(i + 1) * n];
+            prop_assert!(relative_eq!(*n2, dot(c, c), epsilon = 0.0, max_relative = 1e-14));
+        }
 
         let lambda = basis(&rbf, &p_b);
         let s = a.sliding(&err, &err_dot);
@@ -295,7 +308,7 @@ proptest! {
             let qz = c.q() * Vector2::new(err[i], err_dot[i]);
             prop_assert!(relative_eq!(s[i], qz[1], epsilon = 1e-12, max_relative = 1e-12));
             for h in 0..n {
-                let expected = qz[1] * lambda[h] / beta;
+                let expected = qz[1] * lambda[h] / beta[i];
                 prop_assert!(relative_eq!(rate[i * n + h], expected, epsilon = 1e-300, max_relative = 1e-12));
             }
             let direct = dot(&lambda, &chi0[i * n..(i + 1) * n]);
@@ -322,7 +335,7 @@ proptest! {
         v in common::vec3(1.0),
         mag in prop::array::uniform11(10.0..100.0f64),
         signs in prop::array::uniform11(any::<bool>()),
-        beta in 1.0..10.0f64,
+        beta in prop::array::uniform11(1.0..10.0f64),
         radius in 0.5..10.0f64,
     ) {
         let b: [f64; NDOF] = std::array::from_fn(|i| channels[i].b);
@@ -366,4 +379,105 @@ fn channel_by_hand() {
     // b outside (0, k_V): P_z is indefinite, the check can fail.
     let bad = ChannelGains { b: 6.0, ..c };
     assert!(bad.p_z().cholesky().is_none());
+}
+
+/// A mass-regressor estimator with random bounds wide enough not to bind.
+fn mass_adaptive(b: [f64; NDOF], rate: f64) -> Adaptive {
+    let params = aerial_arm_model::Params::default();
+    let mass = MassAdaptation::new(&params, rate, 0.5, 0.2);
+    let scale = [1.0, 2.0, 10.0, 50.0, 100.0, 1e3, 1e4];
+    Adaptive::new(
+        RbfConfig::along_case_study(3, Vector3::zeros()),
+        [4.0; NDOF],
+        b,
+        None,
+    )
+    .with_mass(mass, &scale)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// The mass regressor's law cancels its cross term: with the error dynamics
+    /// `z_i' = Omega_i z_i + [0; (W theta~)_i]` and `theta~' = -theta_hat'` from
+    /// `Adaptive::mass_rate`, `V = sum_i 1/2 z_i^T Q_i z_i + 1/2 theta~^T Gamma^-1 theta~` has
+    /// `V' = -1/2 sum z^T P_z z` exactly, for any regressor `W` and errors. A wrong sign, gain or
+    /// transpose in the law leaves the cross term and fails it.
+    #[test]
+    fn mass_law_lyapunov_identity(
+        channels in common::channels(),
+        w in prop::collection::vec(-100.0..100.0f64, NDOF * MASS_PARAMETERS),
+        theta_tilde in prop::array::uniform7(-0.1..0.1f64),
+        err in common::vec11(1.0),
+        err_dot in common::vec11(1.0),
+        rate in 0.1..100.0f64,
+    ) {
+        let b: [f64; NDOF] = std::array::from_fn(|i| channels[i].b);
+        let a = mass_adaptive(b, rate);
+        let w = MassRegressor::from_column_slice(&w);
+        let theta_tilde = MassVector::from(theta_tilde);
+        let theta_hat_dot = a.mass_rate(&w, &err, &err_dot);
+        let gamma = a.gamma();
+        let delta_tilde = w * theta_tilde;
+        let (mut vdot, mut expected, mut scale) = (0.0, 0.0, 0.0);
+        for (i, c) in channels.iter().enumerate() {
+            let z = Vector2::new(err[i], err_dot[i]);
+            let zdot = c.omega() * z + Vector2::new(0.0, delta_tilde[i]);
+            vdot += z.dot(&(c.q() * zdot));
+            expected += -0.5 * z.dot(&(c.p_z() * z));
+            scale += z.dot(&(c.q() * c.omega() * z)).abs() + (z.dot(&(c.q() * Vector2::y())) * delta_tilde[i]).abs();
+        }
+        for p in 0..MASS_PARAMETERS {
+            let term = theta_tilde[p] * (-theta_hat_dot[p]) / gamma[p];
+            vdot += term;
+            scale += term.abs();
+        }
+        prop_assert!((vdot - expected).abs() <= 1e-10 * scale, "V' {vdot} vs {expected} (scale {scale})");
+    }
+
+    /// `update_mass` is one forward-Euler step of `mass_rate` clipped to the bounds, the
+    /// estimate `W theta_hat`, and the gains `rate / scale`.
+    #[test]
+    fn mass_update_structure(
+        w in prop::collection::vec(-100.0..100.0f64, NDOF * MASS_PARAMETERS),
+        err in common::vec11(10.0),
+        err_dot in common::vec11(10.0),
+        rate in 0.1..100.0f64,
+        dt in 1e-4..1e-1f64,
+    ) {
+        let mut a = mass_adaptive([2.0; NDOF], rate);
+        let w = MassRegressor::from_column_slice(&w);
+        let m = a.mass().unwrap().clone();
+        prop_assert!(relative_eq!(a.gamma()[3] * 50.0, rate, max_relative = 1e-14));
+        for _ in 0..3 {
+            let before = *a.theta();
+            let r = a.mass_rate(&w, &err, &err_dot);
+            a.update_mass(&w, &err, &err_dot, dt);
+            for p in 0..MASS_PARAMETERS {
+                let expected = (before[p] + dt * r[p]).clamp(m.lower[p], m.upper[p]);
+                prop_assert!(relative_eq!(a.theta()[p], expected, epsilon = 1e-15, max_relative = 1e-14));
+                prop_assert!(a.theta()[p] >= m.lower[p] && a.theta()[p] <= m.upper[p]);
+            }
+            let est = a.mass_estimate(&w);
+            let direct = w * MassVector::from(*a.theta());
+            prop_assert!((est - direct).amax() <= 1e-12 * (1.0 + direct.amax()));
+        }
+    }
+}
+
+/// The payload's bounds are [0, payload_max] and each body's +-relative of its nominal mass.
+#[test]
+fn mass_adaptation_bounds() {
+    let p = aerial_arm_model::Params::default();
+    let m = MassAdaptation::new(&p, 25.0, 0.5, 0.2);
+    assert_eq!((m.lower[0], m.upper[0]), (-1.0, 1.0));
+    assert_relative_eq!(m.upper[3], 0.5 * p.links[2].mass);
+    assert_eq!((m.lower[6], m.upper[6]), (0.0, 0.2));
+    assert!(m.validate().is_ok());
+    let mut bad = m.clone();
+    bad.lower[2] = bad.upper[2] + 1.0;
+    assert!(bad.validate().unwrap_err().contains("bounds[3]"));
+    bad = m.clone();
+    bad.rate = 0.0;
+    assert!(bad.validate().is_err());
 }

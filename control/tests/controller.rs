@@ -453,7 +453,8 @@ fn reset_equals_fresh() {
 
 /// `evaluate` changes nothing and gives what `step` gives; `step` is `evaluate` then `commit`.
 /// Before the start too (evaluated as if started at the measurement). The diagnostics' `V_i` is
-/// `inner_lyapunov` of the step's errors with the weights before the update.
+/// `inner_lyapunov` of the step's errors with the weights before the update, plus the mass
+/// regressor's `1/2 theta_hat^T Gamma^-1 theta_hat`.
 #[test]
 fn evaluate_is_pure_and_step_is_evaluate_then_commit() {
     let model = common::default_model();
@@ -466,6 +467,8 @@ fn evaluate_is_pure_and_step_is_evaluate_then_commit() {
         let y = measurement(&xi0, k, 0.01);
         let before = a.state();
         let chi_before = a.adaptive().norm();
+        let norms_before = a.adaptive().channel_norms2();
+        let mass_before = a.adaptive().mass_energy();
         let (out, pending) = a.evaluate(&r, &y).unwrap();
         assert_eq!(a.state(), before, "evaluate changed the state at step {k}");
         assert_eq!(a.evaluate(&r, &y).unwrap().0, out);
@@ -483,8 +486,8 @@ fn evaluate_is_pure_and_step_is_evaluate_then_commit() {
             &d.xi_err,
             &d.xi_err_dot,
             a.adaptive().beta(),
-            chi_before * chi_before,
-        );
+            &norms_before,
+        ) + mass_before;
         assert_relative_eq!(d.v_i, v_i, max_relative = 1e-14);
     }
 }

@@ -62,7 +62,8 @@ fn paper_is_table_1() {
 }
 
 /// `default_preset()` differs from `paper()` in exactly pitch_p, pitch_v, roll_p, roll_v,
-/// clik_v and null_space_posture; its CLIK K_v is SPEC's 5.5 and its null-space damping 2.
+/// joint_p, joint_v, clik_v and null_space_posture; its CLIK K_v is SPEC's 5.5 and its
+/// null-space damping 2.
 #[test]
 fn default_differs_from_paper_only_where_documented() {
     let (p, d) = (Gains::paper(), Gains::default_preset());
@@ -79,12 +80,17 @@ fn default_differs_from_paper_only_where_documented() {
             "pitch_v",
             "roll_p",
             "roll_v",
+            "joint_p",
+            "joint_v",
             "clik_v",
             "null_space_posture"
         ]
     );
     assert_eq!(d.clik_v, [5.5; 6]);
     assert_eq!(d.null_space_damping, 2.0);
+    // The joints: 24.5 rad/s, damping ratio 1.02 (documented in `default_preset`).
+    assert_eq!((d.joint_p, d.joint_v), ([600.0; 5], [50.0; 5]));
+    assert!((d.joint_v[0] / (2.0 * d.joint_p[0].sqrt()) - 1.0).abs() < 0.03);
     assert_eq!(ControllerConfig::preset(Preset::Default).gains, d);
     // The documented reason for the attitude change: the attitude loop (natural frequency
     // sqrt(k_P)) faster than the position loop it serves (sqrt(12) = 3.46 rad/s); Table 1's

@@ -2,7 +2,7 @@
 //! the CLIK's tilt, the adaptive switch, the nominal factor, the RBF set, and the physical
 //! parameters of the controller's internal model, over [`ControllerConfig`].
 
-use aerial_arm_control::{AttitudeLaw, ClikTilt, ControllerConfig, Preset};
+use aerial_arm_control::{AttitudeLaw, ClikTilt, ControllerConfig, MassAdaptation, Preset};
 
 use crate::field;
 use crate::physical::physical;
@@ -332,6 +332,62 @@ fn config_fields() -> Table<ControllerConfig> {
         field!(gains.beta),
     )
     .tunable()
+    .min(0.0)
+    .array_field(
+        "beta_factors",
+        "1",
+        "Per-channel factor on beta (p, psi, theta, phi, q): channel i adapts with beta * beta_factors[i]",
+        field!(beta_factors),
+    )
+    .min(0.0)
+    .boolean_field(
+        "rbf_radial",
+        "Uses the radial basis functions of the centres rbf_centre (off: the bias term alone)",
+        field!(rbf.radial),
+    )
+    .boolean(
+        "mass_adaptation_enabled",
+        "Adds the mass regressor (vehicle, links, payload masses) beside the RBF network",
+        |c| c.mass_adaptation.is_some(),
+        |c, v| {
+            c.mass_adaptation = if v {
+                c.mass_adaptation
+                    .clone()
+                    .or_else(|| Some(MassAdaptation::preset(&c.params)))
+            } else {
+                None
+            }
+        },
+    )
+    .scalar(
+        "mass_adaptation_rate",
+        "1/s3",
+        "Adaptation rate gamma of the mass regressor (Gamma_p = gamma / max |W_p|^2; when mass_adaptation_enabled)",
+        |c| {
+            let m = c.mass_adaptation.clone();
+            m.unwrap_or_else(|| MassAdaptation::preset(&c.params)).rate
+        },
+        |c, v| {
+            if let Some(m) = &mut c.mass_adaptation {
+                m.rate = v;
+            }
+        },
+    )
+    .min(0.0)
+    .scalar(
+        "mass_payload_max",
+        "kg",
+        "Largest payload mass the mass regressor may estimate (when mass_adaptation_enabled)",
+        |c| {
+            let m = c.mass_adaptation.clone();
+            m.unwrap_or_else(|| MassAdaptation::preset(&c.params)).upper[6]
+        },
+        |c, v| {
+            if let Some(m) = &mut c.mass_adaptation {
+                m.upper[6] = v;
+            }
+        },
+    )
     .min(0.0)
     .scalar_field(
         "lyapunov_b_ratio",

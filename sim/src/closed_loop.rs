@@ -106,8 +106,12 @@ pub struct InnerSample {
     pub measured_err: [f64; 11],
     /// `xi_r' - xi'` as the controller sees it (filtered velocities) (m/s, rad/s).
     pub measured_err_dot: [f64; 11],
-    /// `delta_hat = Lambda chi_hat` the controller applied over the next period (m/s^2, rad/s^2).
+    /// `delta_hat = Lambda chi_hat + W theta_hat` the controller applied over the next period
+    /// (m/s^2, rad/s^2).
     pub delta_hat: [f64; 11],
+    /// Its mass regressor's part `W theta_hat` (m/s^2, rad/s^2); zeros when off. The decision
+    /// takes it as part of the applied control: it decides the law of `chi_hat`.
+    pub delta_hat_mass: [f64; 11],
     /// `chi_hat` before this sample's update, channel-major (11 x basis functions).
     pub chi_hat: Vec<f64>,
     /// `Lambda`: the basis values (36) at the measured vehicle position.
@@ -166,6 +170,7 @@ fn sample(
         measured_err: d.xi_err.into(),
         measured_err_dot: d.xi_err_dot.into(),
         delta_hat: d.delta_hat.into(),
+        delta_hat_mass: d.delta_hat_mass.into(),
         chi_hat,
         basis: controller.adaptive().basis_at(&plant.measurement().p_b),
     };

@@ -317,6 +317,10 @@ pub fn run(
                 arr("delta_hat_p", 3),
                 arr("delta_hat_phi", 3),
                 arr("delta_hat_q", 5),
+                arr("delta_hat_mass_p", 3),
+                arr("delta_hat_mass_phi", 3),
+                arr("delta_hat_mass_q", 5),
+                arr("theta_hat", 7),
             ]
             .concat(),
             [
@@ -377,6 +381,10 @@ pub fn run(
         ix(&ctrl_names, "q_dot_f", 5),
     );
     let i_delta_hat = xi_parts(&ctrl_names, ["delta_hat_p", "delta_hat_phi", "delta_hat_q"]);
+    let i_delta_hat_mass = xi_parts(
+        &ctrl_names,
+        ["delta_hat_mass_p", "delta_hat_mass_phi", "delta_hat_mass_q"],
+    );
     // The update law (37) as the control crate integrates it, from the controller's errors.
     let mut law = aerial_arm_control::Controller::new(controller.clone())
         .map_err(|e| config_error(&fmus.controller, e.to_string()))?
@@ -468,6 +476,7 @@ pub fn run(
                 measured_err: meas,
                 measured_err_dot: meas_dot,
                 delta_hat: gather(&ct.values, &i_delta_hat),
+                delta_hat_mass: gather(&ct.values, &i_delta_hat_mass),
                 chi_hat: law.weights().to_vec(),
                 basis: law.basis_at(&p_b),
             });

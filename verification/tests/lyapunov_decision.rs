@@ -42,12 +42,29 @@ fn summary(d: &InnerDecision) -> String {
         .join("\n")
 }
 
-fn passes(d: &InnerDecision) {
+/// Passed, with the weights' law matching the estimate, and at least `tested` channels tested
+/// somewhere (a decision on no tested interval decides nothing).
+fn passes_with(d: &InnerDecision, tested: usize) {
     assert_eq!(d.verdict, Verdict::Passed, "{}", summary(d));
-    // The estimate the controller applied is its weights times the regressor used here.
+    // The estimate the controller applied is its weights times the regressor used here (plus
+    // the mass regressor's part, which the decision takes as applied control).
     assert!(d.estimate_mismatch < 1e-12, "{}", d.estimate_mismatch);
-    // Every channel was tested somewhere (a decision on no tested interval decides nothing).
-    assert!(d.channels.iter().all(|c| c.tested > 0), "{}", summary(d));
+    let n = d.channels.iter().filter(|c| c.tested > 0).count();
+    assert!(n >= tested, "{n} channels tested:\n{}", summary(d));
+}
+
+fn passes(d: &InnerDecision) {
+    passes_with(d, d.channels.len());
+}
+
+/// The update law (37) reversed, in a controller that adapts slowly enough (every channel at
+/// `beta`, no mass regressor) that the wrong push stays small: the `default` preset reversed
+/// (joints and vertical position 100 times faster) diverges within seconds, which any check
+/// sees.
+fn slowly_reversed(s: &mut Scenario) {
+    s.controller.reversed_update_law = true;
+    s.controller.beta_factors = [1.0; 11];
+    s.controller.mass_adaptation = None;
 }
 
 fn fails_in_most_tested_intervals(d: &InnerDecision) {
@@ -67,12 +84,15 @@ fn fails_in_most_tested_intervals(d: &InnerDecision) {
     }
 }
 
+/// The second joint's errors (a 24.5 rad/s loop) stay where the terms of sampling and
+/// measuring match the promised decrease, with noise and without: that channel goes untested
+/// (never violated); every other channel is tested.
 #[test]
 fn the_default_case_study_passes_with_and_without_noise() {
     let (s, r) = run(|_| {});
-    passes(&decide(&s, &r));
+    passes_with(&decide(&s, &r), 10);
     let (s, r) = run(|s| s.plant.noise.enabled = false);
-    passes(&decide(&s, &r));
+    passes_with(&decide(&s, &r), 10);
 }
 
 #[test]
@@ -90,7 +110,7 @@ fn the_exact_model_passes() {
 fn a_reversed_update_law_fails_while_it_still_tracks() {
     let (s, r) = run(|s| {
         s.plant.noise.enabled = false;
-        s.controller.reversed_update_law = true;
+        slowly_reversed(s);
     });
     let limits = ChecksSection::default();
     let a = &r.after_transient;
@@ -110,7 +130,7 @@ fn a_reversed_update_law_fails_while_it_still_tracks() {
 
 #[test]
 fn a_reversed_update_law_fails_with_noise() {
-    let (s, r) = run(|s| s.controller.reversed_update_law = true);
+    let (s, r) = run(slowly_reversed);
     fails_in_most_tested_intervals(&decide(&s, &r));
 }
 

@@ -54,6 +54,7 @@ pub fn rbf_config() -> impl Strategy<Value = RbfConfig> {
             centres,
             width,
             bias_term,
+            radial: true,
         })
 }
 

@@ -738,3 +738,21 @@ fn a_tuned_run_equals_the_in_process_controller_retuned_at_that_sample() {
     eprintln!("tuned FMU run against the in-process controller: max difference {worst:.1e}");
     assert!(worst <= 1e-12, "{worst:e}");
 }
+
+/// A serialized state restored into ANOTHER instance continues the run exactly (the instance
+/// rebuilds its controller from the restored parameter values: the mass regressor must come
+/// back with them).
+#[test]
+fn a_state_restored_into_a_fresh_instance_continues_the_run() {
+    let k = kit();
+    let h = k.step_size();
+    let reference = k.initialized().run(8);
+    let a = k.initialized();
+    a.run(4);
+    let bytes = a.serialize(a.get_state());
+    let b = k.initialized();
+    let (st, s) = b.deserialize(&bytes);
+    assert_eq!(st, Status::Ok);
+    assert_eq!(b.set_state(s), Status::Ok, "{:?}", b.errors());
+    assert_eq!(&b.run_from(4, 4, h)[..], &reference[4..]);
+}

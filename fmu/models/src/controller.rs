@@ -180,6 +180,30 @@ fn outputs() -> Table<Output> {
         "rad/s2",
         "Adaptive estimate, joint rows, eq. (35)",
         |o| part::<5>(o.diagnostics.delta_hat.as_slice(), 6),
+    )
+    .array_out(
+        "delta_hat_mass_p",
+        "m/s2",
+        "The mass regressor's part W theta_hat of delta_hat, vehicle position rows (0 when off)",
+        |o| part::<3>(o.diagnostics.delta_hat_mass.as_slice(), 0),
+    )
+    .array_out(
+        "delta_hat_mass_phi",
+        "rad/s2",
+        "The mass regressor's part of delta_hat, yaw, pitch and roll rows",
+        |o| part::<3>(o.diagnostics.delta_hat_mass.as_slice(), 3),
+    )
+    .array_out(
+        "delta_hat_mass_q",
+        "rad/s2",
+        "The mass regressor's part of delta_hat, joint rows",
+        |o| part::<5>(o.diagnostics.delta_hat_mass.as_slice(), 6),
+    )
+    .array_out(
+        "theta_hat",
+        "kg",
+        "Mass deviations the mass regressor estimates: vehicle, links 1..5, payload (0 when off)",
+        |o| part::<7>(&o.diagnostics.theta_hat, 0),
     );
     f
 }

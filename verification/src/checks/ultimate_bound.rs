@@ -10,7 +10,10 @@
 //!   zbar_1` (`zbar` the interval's midpoint). It holds everything the ideal dynamics leave out:
 //!   model error, noise, sampling, filters, the attitude cascade;
 //! - the uncertainty itself, `delta = delta~ + delta_hat_k` (`delta_hat = Lambda chi_hat`, the
-//!   estimate the controller applied over the interval);
+//!   estimate the controller applied over the interval). With the mass regressor on, its part
+//!   `W theta_hat` of the estimate counts as applied control: `delta` is what remains for the
+//!   weights `chi_hat` after it, and the decision decides their law (37); the mass regressor's
+//!   own law is not decided here (its effect is inside the residual);
 //! - the ideal weight `chi*_i`: the least-squares fit of `delta_i` onto the regressor `Lambda`
 //!   over the window (the best any fixed weight does along this run; minimum norm, because basis
 //!   functions far from the path are numerically zero along it);
@@ -155,7 +158,7 @@ pub struct Violation {
 pub fn inner_decision(
     samples: &[InnerSample],
     channels: &[ChannelGains; NDOF],
-    beta: f64,
+    beta: &[f64; NDOF],
     adaptive: bool,
     projection: Option<f64>,
     transient: f64,
@@ -183,12 +186,13 @@ pub fn inner_decision(
             } else {
                 0.0
             };
-            mismatch = mismatch.max((est - s.delta_hat[i]).abs());
-            scale = scale.max(s.delta_hat[i].abs());
+            let applied = s.delta_hat[i] - s.delta_hat_mass[i];
+            mismatch = mismatch.max((est - applied).abs());
+            scale = scale.max(applied.abs());
         }
     }
     let decisions = (0..NDOF)
-        .map(|i| channel(w, i, &channels[i], beta, adaptive, projection))
+        .map(|i| channel(w, i, &channels[i], beta[i], adaptive, projection))
         .collect::<Vec<_>>();
     let verdict = if let Some(f) = decisions
         .iter()
@@ -235,7 +239,8 @@ fn channel(
     let delta: Vec<f64> = (0..m)
         .map(|k| {
             let ((e0, d0), (e1, d1)) = (z(k), z(k + 1));
-            (d1 - d0) / h(k) + c.kv * 0.5 * (d0 + d1) + c.kp * 0.5 * (e0 + e1) + w[k].delta_hat[i]
+            let applied = w[k].delta_hat[i] - w[k].delta_hat_mass[i];
+            (d1 - d0) / h(k) + c.kv * 0.5 * (d0 + d1) + c.kp * 0.5 * (e0 + e1) + applied
         })
         .collect();
     // chi*_i: least squares of delta onto the regressor over the window (minimum norm).
@@ -562,6 +567,7 @@ mod tests {
                 measured_err: [0.0; NDOF],
                 measured_err_dot: [0.0; NDOF],
                 delta_hat: [0.0; NDOF],
+                delta_hat_mass: [0.0; NDOF],
                 chi_hat: Vec::new(),
                 basis: Vec::new(),
             };
@@ -582,10 +588,10 @@ mod tests {
     #[test]
     fn converging_is_not_yet_decided_and_converged_passes() {
         let (run, ch) = ideal_run(20.0, 1.0);
-        let d = inner_decision(&run, &ch, 4.0, false, None, 0.0).expect("decided");
+        let d = inner_decision(&run, &ch, &[4.0; NDOF], false, None, 0.0).expect("decided");
         assert_eq!(d.verdict, Verdict::Passed, "{:?}", d.channels);
         let short: Vec<InnerSample> = run.iter().take(101).cloned().collect();
-        let d = inner_decision(&short, &ch, 4.0, false, None, 0.0).expect("decided");
+        let d = inner_decision(&short, &ch, &[4.0; NDOF], false, None, 0.0).expect("decided");
         assert_eq!(d.verdict, Verdict::NotYetDecided, "{:?}", d.channels);
         // Where it is decided, each channel was tested and nothing violated.
         assert!(d.channels.iter().all(|c| c.tested > 0 && c.violations == 0));
