@@ -355,6 +355,10 @@ impl Adaptive {
         self.refresh_basis(p_b);
         let s = self.sliding(err, err_dot);
         let n = self.basis.len();
+        if n == 0 {
+            // No basis function (RBFs and bias term both off): no weights to update.
+            return;
+        }
         let sign = self.law_sign();
         let basis = &self.basis;
         for (i, chi) in self.chi.chunks_exact_mut(n).enumerate() {

@@ -491,3 +491,26 @@ fn evaluate_is_pure_and_step_is_evaluate_then_commit() {
         assert_relative_eq!(d.v_i, v_i, max_relative = 1e-14);
     }
 }
+
+/// Regression (found running the baselines through the harness: `rbf_radial = false` with
+/// `rbf_bias_term = false` left no basis function, and the update law's per-channel chunks of
+/// size 0 panicked): a controller whose regressor is empty steps, its RBF estimate is zero,
+/// and the mass regressor alone adapts.
+#[test]
+fn an_empty_regressor_steps_with_the_mass_regressor_alone() {
+    let model = common::default_model();
+    let xi0 = common::initial_xi(&model);
+    let traj = CaseStudy::default();
+    let mut cfg = config(Preset::Default);
+    cfg.rbf.radial = false;
+    cfg.rbf.bias_term = false;
+    let mut c = Controller::new(cfg).unwrap();
+    assert_eq!(c.adaptive().rbf().basis_len(), 0);
+    for k in 0..50 {
+        let out = c
+            .step(&traj.at(k as f64 * H), &measurement(&xi0, k, 0.01))
+            .unwrap();
+        assert!(out.diagnostics.delta_hat_mass == out.diagnostics.delta_hat);
+    }
+    assert!(c.adaptive().theta().iter().any(|t| *t != 0.0));
+}
