@@ -20,7 +20,7 @@ pub fn orientation_error(qd: &UnitQuaternion<f64>, qe: &UnitQuaternion<f64>) -> 
 }
 
 /// The error norms of Figs. 4-5 at one instant.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ErrorNorms {
     /// `||e_p|| = ||p_e,d - p_e||` (m), Fig. 4(a).
     pub e_p: f64,

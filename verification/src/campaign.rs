@@ -16,7 +16,10 @@ use crate::report::RunSummary;
 use crate::run::{Outcome, run};
 use crate::scenario::Scenario;
 
-/// The plant-parameter overrides and noise seed of campaign run `k`.
+/// The plant-parameter overrides and noise seed of campaign run `k`: the vehicle's mass and
+/// principal moments, each link's mass and (with `link_inertia`) its inertia tensor, uniform
+/// within their relative half-ranges, and (with `payload_mass`) a payload of mass uniform in
+/// `[0, payload_mass]` picked up at `payload_time`.
 pub fn perturbation(s: &Scenario, k: usize) -> (u64, Vec<(String, f64)>) {
     let seed = s.campaign.base_seed + k as u64;
     let mut rng = Pcg64::seed_from_u64(seed ^ 0x005e_ed0f_ca4a_a1e5);
@@ -45,6 +48,32 @@ pub fn perturbation(s: &Scenario, k: usize) -> (u64, Vec<(String, f64)>) {
     o.push(("vehicle_inertia.Izz".into(), a + b));
     for (n, l) in p.links.iter().enumerate() {
         o.push((format!("link[{}].mass", n + 1), l.mass * u(c.link_mass)));
+    }
+    // Drawn after the draws above, so that campaigns without these keys keep their runs.
+    for (n, l) in p.links.iter().enumerate() {
+        // The whole tensor scaled by one factor: still a physical rigid body.
+        let f = u(c.link_inertia);
+        if c.link_inertia > 0.0 {
+            for (name, i, j) in [
+                ("Ixx", 0, 0),
+                ("Iyy", 1, 1),
+                ("Izz", 2, 2),
+                ("Ixy", 0, 1),
+                ("Ixz", 0, 2),
+                ("Iyz", 1, 2),
+            ] {
+                o.push((
+                    format!("link[{}].inertia.{name}", n + 1),
+                    l.inertia[i][j] * f,
+                ));
+            }
+        }
+    }
+    // u(1) is uniform in [0, 2]: the payload's mass is uniform in [0, payload_mass].
+    let payload = 0.5 * c.payload_mass * u(1.0);
+    if c.payload_mass > 0.0 {
+        o.push(("payload_mass".into(), payload));
+        o.push(("payload_pick_time".into(), c.payload_time));
     }
     (seed, o)
 }
@@ -157,7 +186,7 @@ pub fn campaign(
                 tick();
                 match result {
                     Ok(rec) => {
-                        let summary = RunSummary::of(&rec, s.experiment.transient_end());
+                        let summary = RunSummary::of(&rec, s.experiment.transient_end(), &s.checks);
                         let checks = checks(&rec, &summary);
                         CampaignRun {
                             index: k,
@@ -201,21 +230,39 @@ pub fn campaign(
         .collect();
     let done: Vec<&RunSummary> = all.iter().filter_map(|r| r.summary.as_ref()).collect();
     let pick = |f: fn(&RunSummary) -> f64| done.iter().map(|s| f(s)).collect::<Vec<_>>();
-    let percentiles = vec![
-        percentiles("max ‖e_p‖ (m)", pick(|s| s.after_transient.e_p.max)),
-        percentiles("RMS ‖e_p‖ (m)", pick(|s| s.after_transient.e_p.rms)),
-        percentiles("max ‖e_o‖", pick(|s| s.after_transient.e_o.max)),
-        percentiles("RMS ‖e_o‖", pick(|s| s.after_transient.e_o.rms)),
-        percentiles(
+    let percentiles_of = percentiles;
+    let mut percentiles = vec![
+        percentiles_of("max ‖e_p‖ (m)", pick(|s| s.after_transient.e_p.max)),
+        percentiles_of("RMS ‖e_p‖ (m)", pick(|s| s.after_transient.e_p.rms)),
+        percentiles_of("max ‖e_o‖", pick(|s| s.after_transient.e_o.max)),
+        percentiles_of("RMS ‖e_o‖", pick(|s| s.after_transient.e_o.rms)),
+        percentiles_of(
             "max vehicle position (m)",
             pick(|s| s.after_transient.vehicle_position.max),
         ),
-        percentiles(
+        percentiles_of(
             "max vehicle orientation (rad)",
             pick(|s| s.after_transient.vehicle_orientation.max),
         ),
-        percentiles("max joints (rad)", pick(|s| s.after_transient.joints.max)),
+        percentiles_of("max joints (rad)", pick(|s| s.after_transient.joints.max)),
     ];
+    // The payload's pick-up: peaks in the window the figures above leave out, and the time to
+    // recover (a run that never recovers counts as infinitely slow).
+    let payload: Vec<_> = done.iter().filter_map(|s| s.payload.as_ref()).collect();
+    if !payload.is_empty() {
+        let of = |f: fn(&crate::report::PayloadRecovery) -> f64| {
+            payload.iter().map(|p| f(p)).collect::<Vec<_>>()
+        };
+        percentiles.extend([
+            percentiles_of("payload: peak ‖e_p‖ (m)", of(|p| p.peak.e_p)),
+            percentiles_of("payload: peak ‖e_o‖", of(|p| p.peak.e_o)),
+            percentiles_of("payload: peak joints (rad)", of(|p| p.peak.joints)),
+            percentiles_of(
+                "payload: recovery time (s)",
+                of(|p| p.recovery_time.unwrap_or(f64::INFINITY)),
+            ),
+        ]);
+    }
     let badness = |r: &CampaignRun| match &r.summary {
         None => f64::INFINITY,
         Some(s) if s.outcome != Outcome::Completed => 1e9,

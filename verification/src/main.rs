@@ -154,8 +154,10 @@ fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, 
     };
     bar.finish_and_clear();
     let transient_end = e.transient_end();
-    let sum_on = RunSummary::of(&on, transient_end);
-    let sum_off = off.as_ref().map(|r| RunSummary::of(r, transient_end));
+    let sum_on = RunSummary::of(&on, transient_end, &s.checks);
+    let sum_off = off
+        .as_ref()
+        .map(|r| RunSummary::of(r, transient_end, &s.checks));
     let checks = decide_run(&s, &on, &sum_on, sum_off.as_ref());
     let passed = checks.iter().all(|c| c.passed || !c.required);
     let mut files = vec!["signals.csv".to_owned()];

@@ -9,7 +9,8 @@ use serde::Serialize;
 
 use crate::HarnessError;
 use crate::checks::CheckResult;
-use crate::run::{ErrorStats, Outcome, RunRecord, Stat};
+use crate::run::{ErrorNorms, ErrorStats, Outcome, PAYLOAD_TRANSIENT, RunRecord, Stat};
+use crate::scenario::ChecksSection;
 use crate::scenario::Scenario;
 
 fn out_err(path: &Path, e: impl std::fmt::Display) -> HarnessError {
@@ -55,15 +56,87 @@ pub struct RunSummary {
     pub real_time_factor: f64,
     /// Errors over the whole run.
     pub whole: ErrorStats,
-    /// Errors after the transient.
+    /// Errors after the transient, leaving out the windows after a payload's pick-up and
+    /// release ([`crate::run::PAYLOAD_TRANSIENT`]).
     pub after_transient: ErrorStats,
     /// Fraction of steps with a commanded rotor force below zero.
     pub negative_thrust_fraction: f64,
+    /// The payload's pick-up, when the run has one inside it.
+    pub payload: Option<PayloadRecovery>,
+}
+
+/// What a payload's pick-up does to the tracking: the peak errors in the window the tracking
+/// figures leave out, and how long until every error is back within its limit for good.
+#[derive(Debug, Clone, Serialize)]
+pub struct PayloadRecovery {
+    /// Payload mass (kg).
+    pub mass: f64,
+    /// Pick-up time (s).
+    pub time: f64,
+    /// Peak errors in `[time, time + PAYLOAD_TRANSIENT)`.
+    pub peak: ErrorNorms,
+    /// Time after the pick-up from which every error stays within its tracking limit until the
+    /// release or the end (s); `None` if that never happens.
+    pub recovery_time: Option<f64>,
+}
+
+impl PayloadRecovery {
+    fn of(r: &RunRecord, limits: &ChecksSection) -> Option<Self> {
+        let p = &r.plant.payload;
+        let e = &r.errors;
+        let last = e.time.last().copied()?;
+        if p.mass <= 0.0 || p.pick_time < 0.0 || p.pick_time > last {
+            return None;
+        }
+        let until = if p.release_time >= p.pick_time {
+            p.release_time
+        } else {
+            f64::INFINITY
+        };
+        let mut peak = ErrorNorms::default();
+        let mut recovered: Option<f64> = None;
+        for k in 0..e.time.len() {
+            let t = e.time[k];
+            if !aerial_arm_sim::after_transient(t, p.pick_time) || t >= until {
+                continue;
+            }
+            let n = ErrorNorms {
+                e_p: e.e_p[k],
+                e_o: e.e_o[k],
+                vehicle_position: e.vehicle_position[k],
+                vehicle_orientation: e.vehicle_orientation[k],
+                joints: e.joints[k],
+            };
+            if t < p.pick_time + PAYLOAD_TRANSIENT {
+                peak.e_p = peak.e_p.max(n.e_p);
+                peak.e_o = peak.e_o.max(n.e_o);
+                peak.vehicle_position = peak.vehicle_position.max(n.vehicle_position);
+                peak.vehicle_orientation = peak.vehicle_orientation.max(n.vehicle_orientation);
+                peak.joints = peak.joints.max(n.joints);
+            }
+            let within = n.e_p <= limits.e_p_max
+                && n.e_o <= limits.e_o_max
+                && n.vehicle_position <= limits.vehicle_position_max
+                && n.vehicle_orientation <= limits.vehicle_orientation_max
+                && n.joints <= limits.joint_max;
+            match (within, recovered) {
+                (true, None) => recovered = Some(t - p.pick_time),
+                (false, Some(_)) => recovered = None,
+                _ => {}
+            }
+        }
+        Some(PayloadRecovery {
+            mass: p.mass,
+            time: p.pick_time,
+            peak,
+            recovery_time: recovered,
+        })
+    }
 }
 
 impl RunSummary {
-    /// The summary of a run.
-    pub fn of(r: &RunRecord, transient_end: f64) -> Self {
+    /// The summary of a run, its payload's recovery judged on the tracking `limits`.
+    pub fn of(r: &RunRecord, transient_end: f64, limits: &ChecksSection) -> Self {
         let simulated = r.errors.time.last().copied().unwrap_or(0.0)
             - r.errors.time.first().copied().unwrap_or(0.0);
         RunSummary {
@@ -76,9 +149,10 @@ impl RunSummary {
             } else {
                 0.0
             },
-            whole: r.errors.stats(f64::NEG_INFINITY),
-            after_transient: r.errors.stats(transient_end),
+            whole: r.errors.stats(f64::NEG_INFINITY, &[]),
+            after_transient: r.errors.stats(transient_end, &r.payload_windows()),
             negative_thrust_fraction: r.negative_thrust_fraction,
+            payload: PayloadRecovery::of(r, limits),
         }
     }
 }
@@ -212,12 +286,43 @@ pub fn markdown(
     error_table(
         &mut md,
         &format!(
-            "Tracking errors after the first {} s",
-            s.experiment.transient
+            "Tracking errors after the first {} s{}",
+            s.experiment.transient,
+            if runs.iter().any(|r| r.payload.is_some()) {
+                format!(" and the {PAYLOAD_TRANSIENT} s after a payload's pick-up or release")
+            } else {
+                String::new()
+            }
         ),
         runs,
         |r| &r.after_transient,
     );
+    for r in runs {
+        if let Some(p) = &r.payload {
+            let label = if r.adaptive {
+                "adaptive on"
+            } else {
+                "adaptive off"
+            };
+            let recovery = p
+                .recovery_time
+                .map_or_else(|| "never".to_owned(), |t| format!("{t:.3} s"));
+            md.push_str(&format!(
+                "
+Payload of {:.4} kg picked up at {} s ({label}): the tracking figures leave out \
+                 the {PAYLOAD_TRANSIENT} s after it; peak errors there: ‖e_p‖ {:.5} m, ‖e_o‖ \
+                 {:.5}, vehicle position {:.5} m, vehicle orientation {:.5} rad, joints {:.5} \
+                 rad; every error back within its limit for good after {recovery}.\n",
+                p.mass,
+                p.time,
+                p.peak.e_p,
+                p.peak.e_o,
+                p.peak.vehicle_position,
+                p.peak.vehicle_orientation,
+                p.peak.joints
+            ));
+        }
+    }
     if !plots.is_empty() {
         md.push_str("\n## Plots\n\n");
         for p in plots {

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use aerial_arm_control::{CaseStudyParams, ControllerConfig};
 use aerial_arm_params::NamedValue;
-use aerial_arm_sim::{InnerSample, PlantConfig};
+use aerial_arm_sim::{InnerSample, PlantConfig, WINDOW_TOLERANCE};
 use fmi::fmi2::schema::Causality;
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
@@ -16,7 +16,7 @@ use crate::HarnessError;
 use crate::master::{CONTROLLER, Fmus, Kind, Loop, PLANT, TRAJECTORY, Value, typed};
 use crate::scenario::Scenario;
 
-use aerial_arm_sim::ErrorNorms;
+pub use aerial_arm_sim::ErrorNorms;
 pub use aerial_arm_sim::{ErrorStats, Outcome, Stat};
 
 /// The error norms of Figs. 4-5 as time series.
@@ -63,12 +63,41 @@ impl Errors {
     }
 
     /// The statistics over the samples after the transient that ends at `from` (s)
-    /// ([`aerial_arm_sim::after_transient`]).
-    pub fn stats(&self, from: f64) -> ErrorStats {
+    /// ([`aerial_arm_sim::after_transient`]), leaving out the windows `excluded` (`[a, b)`, s).
+    pub fn stats(&self, from: f64, excluded: &[(f64, f64)]) -> ErrorStats {
         ErrorStats::after(
             from,
-            (0..self.time.len()).map(|k| (self.time[k], self.norms(k))),
+            (0..self.time.len())
+                .filter(|&k| !in_windows(self.time[k], excluded))
+                .map(|k| (self.time[k], self.norms(k))),
         )
+    }
+}
+
+/// Whether `t` (s) falls in one of the windows `[a, b)` (up to the window tolerance at `a`).
+pub fn in_windows(t: f64, windows: &[(f64, f64)]) -> bool {
+    windows
+        .iter()
+        .any(|&(a, b)| aerial_arm_sim::after_transient(t, a) && t < b - WINDOW_TOLERANCE)
+}
+
+/// How long the tracking windows leave out after a payload is picked up or released (s), like
+/// the initial transient.
+pub const PAYLOAD_TRANSIENT: f64 = 2.0;
+
+impl RunRecord {
+    /// The windows the tracking figures leave out besides the initial transient: the
+    /// [`PAYLOAD_TRANSIENT`] after the payload's pick-up and release, when the run has one.
+    pub fn payload_windows(&self) -> Vec<(f64, f64)> {
+        let p = &self.plant.payload;
+        if p.mass <= 0.0 {
+            return Vec::new();
+        }
+        [p.pick_time, p.release_time]
+            .into_iter()
+            .filter(|t| *t >= 0.0)
+            .map(|t| (t, t + PAYLOAD_TRANSIENT))
+            .collect()
     }
 }
 
@@ -149,6 +178,15 @@ pub fn parameters(
     for (name, values) in arrays {
         for (k, x) in values.into_iter().flatten().enumerate() {
             plant.push((format!("{name}[{}]", k + 1), Value::Real(*x)));
+        }
+    }
+    for (name, v) in [
+        ("payload_mass", s.plant.payload_mass),
+        ("payload_pick_time", s.plant.payload_pick_time),
+        ("payload_release_time", s.plant.payload_release_time),
+    ] {
+        if let Some(x) = v {
+            plant.push((name.into(), Value::Real(x)));
         }
     }
     for (k, v) in &s.plant.parameters {

@@ -92,6 +92,12 @@ pub struct PlantSection {
     pub seed: Option<u64>,
     /// Initial state.
     pub initial: InitialState,
+    /// The FMU's `payload_mass` (kg): a payload the end effector picks up.
+    pub payload_mass: Option<f64>,
+    /// The FMU's `payload_pick_time` (s; negative: never).
+    pub payload_pick_time: Option<f64>,
+    /// The FMU's `payload_release_time` (s; negative: never).
+    pub payload_release_time: Option<f64>,
     /// Any parameter by FMU variable name (`vehicle_mass = 2.2`).
     pub parameters: BTreeMap<String, toml::Value>,
 }
@@ -173,6 +179,13 @@ pub struct CampaignSection {
     pub vehicle_inertia: f64,
     /// Relative half-range of each arm link's mass.
     pub link_mass: f64,
+    /// Relative half-range of each arm link's rotational inertia (the whole tensor scaled).
+    pub link_inertia: f64,
+    /// Largest payload mass (kg): run `k` picks up a payload of mass uniform in
+    /// `[0, payload_mass]` at `payload_time`; 0: none.
+    pub payload_mass: f64,
+    /// When the payload is picked up (s).
+    pub payload_time: f64,
     /// Checks whose failure in any run fails the campaign, by [`Check::id`]. By default the
     /// stability checks (those not on the run's figures, [`Check::needs_run`]): the plant differs from the controller's model in every run, so tracking is reported (its
     /// pass rate and percentiles) but not required.
@@ -191,6 +204,9 @@ impl Default for CampaignSection {
             vehicle_mass: 0.02,
             vehicle_inertia: 0.1,
             link_mass: 0.05,
+            link_inertia: 0.0,
+            payload_mass: 0.0,
+            payload_time: 20.0,
             required: Check::ids(Check::ALL.into_iter().filter(|c| !c.needs_run())),
         }
     }
@@ -288,6 +304,26 @@ impl Scenario {
         }
         if e.transient.is_nan() || e.transient < 0.0 {
             return Err("experiment.transient must be >= 0".into());
+        }
+        let c = &self.campaign;
+        for (name, v) in [
+            ("campaign.vehicle_mass", c.vehicle_mass),
+            ("campaign.vehicle_inertia", c.vehicle_inertia),
+            ("campaign.link_mass", c.link_mass),
+            ("campaign.link_inertia", c.link_inertia),
+        ] {
+            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+                return Err(format!("{name} = {v} must be in [0, 1)"));
+            }
+        }
+        if !(c.payload_mass.is_finite() && c.payload_mass >= 0.0) {
+            return Err(format!(
+                "campaign.payload_mass = {} must be >= 0 (kg)",
+                c.payload_mass
+            ));
+        }
+        if !c.payload_time.is_finite() {
+            return Err("campaign.payload_time must be finite (s)".into());
         }
         if let Some(bad) = self
             .checks

@@ -46,7 +46,10 @@ fn default_scenario_passes_every_check() {
     let off = run(&s, &f, Some(false), &[], false, "-off", &|_| {}).unwrap();
     assert_eq!(on.outcome, Outcome::Completed);
     let end = s.experiment.start_time + s.experiment.transient;
-    let (son, soff) = (RunSummary::of(&on, end), RunSummary::of(&off, end));
+    let (son, soff) = (
+        RunSummary::of(&on, end, &s.checks),
+        RunSummary::of(&off, end, &s.checks),
+    );
     let mut checks = decide(&s, &on);
     checks.push(checks::tracking(
         &s.checks,
@@ -159,7 +162,7 @@ fn harness_agrees_with_the_in_process_simulation() {
         assert!(d <= 1e-9, "p_e[{k}] differs by {d} m");
     }
     let e_ref = reference.after_transient.e_p.max;
-    let e = rec.errors.stats(2.0).e_p.max;
+    let e = rec.errors.stats(2.0, &[]).e_p.max;
     assert!((e - e_ref).abs() <= 1e-9, "{e} vs {e_ref}");
 }
 
@@ -200,7 +203,7 @@ fn campaign_is_reproducible() {
     let e3 = a.all[3].summary.as_ref().unwrap().after_transient;
     assert_eq!(
         r.errors
-            .stats(s.experiment.start_time + s.experiment.transient),
+            .stats(s.experiment.start_time + s.experiment.transient, &[]),
         e3
     );
 }
@@ -348,4 +351,68 @@ fn the_lyapunov_decision_sees_the_controllers_adaptation() {
     let bad = lyap(&wrong);
     assert!(!bad.passed, "{}", bad.summary);
     assert!(bad.summary.contains("not the law"), "{}", bad.summary);
+}
+
+/// A payload through the harness: `[plant]` payload keys reach the Plant FMU; the tracking
+/// figures leave out the 2 s after the pick-up (the peak there is reported apart, with the time
+/// to recover); without the mass regressor and the bias (no adaptation) the same pick-up is not
+/// recovered within the limits, with them it is. The campaign's payload and link-inertia keys
+/// draw a payload in [0, payload_mass] and scale each link's tensor.
+#[test]
+fn a_payload_pick_up_is_left_out_of_the_figures_and_recovered_from() {
+    let mut s = scenario("case-study");
+    s.experiment.stop_time = 12.0;
+    s.plant.payload_mass = Some(0.03);
+    s.plant.payload_pick_time = Some(6.0);
+    let f = fmus(&s);
+    let end = s.experiment.transient_end();
+    let on = run(&s, &f, None, &[], false, "", &|_| {}).unwrap();
+    assert_eq!(on.outcome, Outcome::Completed);
+    assert_eq!(on.plant.payload.mass, 0.03);
+    assert_eq!(on.payload_windows(), vec![(6.0, 8.0)]);
+    let sum = RunSummary::of(&on, end, &s.checks);
+    let p = sum.payload.as_ref().expect("a pick-up inside the run");
+    let whole_after = on.errors.stats(end, &[]);
+    // The peak falls in the window left out: larger than what the figures report.
+    assert!(p.peak.joints > sum.after_transient.joints.max, "{p:?}");
+    assert_eq!(
+        whole_after.joints.max,
+        p.peak.joints.max(sum.after_transient.joints.max)
+    );
+    // Measured with 0.04 kg: every error within its limit for good 2.004 s after the pick-up,
+    // and max ||e_p|| 0.0151 m after the window (just over 0.015): 0.03 kg leaves a margin.
+    let recovery = p.recovery_time.expect("recovered");
+    assert!(
+        recovery > 0.1 && recovery < 3.0,
+        "recovered after {recovery} s"
+    );
+    let tracking = |r: &RunSummary| checks::tracking(&s.checks, s.experiment.transient, r, None);
+    assert!(tracking(&sum).passed, "{}", tracking(&sum).summary);
+    // Negative control: no adaptation.
+    let off = run(&s, &f, Some(false), &[], false, "-off", &|_| {}).unwrap();
+    let sum_off = RunSummary::of(&off, end, &s.checks);
+    assert!(!tracking(&sum_off).passed, "{}", tracking(&sum_off).summary);
+    // Campaign keys.
+    let mut c = s.clone();
+    c.plant.payload_mass = None;
+    c.campaign.payload_mass = 0.05;
+    c.campaign.payload_time = 20.0;
+    c.campaign.link_inertia = 0.2;
+    let masses: Vec<f64> = (0..40)
+        .map(|k| {
+            let (_, o) = campaign::perturbation(&c, k);
+            assert!(
+                o.iter()
+                    .any(|(n, x)| n == "payload_pick_time" && *x == 20.0)
+            );
+            assert!(o.iter().any(|(n, _)| n == "link[5].inertia.Izz"));
+            o.iter().find(|(n, _)| n == "payload_mass").unwrap().1
+        })
+        .collect();
+    assert!(masses.iter().all(|m| (0.0..=0.05).contains(m)));
+    assert!(masses.iter().any(|m| *m < 0.01) && masses.iter().any(|m| *m > 0.04));
+    // Without the keys the draws of the other parameters are unchanged.
+    let (_, with) = campaign::perturbation(&c, 7);
+    let (_, without) = campaign::perturbation(&s, 7);
+    assert_eq!(&with[..without.len()], &without[..]);
 }
