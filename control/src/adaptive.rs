@@ -466,9 +466,9 @@ impl MassAdaptation {
         }
     }
 
-    /// The `default` preset's: rate 25 1/s^3 (measured: the robust campaign of the crate README
-    /// passed 26 of 40 runs at 50, 34 at 25, 29 at 5 with a 0.05 kg payload), each body's mass
-    /// within +-50 %, a payload of up to 0.2 kg.
+    /// The `default` preset's: rate 25 1/s^3 (measured with `sim/examples/robust_study.rs` on
+    /// level P3 of the README, 40 runs: tracking passed in 26 at 50, 34 at 25, 29 at 5), each
+    /// body's mass within +-50 %, a payload of up to 0.2 kg.
     pub fn preset(params: &aerial_arm_model::Params) -> Self {
         Self::new(params, 25.0, 0.5, 0.2)
     }

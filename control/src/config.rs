@@ -87,8 +87,8 @@ impl Gains {
     ///   payload of 0.05 kg on the end effector (links of 0.04-0.08 kg) makes the arm's inertia
     ///   several times the controller's `M`, which divides the joint loop's effective gains by
     ///   as much; the faster loop keeps it damped and the joint noise (0.5 mrad) lets it be
-    ///   fast. Measured on the robust campaign of the crate README (40 runs, payload up to
-    ///   0.05 kg): tracking passed in 34 runs at 600/50, 26 at 140/20 (the same adaptation).
+    ///   fast. Measured with `sim/examples/robust_study.rs` on level P3 of the README (40 runs):
+    ///   tracking passed in 34 runs at 600/50, 26 at 140/20 (the same adaptation).
     pub fn default_preset() -> Self {
         Gains {
             joint_p: [600.0; 5],
@@ -253,7 +253,7 @@ fn unit_factors() -> [f64; NDOF] {
 /// `beta_factors` of the `default` preset: the vertical position and the joints adapt 100
 /// times faster than `beta` (their uncertainty is a mass's weight, large and constant), the
 /// horizontal position, yaw and roll/pitch at `beta` (little uncertainty, noisy errors).
-const DEFAULT_BETA_FACTORS: [f64; NDOF] =
+pub const DEFAULT_BETA_FACTORS: [f64; NDOF] =
     [1.0, 1.0, 0.01, 1.0, 1.0, 1.0, 0.01, 0.01, 0.01, 0.01, 0.01];
 
 impl ControllerConfig {
@@ -286,7 +286,13 @@ impl ControllerConfig {
     ///   itself suggests for noisy references;
     /// - the CLIK on the tilt predicted from its own acceleration reference
     ///   ([`ClikTilt::Predicted`]): halves the noise-free `||e_o||` floor of the level vehicle;
-    /// - a 20 ms low-pass on the roll/pitch references (the paper's "suitable filters").
+    /// - a 20 ms low-pass on the roll/pitch references (the paper's "suitable filters");
+    ///
+    /// and an adaptive term measured on perturbed plants (the README's baselines): update gains
+    /// per channel ([`DEFAULT_BETA_FACTORS`]), the bias term and the mass regressor
+    /// ([`MassAdaptation::preset`]) on, the RBFs along the path off (`rbf.radial`; kept for the
+    /// comparison), projection radius 100 (the joints' uncertainty reaches 50 rad/s^2, the
+    /// paper-era radius 5 capped it).
     pub fn preset(preset: Preset) -> Self {
         let params = Params::default();
         let model =
