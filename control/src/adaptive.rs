@@ -27,7 +27,8 @@ pub struct RbfConfig {
     /// Adds a constant basis function `lambda_0 = 1` to every channel.
     pub bias_term: bool,
     /// Uses the radial basis functions of the centres (false: the centres are kept but no
-    /// channel reads them; the regressor is the bias term alone, if on).
+    /// channel reads them; the regressor is the bias term alone, if on). A file that omits it
+    /// gets `true` (the paper's network).
     #[serde(default = "yes")]
     pub radial: bool,
 }

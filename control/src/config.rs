@@ -212,13 +212,16 @@ pub struct ControllerConfig {
     /// `b / k_V` in each channel's `Q = [[k_P + b k_V, b], [b, 1]]`, in (0, 1).
     pub lyapunov_b_ratio: f64,
     /// The mass-parameter regressor beside the RBF network ([`MassAdaptation`]); `None`: off.
+    /// A configuration file that omits it gets `None` (the paper's law), not the `default`
+    /// preset's.
     #[serde(default)]
     pub mass_adaptation: Option<MassAdaptation>,
     /// Per-channel factor on `beta`, in `xi` order (`p` (3), `psi`, `theta`, `phi`, `q` (5)):
     /// channel `i` adapts with `beta_i = beta * beta_factors[i]` in (37) and (40). The
     /// uncertainty in acceleration units differs by orders of magnitude between channels (a
     /// light link's gravity error is tens of rad/s^2, the vehicle's a fraction of m/s^2), and so
-    /// does the measurement noise the update law integrates (dimensionless).
+    /// does the measurement noise the update law integrates (dimensionless). A configuration
+    /// file that omits it gets ones (the paper's single `beta`), not the `default` preset's.
     #[serde(default = "unit_factors")]
     pub beta_factors: [f64; NDOF],
     /// Radius of the projection ball of each channel's weights (m/s^2 or rad/s^2); `None`: off.
