@@ -22,7 +22,9 @@ pub use adaptive::{
     Adaptive, ChannelGains, MassAdaptation, MassRegressor, MassVector, RbfConfig, inner_lyapunov,
 };
 pub use clik::{Clik, ClikGains, ClikOutput, Sigma, TiltInput, Zeta, orientation_error};
-pub use config::{AttitudeLaw, ClikTilt, ControllerConfig, Gains, Preset, vehicle_offset};
+pub use config::{
+    AttitudeLaw, ClikTilt, ControllerConfig, DEFAULT_BETA_FACTORS, Gains, Preset, vehicle_offset,
+};
 pub use controller::{
     Command, Controller, ControllerState, Diagnostics, FilterState, Measurement, Output, Pending,
     thrust_and_tilt, thrust_vector, wrap_angle,
