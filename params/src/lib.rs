@@ -18,7 +18,7 @@ use aerial_arm_control::{CaseStudyParams, ControllerConfig};
 use aerial_arm_sim::PlantConfig;
 
 pub use controller::{PRESET, preset_config};
-pub use physical::physical;
+pub use physical::{INERTIA_ELEMENTS, physical};
 pub use table::{
     Entry, Enumeration, Field, Kind, NamedValue, Parameters, Table, Variable, element,
 };

@@ -6,8 +6,9 @@ use aerial_arm_model::{ARM_DOF, LinkParams, Params};
 use crate::field;
 use crate::table::{Field, Table};
 
-/// The six independent elements of a symmetric inertia tensor, in parameter order.
-const INERTIA_ELEMENTS: [(&str, usize, usize); 6] = [
+/// The six independent elements of a symmetric inertia tensor, in parameter order: the suffix
+/// of each parameter name (`prefix.Ixx`, ...) and its row and column.
+pub const INERTIA_ELEMENTS: [(&str, usize, usize); 6] = [
     ("Ixx", 0, 0),
     ("Iyy", 1, 1),
     ("Izz", 2, 2),

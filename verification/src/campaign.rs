@@ -54,14 +54,7 @@ pub fn perturbation(s: &Scenario, k: usize) -> (u64, Vec<(String, f64)>) {
         // The whole tensor scaled by one factor: still a physical rigid body.
         let f = u(c.link_inertia);
         if c.link_inertia > 0.0 {
-            for (name, i, j) in [
-                ("Ixx", 0, 0),
-                ("Iyy", 1, 1),
-                ("Izz", 2, 2),
-                ("Ixy", 0, 1),
-                ("Ixz", 0, 2),
-                ("Iyz", 1, 2),
-            ] {
+            for (name, i, j) in aerial_arm_params::INERTIA_ELEMENTS {
                 o.push((
                     format!("link[{}].inertia.{name}", n + 1),
                     l.inertia[i][j] * f,

@@ -100,13 +100,7 @@ impl PayloadRecovery {
             if !aerial_arm_sim::after_transient(t, p.pick_time) || t >= until {
                 continue;
             }
-            let n = ErrorNorms {
-                e_p: e.e_p[k],
-                e_o: e.e_o[k],
-                vehicle_position: e.vehicle_position[k],
-                vehicle_orientation: e.vehicle_orientation[k],
-                joints: e.joints[k],
-            };
+            let n = e.norms(k);
             if t < p.pick_time + PAYLOAD_TRANSIENT {
                 peak.e_p = peak.e_p.max(n.e_p);
                 peak.e_o = peak.e_o.max(n.e_o);

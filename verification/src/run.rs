@@ -42,7 +42,7 @@ pub struct Errors {
 
 impl Errors {
     /// The norms at sample `k`.
-    fn norms(&self, k: usize) -> ErrorNorms {
+    pub(crate) fn norms(&self, k: usize) -> ErrorNorms {
         ErrorNorms {
             e_p: self.e_p[k],
             e_o: self.e_o[k],
