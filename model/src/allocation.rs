@@ -76,6 +76,69 @@ impl RotorAllocation {
     }
 }
 
+/// Rotor forces within limits ([`RotorAllocation::rotor_forces_within`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimitedForces {
+    /// The rotor forces, each in `[f_min, f_max]` (N).
+    pub forces: Vector4<f64>,
+    /// Whether the requested wrench had to be reduced (a rotor is at a limit).
+    pub saturated: bool,
+}
+
+/// The largest `s` in `[0, 1]` with `base + s dir` inside `[lo, hi]` in every component, for a
+/// `base` inside.
+fn largest_scale(base: &Vector4<f64>, dir: &Vector4<f64>, lo: f64, hi: f64) -> f64 {
+    let mut s: f64 = 1.0;
+    for (b, d) in base.iter().zip(dir.iter()) {
+        if *d > 0.0 {
+            s = s.min((hi - b) / d);
+        } else if *d < 0.0 {
+            s = s.min((lo - b) / d);
+        }
+    }
+    s.clamp(0.0, 1.0)
+}
+
+impl RotorAllocation {
+    /// Rotor forces within `[f_min, f_max]` (N) for the wrench `w`, by priority: the exact
+    /// inverse of (12) when it fits; otherwise the thrust and the roll/pitch torques are kept
+    /// and the yaw torque scaled down as far as needed; if they do not fit either, the thrust
+    /// is kept with no yaw torque and the roll/pitch torques scaled down together; if the
+    /// thrust alone does not fit, every rotor gives the nearest limit. (Yaw is the weakest and
+    /// least urgent axis of a quadrotor: its torque comes from rotor drag; the tilt is what
+    /// steers the thrust.) `f_min < f_max` is the caller's to ensure.
+    pub fn rotor_forces_within(&self, w: &Wrench, f_min: f64, f_max: f64) -> LimitedForces {
+        let full = self.rotor_forces(w);
+        let inside = |f: &Vector4<f64>| f.iter().all(|x| (f_min..=f_max).contains(x));
+        if inside(&full) {
+            return LimitedForces {
+                forces: full,
+                saturated: false,
+            };
+        }
+        let part =
+            |thrust: f64, torque: Vector3<f64>| self.rotor_forces(&Wrench { thrust, torque });
+        let no_yaw = part(w.thrust, Vector3::new(w.torque.x, w.torque.y, 0.0));
+        let forces = if inside(&no_yaw) {
+            let yaw = full - no_yaw;
+            no_yaw + yaw * largest_scale(&no_yaw, &yaw, f_min, f_max)
+        } else {
+            let hover = part(w.thrust, Vector3::zeros());
+            if inside(&hover) {
+                let tilt = no_yaw - hover;
+                hover + tilt * largest_scale(&hover, &tilt, f_min, f_max)
+            } else {
+                hover
+            }
+        };
+        // Rounding of the scales aside, already inside; the clamp makes it exact.
+        LimitedForces {
+            forces: forces.map(|f| f.clamp(f_min, f_max)),
+            saturated: true,
+        }
+    }
+}
+
 /// Eq. (11): the generalised input `u = [R_b f_b^b; T(phi)^T R_b mu_b^b; tau]` (N, N m) from the
 /// thrust and body torques and the joint torques `tau` (N m), at attitude `phi_b` (rad).
 pub fn generalised_input(

@@ -32,7 +32,7 @@ mod model;
 mod params;
 mod spatial;
 
-pub use allocation::{RotorAllocation, Wrench, generalised_input};
+pub use allocation::{LimitedForces, RotorAllocation, Wrench, generalised_input};
 pub use dopri::{Dopri5, IntegrationError, Stats as IntegrationStats, Tolerance};
 pub use error::ModelError;
 pub use floating::{

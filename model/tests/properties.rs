@@ -180,6 +180,55 @@ proptest! {
         assert_relative_eq!(inv * gamma_f, a.rotor_forces(&w), epsilon = 1e-10);
     }
 
+    /// The allocation within limits keeps what it promises, by priority: the exact wrench when
+    /// it fits; else the thrust and roll/pitch torques exactly, with the largest yaw torque of
+    /// the requested sign that fits (a rotor at a limit); else the thrust exactly, no yaw, the
+    /// roll/pitch torques scaled by the largest common factor that fits; else every rotor at
+    /// the nearest limit. Always inside the limits. (Plain clipping of the exact forces fails
+    /// this: it changes the thrust.)
+    #[test]
+    fn allocation_within_limits_keeps_its_priorities(
+        fz in -10.0..80.0f64, mu in prop::array::uniform3(-4.0..4.0f64),
+        lo in 0.0..3.0f64, span in 2.0..20.0f64,
+        l in 0.1..0.5f64, c in 0.005..0.1f64,
+    ) {
+        let a = RotorAllocation { rotor_arm: l, drag_thrust_ratio: c };
+        let hi = lo + span;
+        let w = Wrench { thrust: fz, torque: Vector3::from(mu) };
+        let out = a.rotor_forces_within(&w, lo, hi);
+        let f = out.forces;
+        prop_assert!(f.iter().all(|x| (lo..=hi).contains(x)), "{f:?} outside [{lo}, {hi}]");
+        let inside = |f: &Vector4<f64>| f.iter().all(|x| (lo - 1e-12..=hi + 1e-12).contains(x));
+        let at_limit = f.iter().any(|x| (x - lo).abs() < 1e-9 || (x - hi).abs() < 1e-9);
+        let got = a.wrench(&f);
+        let exact = a.rotor_forces(&w);
+        let no_yaw = a.rotor_forces(&Wrench { thrust: fz, torque: Vector3::new(mu[0], mu[1], 0.0) });
+        if inside(&exact) {
+            prop_assert!(!out.saturated);
+            assert_relative_eq!(f, exact, epsilon = 1e-12);
+            return Ok(());
+        }
+        prop_assert!(out.saturated);
+        prop_assert!(at_limit, "saturated but no rotor at a limit: {f:?}");
+        if inside(&no_yaw) {
+            assert_relative_eq!(got.thrust, fz, epsilon = 1e-9);
+            assert_relative_eq!(got.torque.x, mu[0], epsilon = 1e-9);
+            assert_relative_eq!(got.torque.y, mu[1], epsilon = 1e-9);
+            let ratio = got.torque.z / mu[2];
+            prop_assert!((-1e-9..1.0).contains(&ratio), "yaw ratio {ratio}");
+        } else if (lo..=hi).contains(&(fz / 4.0)) {
+            assert_relative_eq!(got.thrust, fz, epsilon = 1e-9);
+            prop_assert!(got.torque.z.abs() < 1e-9);
+            let t = if mu[0].abs() > mu[1].abs() { got.torque.x / mu[0] } else { got.torque.y / mu[1] };
+            prop_assert!((-1e-9..1.0).contains(&t), "tilt ratio {t}");
+            assert_relative_eq!(got.torque.x, t * mu[0], epsilon = 1e-9);
+            assert_relative_eq!(got.torque.y, t * mu[1], epsilon = 1e-9);
+        } else {
+            let limit = (fz / 4.0).clamp(lo, hi);
+            assert_relative_eq!(f, Vector4::repeat(limit), epsilon = 1e-12);
+        }
+    }
+
     /// Eq. (11) is the power-consistent input map: u . xi' = f_w . p_b' + mu_w . omega_b + tau . q'
     /// for every thrust, torque, joint torque and velocity.
     #[test]
