@@ -74,29 +74,43 @@ impl Gains {
     }
 
     /// Table 1 changed only where the checks of SPEC §4 require:
-    /// - roll and pitch `k_P = 64`, `k_V = 11.2` (Table 1: 2, 1): the attitude loop must be
+    /// - roll and pitch `k_P = 64` (Table 1: 2, 1; `k_V` below): the attitude loop must be
     ///   faster than the position loop (`sqrt(12)` = 3.5 rad/s) that commands it, or the
-    ///   linearised cascade is unstable (check 3): 8 rad/s with damping 0.7. (SPEC's reference
-    ///   point, 100/14, tracks as well noise-free; with the case study's noise 8 rad/s transmits
-    ///   less of the noise on the roll/pitch references into the vehicle's tilt: max `||e_o||`
-    ///   over seeds 1-8 fell from 0.024 to 0.022 with the level CLIK and PD law.)
+    ///   linearised cascade is unstable (check 3): 8 rad/s. (SPEC's reference point, 100/14,
+    ///   tracks as well noise-free; with the case study's noise 8 rad/s transmits less of the
+    ///   noise on the roll/pitch references into the vehicle's tilt: max `||e_o||` over seeds
+    ///   1-8 fell from 0.024 to 0.022 with the level CLIK, PD law and `k_V = 11.2`.)
     /// - CLIK `K_v = 5.5` (Table 1: 0.6): condition (48) needs `K_v > K_p^2 / (2 K_p) = 3.75`.
     /// - null-space damping `k_N = 2` (the paper gives none) and a weak posture pull
     ///   `k_NP = 1` that keeps the arm near `q0` over the 6 m climb.
-    /// - joints `K_q,P = 600`, `K_q,V = 50` (Table 1: 140, 20): 24.5 rad/s, damping 1.0. A
-    ///   payload of 0.05 kg on the end effector (links of 0.04-0.08 kg) makes the arm's inertia
-    ///   several times the controller's `M`, which divides the joint loop's effective gains by
-    ///   as much; the faster loop keeps it damped and the joint noise (0.5 mrad) lets it be
-    ///   fast. Measured with `sim/examples/robust_study.rs` on level P3 of the README (40 runs):
-    ///   tracking passed in 34 runs at 600/50, 26 at 140/20 (the same adaptation).
+    /// - joints `K_q,P = 600`, `K_q,V = 70` (Table 1: 140, 20): 24.5 rad/s, damping 1.4 on the
+    ///   nominal model. A payload of 0.05 kg on the end effector (links of 0.04-0.08 kg) makes
+    ///   the arm's inertia up to about four times the controller's `M`, which divides the joint
+    ///   loop's effective gains by as much: damping `70 / (2 sqrt(4 * 600)) = 0.71` then. The
+    ///   joint noise (0.5 mrad) lets the loop be fast.
+    /// - roll and pitch `k_V = 14` (damping 0.875; before the robust campaigns, 11.2, damping
+    ///   0.7): a vehicle inertia up to 20 % above the model's slows the attitude loop, and with
+    ///   11.2 the cascade's horizontal mode rang at about 1 Hz with 1 cm in x.
+    /// - vertical position `K_p,P = 15`, `K_p,V = 7` (Table 1: 12, 5; damping 0.72 to 0.9): the
+    ///   vertical channel's fast bias integration ([`DEFAULT_BETA_FACTORS`]) takes damping from
+    ///   the loop; with 12/5 the vehicle rang for seconds after a payload's pick-up.
+    ///
+    /// Measured with `sim/examples/robust_study.rs` on level P3 of the README (vehicle mass
+    /// ±10 %, inertias and links ±20 %, payload up to 0.05 kg at 20 s; 100 runs, in process):
+    /// tracking passed in 85 of 100 runs with joints 600/50, attitude 64/11.2 and vertical
+    /// 12/5; the three changes above, one at a time, gave 37/40 (vertical), 39/40 (and
+    /// attitude), 100/100 (and joints); the nominal case study improved (max `||e_p||` p50
+    /// over seeds 1-8 from 0.0114 to 0.0102 m).
     pub fn default_preset() -> Self {
         Gains {
+            position_p: [12.0, 12.0, 15.0],
+            position_v: [5.0, 5.0, 7.0],
             joint_p: [600.0; 5],
-            joint_v: [50.0; 5],
+            joint_v: [70.0; 5],
             pitch_p: 64.0,
-            pitch_v: 11.2,
+            pitch_v: 14.0,
             roll_p: 64.0,
-            roll_v: 11.2,
+            roll_v: 14.0,
             clik_v: [5.5; 6],
             null_space_damping: 2.0,
             null_space_posture: 1.0,
@@ -228,6 +242,10 @@ pub struct ControllerConfig {
     pub projection_radius: Option<f64>,
     /// `||u_f||` below this is a vanishing-thrust error (Remark 1) (N).
     pub min_thrust: f64,
+    /// The actuators' limits, when the controller is to respect them ([`ActuatorLimits`]);
+    /// `None` (both presets): the paper's unlimited allocation (12).
+    #[serde(default)]
+    pub actuator_limits: Option<ActuatorLimits>,
     /// Below this smallest singular value of `J_zeta` the pseudo-inverse is damped (m or rad).
     pub dls_threshold: f64,
     /// Physical parameters of the controller's internal model (defaults equal the plant's).
@@ -243,6 +261,59 @@ pub struct ControllerConfig {
     #[doc(hidden)]
     #[serde(skip)]
     pub reversed_update_law: bool,
+}
+
+/// Limits of the actuators the controller respects (the plant's `thrust_min`, `thrust_max`,
+/// `joint_torque_max`), and the anti-windup of the adaptive term.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorLimits {
+    /// Smallest rotor force (N).
+    pub thrust_min: f64,
+    /// Largest rotor force (N).
+    pub thrust_max: f64,
+    /// Largest joint torque magnitude (N m).
+    pub joint_torque_max: f64,
+    /// Freezes the update law (37) (and the mass regressor's) at every sample whose command a
+    /// limit cut: conditional integration, the classic anti-windup of an integrating law.
+    pub anti_windup: bool,
+}
+
+impl Default for ActuatorLimits {
+    /// The plant's default limits (0-15 N per rotor, 1 N m per joint), anti-windup on.
+    fn default() -> Self {
+        ActuatorLimits {
+            thrust_min: 0.0,
+            thrust_max: 15.0,
+            joint_torque_max: 1.0,
+            anti_windup: true,
+        }
+    }
+}
+
+impl ActuatorLimits {
+    /// `thrust_min >= 0` below `thrust_max`, a positive joint torque limit, all finite.
+    pub fn validate(&self) -> Result<(), String> {
+        let finite = [self.thrust_min, self.thrust_max, self.joint_torque_max]
+            .iter()
+            .all(|v| v.is_finite());
+        if !finite {
+            return Err("limits must be finite".into());
+        }
+        if !(self.thrust_min >= 0.0 && self.thrust_min < self.thrust_max) {
+            return Err(format!(
+                "need 0 <= thrust_min < thrust_max, got {} and {} N",
+                self.thrust_min, self.thrust_max
+            ));
+        }
+        if self.joint_torque_max <= 0.0 {
+            return Err(format!(
+                "joint_torque_max must be > 0, got {} N m",
+                self.joint_torque_max
+            ));
+        }
+        Ok(())
+    }
 }
 
 fn unit() -> f64 {
@@ -343,6 +414,7 @@ impl ControllerConfig {
             mass_adaptation,
             projection_radius: Some(projection),
             min_thrust: 0.1 * params.total_mass() * params.gravity,
+            actuator_limits: None,
             dls_threshold: 1e-3,
             params,
             predicted_tilt_scale: 1.0,
@@ -403,6 +475,10 @@ impl ControllerConfig {
         }
         if self.rbf.centres.iter().flatten().any(|c| !c.is_finite()) {
             return Err(ConfigError::new("rbf.centres", "not finite".into()));
+        }
+        if let Some(l) = &self.actuator_limits {
+            l.validate()
+                .map_err(|e| ConfigError::new("actuator_limits", e))?;
         }
         if let Some(m) = &self.mass_adaptation {
             m.validate()

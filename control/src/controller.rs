@@ -128,6 +128,9 @@ pub struct Diagnostics {
     pub v_i: f64,
     /// `||chi_hat||` at this sample (before this step's update).
     pub chi_norm: f64,
+    /// Whether an actuator limit ([`crate::ActuatorLimits`]) cut the command at this sample;
+    /// with anti-windup, the adaptive estimate is not updated for it.
+    pub saturated: bool,
 }
 
 /// One step's result.
@@ -493,7 +496,7 @@ impl Controller {
         self.filters = p.filters;
         self.clik.advance(&p.zeta_ddot, h);
         self.last_zeta_ddot = p.zeta_ddot;
-        if self.config.adaptive_enabled {
+        if self.config.adaptive_enabled && !p.freeze_adaptation {
             self.adaptive.update(&p.p_b, &p.xi_err, &p.xi_err_dot, h);
             if let Some(w) = &p.mass_regressor {
                 self.adaptive.update_mass(w, &p.xi_err, &p.xi_err_dot, h);
@@ -661,10 +664,23 @@ impl Controller {
             .solve(&u_mu)
             .ok_or(ControlError::NonFiniteOutput { name: "T(phi)^-T" })?;
         let body_torque = kin.vehicle_rotation().transpose() * world_torque;
-        let rotor_thrust = self.allocation.rotor_forces(&Wrench {
+        let wrench = Wrench {
             thrust,
             torque: body_torque,
-        });
+        };
+        // Within the actuator limits when the controller knows them: the allocation by
+        // priority (thrust, roll/pitch, then yaw) and the joint torques clipped.
+        let (rotor_thrust, tau, saturated) = match &self.config.actuator_limits {
+            Some(l) => {
+                let f = self
+                    .allocation
+                    .rotor_forces_within(&wrench, l.thrust_min, l.thrust_max);
+                let m = l.joint_torque_max;
+                let clipped = tau.map(|t| t.clamp(-m, m));
+                (f.forces, clipped, f.saturated || clipped != tau)
+            }
+            None => (self.allocation.rotor_forces(&wrench), tau, false),
+        };
         if rotor_thrust
             .iter()
             .chain(tau.iter())
@@ -718,6 +734,15 @@ impl Controller {
             xi_err,
             xi_err_dot,
             mass_regressor,
+            // Anti-windup by conditional integration: no update of the estimate from a sample
+            // whose command the limits cut (the error then grows for want of actuation, not of
+            // compensation).
+            freeze_adaptation: saturated
+                && self
+                    .config
+                    .actuator_limits
+                    .as_ref()
+                    .is_some_and(|l| l.anti_windup),
         };
         Ok((
             Output {
@@ -741,6 +766,7 @@ impl Controller {
                     v_o,
                     v_i,
                     chi_norm,
+                    saturated,
                 },
             },
             pending,
@@ -757,4 +783,5 @@ pub struct Pending {
     xi_err: Vector11,
     xi_err_dot: Vector11,
     mass_regressor: Option<MassRegressor>,
+    freeze_adaptation: bool,
 }

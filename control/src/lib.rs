@@ -23,7 +23,8 @@ pub use adaptive::{
 };
 pub use clik::{Clik, ClikGains, ClikOutput, Sigma, TiltInput, Zeta, orientation_error};
 pub use config::{
-    AttitudeLaw, ClikTilt, ControllerConfig, DEFAULT_BETA_FACTORS, Gains, Preset, vehicle_offset,
+    ActuatorLimits, AttitudeLaw, ClikTilt, ControllerConfig, DEFAULT_BETA_FACTORS, Gains, Preset,
+    vehicle_offset,
 };
 pub use controller::{
     Command, Controller, ControllerState, Diagnostics, FilterState, Measurement, Output, Pending,
@@ -31,4 +32,4 @@ pub use controller::{
 };
 pub use error::{ConfigError, ControlError};
 pub use filters::{FilteredDerivative, LowPass};
-pub use trajectory::{CaseStudy, CaseStudyParams, Reference, default_initial_orientation};
+pub use trajectory::{CaseStudy, CaseStudyParams, Reference, Shape, default_initial_orientation};

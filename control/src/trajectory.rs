@@ -7,6 +7,11 @@
 //! 2 m wide in x, 0.8 m in y, 6 m up);
 //! orientation `R_d = R_zyx((pi/5) s [1, 1, 1]) R_e0` (increments in the world frame).
 //! Every derivative is exact (no finite differences).
+//!
+//! A second family the tuning never saw ([`Shape::Lemniscate`], issue 13): a figure eight
+//! (lemniscate of Gerono) `p_d = p_e0 + [A_x sin(w s), A_y sin(2 w s), climb s]`,
+//! `w = 2 pi turns`, with the orientation swept back and forth,
+//! `R_d = R_zyx(rotation sin(w s) [1, 1, 1]) R_e0`, on the same timing law.
 
 use aerial_arm_model::{euler_rate_matrix, euler_rate_matrix_dot, rotation_zyx};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
@@ -43,11 +48,27 @@ impl Reference {
     }
 }
 
+/// The path of the reference.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Shape {
+    /// SPEC §3's helix, `[A_x (cos(w s) - 1), A_y sin(w s), climb s]`, orientation
+    /// `R_zyx(rotation s [1, 1, 1]) R_e0`: the case study.
+    #[default]
+    Helix,
+    /// A figure eight (lemniscate of Gerono), `[A_x sin(w s), A_y sin(2 w s), climb s]`, `2 A_x`
+    /// wide in x and `2 A_y` in y, one eight per turn; orientation swept back and forth,
+    /// `R_zyx(rotation sin(w s) [1, 1, 1]) R_e0`.
+    Lemniscate,
+}
+
 /// Parameters of the case-study reference (SPEC §3). Defaults are the case study; the initial
 /// orientation `R_e0` defaults to the end effector's at `q0` on a level vehicle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CaseStudyParams {
+    /// The path: the case study's helix or the figure eight.
+    pub shape: Shape,
     /// Initial end-effector position `p_e0` (m).
     pub initial_position: [f64; 3],
     /// Initial end-effector orientation `R_e0` as a unit quaternion (w, x, y, z).
@@ -70,6 +91,7 @@ impl Default for CaseStudyParams {
     fn default() -> Self {
         let q = default_initial_orientation();
         CaseStudyParams {
+            shape: Shape::Helix,
             initial_position: [1.0, 0.0, 0.0],
             initial_orientation: [q.w, q.i, q.j, q.k],
             move_duration: 55.0,
@@ -158,20 +180,36 @@ impl CaseStudy {
         let (s, ds, dds) = timing(t, p.move_duration);
         let w = 2.0 * std::f64::consts::PI * p.turns;
         let (sn, cs) = (w * s).sin_cos();
-        let position =
-            self.p0 + Vector3::new(p.amplitude_x * (cs - 1.0), p.amplitude_y * sn, p.climb * s);
+        let (ax, ay) = (p.amplitude_x, p.amplitude_y);
+        // The path f(s), f'(s), f''(s), and the sweep angle g(s), g'(s), g''(s).
+        let (f0, f1, f2, g) = match p.shape {
+            Shape::Helix => (
+                Vector3::new(ax * (cs - 1.0), ay * sn, p.climb * s),
+                Vector3::new(-ax * w * sn, ay * w * cs, p.climb),
+                Vector3::new(-ax * w * w * cs, -ay * w * w * sn, 0.0),
+                (p.rotation * s, p.rotation, 0.0),
+            ),
+            Shape::Lemniscate => {
+                let (sn2, cs2) = (2.0 * w * s).sin_cos();
+                (
+                    Vector3::new(ax * sn, ay * sn2, p.climb * s),
+                    Vector3::new(ax * w * cs, 2.0 * ay * w * cs2, p.climb),
+                    Vector3::new(-ax * w * w * sn, -4.0 * ay * w * w * sn2, 0.0),
+                    (
+                        p.rotation * sn,
+                        p.rotation * w * cs,
+                        -p.rotation * w * w * sn,
+                    ),
+                )
+            }
+        };
+        let position = self.p0 + f0;
         // d/dt f(s) = f'(s) s', d2/dt2 f(s) = f''(s) s'^2 + f'(s) s''.
-        let d1 = Vector3::new(-p.amplitude_x * w * sn, p.amplitude_y * w * cs, p.climb);
-        let d2 = Vector3::new(
-            -p.amplitude_x * w * w * cs,
-            -p.amplitude_y * w * w * sn,
-            0.0,
-        );
-        let velocity = d1 * ds;
-        let acceleration = d2 * (ds * ds) + d1 * dds;
-        let phi = Vector3::repeat(p.rotation * s);
-        let dphi = Vector3::repeat(p.rotation * ds);
-        let ddphi = Vector3::repeat(p.rotation * dds);
+        let velocity = f1 * ds;
+        let acceleration = f2 * (ds * ds) + f1 * dds;
+        let phi = Vector3::repeat(g.0);
+        let dphi = Vector3::repeat(g.1 * ds);
+        let ddphi = Vector3::repeat(g.2 * ds * ds + g.1 * dds);
         let r = rotation_zyx(&phi) * self.r0;
         let t_m = euler_rate_matrix(&phi);
         // Eq. (8) for the reference: omega_d = T(phi_d) phi_d', omega_d' = T phi_d'' + T' phi_d'.

@@ -514,3 +514,47 @@ fn an_empty_regressor_steps_with_the_mass_regressor_alone() {
     }
     assert!(c.adaptive().theta().iter().any(|t| *t != 0.0));
 }
+
+/// Actuator limits: every command respects them, a sample whose command a limit cut does not
+/// update the adaptive estimate (anti-windup), and limits that are never reached change nothing.
+/// Negative control: with anti-windup off, the same saturated run moves the estimate.
+#[test]
+fn actuator_limits_bound_the_command_and_stop_wind_up() {
+    use aerial_arm_control::ActuatorLimits;
+    // Hover needs 2.3 kg * 9.81 / 4 = 5.6 N per rotor: 5 N saturates every sample.
+    let limited = |anti_windup: bool, thrust_max: f64, joint_torque_max: f64| {
+        let mut cfg = config(Preset::Default);
+        cfg.actuator_limits = Some(ActuatorLimits {
+            thrust_min: 0.5,
+            thrust_max,
+            joint_torque_max,
+            anti_windup,
+        });
+        Controller::new(cfg).unwrap()
+    };
+    let mut frozen = limited(true, 5.0, 0.05);
+    let outs = run(&mut frozen, 0, 200);
+    for o in &outs {
+        let f = o.command.rotor_thrust;
+        assert!(f.iter().all(|x| (0.5..=5.0).contains(x)), "{f:?}");
+        assert!(o.command.joint_torque.iter().all(|t| t.abs() <= 0.05));
+        assert!(o.diagnostics.saturated);
+        assert_eq!(o.diagnostics.delta_hat, Vector11::zeros());
+    }
+    let mut winding = limited(false, 5.0, 0.05);
+    let outs = run(&mut winding, 0, 200);
+    let last = outs.last().unwrap().diagnostics.delta_hat;
+    assert!(
+        last.norm() > 1e-3,
+        "no wind-up without anti-windup: {last:?}"
+    );
+    // Generous limits that no sample reaches: the same commands as no limits at all.
+    let mut free = Controller::new(config(Preset::Default)).unwrap();
+    let mut wide = limited(true, 1e3, 1e3);
+    let a = run(&mut free, 0, 200);
+    let b = run(&mut wide, 0, 200);
+    for (x, y) in a.iter().zip(&b) {
+        assert!(!y.diagnostics.saturated);
+        assert_eq!(x.command, y.command);
+    }
+}

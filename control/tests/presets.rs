@@ -61,8 +61,8 @@ fn paper_is_table_1() {
     assert_eq!(ControllerConfig::preset(Preset::Paper).gains, g);
 }
 
-/// `default_preset()` differs from `paper()` in exactly pitch_p, pitch_v, roll_p, roll_v,
-/// joint_p, joint_v, clik_v and null_space_posture; its CLIK K_v is SPEC's 5.5 and its
+/// `default_preset()` differs from `paper()` in exactly position_p, position_v (the vertical
+/// channel), pitch_p, pitch_v, roll_p, roll_v, joint_p, joint_v, clik_v and null_space_posture; its CLIK K_v is SPEC's 5.5 and its
 /// null-space damping 2.
 #[test]
 fn default_differs_from_paper_only_where_documented() {
@@ -76,6 +76,8 @@ fn default_differs_from_paper_only_where_documented() {
     assert_eq!(
         differ,
         [
+            "position_p",
+            "position_v",
             "pitch_p",
             "pitch_v",
             "roll_p",
@@ -88,9 +90,18 @@ fn default_differs_from_paper_only_where_documented() {
     );
     assert_eq!(d.clik_v, [5.5; 6]);
     assert_eq!(d.null_space_damping, 2.0);
-    // The joints: 24.5 rad/s, damping ratio 1.02 (documented in `default_preset`).
-    assert_eq!((d.joint_p, d.joint_v), ([600.0; 5], [50.0; 5]));
-    assert!((d.joint_v[0] / (2.0 * d.joint_p[0].sqrt()) - 1.0).abs() < 0.03);
+    // The joints: 24.5 rad/s, damping ratio 1.43 on the model and 0.71 with four times its
+    // inertia (documented in `default_preset`).
+    assert_eq!((d.joint_p, d.joint_v), ([600.0; 5], [70.0; 5]));
+    let zeta = |kp: f64, kv: f64, inertia: f64| kv / (2.0 * (kp * inertia).sqrt());
+    assert!((zeta(d.joint_p[0], d.joint_v[0], 4.0) - 0.71).abs() < 0.01);
+    // Only the vertical position channel differs, damping 0.9 against Table 1's 0.72.
+    assert_eq!(
+        (d.position_p, d.position_v),
+        ([12.0, 12.0, 15.0], [5.0, 5.0, 7.0])
+    );
+    assert!((zeta(d.position_p[2], d.position_v[2], 1.0) - 0.9).abs() < 0.01);
+    assert!((zeta(d.pitch_p, d.pitch_v, 1.0) - 0.875).abs() < 1e-9);
     assert_eq!(ControllerConfig::preset(Preset::Default).gains, d);
     // The documented reason for the attitude change: the attitude loop (natural frequency
     // sqrt(k_P)) faster than the position loop it serves (sqrt(12) = 3.46 rad/s); Table 1's

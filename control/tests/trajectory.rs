@@ -5,7 +5,7 @@ mod common;
 
 use std::f64::consts::PI;
 
-use aerial_arm_control::{CaseStudy, CaseStudyParams, default_initial_orientation};
+use aerial_arm_control::{CaseStudy, CaseStudyParams, Shape, default_initial_orientation};
 use aerial_arm_model::{Q0, rotation_zyx};
 use approx::assert_relative_eq;
 use nalgebra::{Matrix3, Vector3};
@@ -92,6 +92,95 @@ proptest! {
         prop_assert!((inc - expected).norm() < 1e-12, "{inc} vs {expected}");
         prop_assert!((r.orientation.into_inner().norm() - 1.0).abs() < 1e-14);
     }
+}
+
+/// A member of the figure-eight family.
+fn lemniscate(ax: f64, ay: f64, turns: f64, climb: f64, rotation: f64) -> CaseStudy {
+    CaseStudy::new(CaseStudyParams {
+        shape: Shape::Lemniscate,
+        amplitude_x: ax,
+        amplitude_y: ay,
+        turns,
+        climb,
+        rotation,
+        ..CaseStudyParams::default()
+    })
+    .unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    /// The figure eight's velocity, acceleration, angular velocity and angular acceleration are
+    /// the exact derivatives, for any member of the family.
+    #[test]
+    fn lemniscate_derivatives_match_finite_differences(
+        t in 0.1..54.9f64,
+        ax in 0.2..2.0f64,
+        ay in 0.2..2.0f64,
+        turns in 0.5..3.0f64,
+        climb in -2.0..4.0f64,
+        rotation in -0.8..0.8f64,
+    ) {
+        let traj = lemniscate(ax, ay, turns, climb, rotation);
+        let r = traj.at(t);
+        let v = richardson(central(|t| traj.at(t).position, t), H);
+        prop_assert!(common::close(&v, &r.velocity, TOL, 1e-11), "v {v:?} vs {:?}", r.velocity);
+        let a = richardson(central(|t| traj.at(t).velocity, t), H);
+        prop_assert!(common::close(&a, &r.acceleration, TOL, 1e-11), "a {a:?} vs {:?}", r.acceleration);
+        let w = richardson(angular_rate(&traj, t), H);
+        prop_assert!(common::close(&w, &r.angular_velocity, TOL, 1e-11), "w {w:?} vs {:?}", r.angular_velocity);
+        let dw = richardson(central(|t| traj.at(t).angular_velocity, t), H);
+        prop_assert!(
+            common::close(&dw, &r.angular_acceleration, TOL, 1e-11),
+            "dw {dw:?} vs {:?}", r.angular_acceleration
+        );
+    }
+
+    /// The figure eight is its formula: `p_e0 + [A_x sin(w s), A_y sin(2 w s), climb s]`, the
+    /// orientation `R_zyx(rotation sin(w s) [1, 1, 1]) R_e0`.
+    #[test]
+    fn lemniscate_is_its_formula(t in -5.0..65.0f64) {
+        let traj = lemniscate(1.5, 0.8, 2.0, 2.0, 0.5);
+        let r = traj.at(t);
+        let s = timing(t);
+        let w = 4.0 * PI * s;
+        let p = Vector3::new(1.0 + 1.5 * w.sin(), 0.8 * (2.0 * w).sin(), 2.0 * s);
+        prop_assert!(common::close(&r.position, &p, 1e-12, 1e-12), "{:?} vs {p:?}", r.position);
+        let inc = rot(&traj, t) * r_e0().transpose();
+        let expected = rotation_zyx(&Vector3::repeat(0.5 * w.sin()));
+        prop_assert!((inc - expected).norm() < 1e-12, "{inc} vs {expected}");
+    }
+}
+
+/// The figure eight crosses itself at its start: it passes `p_e0 + [0, 0, climb s]` at every
+/// half turn, spans `[-A_x, A_x]` and `[-A_y, A_y]`, and ends where it started but `climb` up,
+/// with the orientation back at `R_e0`.
+#[test]
+fn lemniscate_extent_and_end() {
+    let traj = lemniscate(1.5, 0.8, 2.0, 2.0, 0.5);
+    let p0 = Vector3::from(traj.params().initial_position);
+    let (mut lo, mut hi) = (
+        Vector3::repeat(f64::INFINITY),
+        Vector3::repeat(f64::NEG_INFINITY),
+    );
+    for k in 0..=60_000 {
+        let p = traj.at(k as f64 * 1e-3).position - p0;
+        lo = lo.inf(&p);
+        hi = hi.sup(&p);
+    }
+    assert_relative_eq!(lo, Vector3::new(-1.5, -0.8, 0.0), epsilon = 1e-5);
+    assert_relative_eq!(hi, Vector3::new(1.5, 0.8, 2.0), epsilon = 1e-5);
+    let end = traj.at(60.0);
+    assert_relative_eq!(
+        end.position,
+        p0 + Vector3::new(0.0, 0.0, 2.0),
+        epsilon = 1e-12
+    );
+    assert!((rot(&traj, 60.0) - r_e0()).norm() < 1e-12);
+    // The helix is the default and differs from the eight.
+    assert_eq!(CaseStudyParams::default().shape, Shape::Helix);
+    assert!((CaseStudy::default().at(10.0).position - traj.at(10.0).position).norm() > 0.1);
 }
 
 /// Start and end: at t <= 0 the initial pose at rest; at t >= 55 (the hover to 60 s)

@@ -2,7 +2,9 @@
 //! the CLIK's tilt, the adaptive switch, the nominal factor, the RBF set, and the physical
 //! parameters of the controller's internal model, over [`ControllerConfig`].
 
-use aerial_arm_control::{AttitudeLaw, ClikTilt, ControllerConfig, MassAdaptation, Preset};
+use aerial_arm_control::{
+    ActuatorLimits, AttitudeLaw, ClikTilt, ControllerConfig, MassAdaptation, Preset,
+};
 
 use crate::field;
 use crate::physical::physical;
@@ -416,6 +418,64 @@ fn config_fields() -> Table<ControllerConfig> {
         field!(min_thrust),
     )
     .min(0.0)
+    .boolean(
+        "actuator_limits_enabled",
+        "The controller respects the actuator limits below: rotor forces by priority (thrust, roll/pitch, then yaw), joint torques clipped",
+        |c| c.actuator_limits.is_some(),
+        |c, v| {
+            c.actuator_limits = if v {
+                c.actuator_limits.clone().or_else(|| Some(ActuatorLimits::default()))
+            } else {
+                None
+            }
+        },
+    )
+    .scalar(
+        "thrust_min",
+        "N",
+        "Smallest rotor force the allocation may command (when actuator_limits_enabled)",
+        |c| c.actuator_limits.clone().unwrap_or_default().thrust_min,
+        |c, v| {
+            if let Some(l) = &mut c.actuator_limits {
+                l.thrust_min = v;
+            }
+        },
+    )
+    .min(0.0)
+    .scalar(
+        "thrust_max",
+        "N",
+        "Largest rotor force the allocation may command (when actuator_limits_enabled)",
+        |c| c.actuator_limits.clone().unwrap_or_default().thrust_max,
+        |c, v| {
+            if let Some(l) = &mut c.actuator_limits {
+                l.thrust_max = v;
+            }
+        },
+    )
+    .min(0.0)
+    .scalar(
+        "joint_torque_max",
+        "N.m",
+        "Largest joint torque magnitude the controller may command (when actuator_limits_enabled)",
+        |c| c.actuator_limits.clone().unwrap_or_default().joint_torque_max,
+        |c, v| {
+            if let Some(l) = &mut c.actuator_limits {
+                l.joint_torque_max = v;
+            }
+        },
+    )
+    .min(0.0)
+    .boolean(
+        "anti_windup_enabled",
+        "Freezes the adaptive update at every sample whose command an actuator limit cut (when actuator_limits_enabled)",
+        |c| c.actuator_limits.clone().unwrap_or_default().anti_windup,
+        |c, v| {
+            if let Some(l) = &mut c.actuator_limits {
+                l.anti_windup = v;
+            }
+        },
+    )
     .scalar_field(
         "dls_threshold",
         "1",

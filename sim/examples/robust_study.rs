@@ -247,9 +247,47 @@ fn variant(s: &mut Scenario, v: &str) {
             "pp" => c.gains.position_p = [x(); 3],
             "pv" => c.gains.position_v = [x(); 3],
             "pzp" => c.gains.position_p[2] = x(),
+            "att" => {
+                c.gains.pitch_p = x();
+                c.gains.roll_p = x();
+            }
+            "attv" => {
+                c.gains.pitch_v = x();
+                c.gains.roll_v = x();
+            }
+            "pxyv" => c.gains.position_v[..2].fill(x()),
+            "pxyp" => c.gains.position_p[..2].fill(x()),
             "pzv" => c.gains.position_v[2] = x(),
             "pick0" => s.plant.payload.pick_time = 0.0,
             "noproj" => c.projection_radius = None,
+            "nomass" => c.mass_adaptation = None,
+            "mrate" => c.mass_adaptation.as_mut().unwrap().rate = x(),
+            // Thrust limits [0, x] N per rotor on the plant, and the controller told of them.
+            "limits" => {
+                s.plant.thrust_limits_enabled = true;
+                s.plant.thrust_max = x();
+                c.actuator_limits = Some(aerial_arm_control::ActuatorLimits {
+                    thrust_max: x(),
+                    ..Default::default()
+                });
+            }
+            // The plant limited, the controller not told.
+            "plantlimits" => {
+                s.plant.thrust_limits_enabled = true;
+                s.plant.thrust_max = x();
+            }
+            "nowindup" => c.actuator_limits.as_mut().unwrap().anti_windup = false,
+            "lemniscate" => {
+                let t = &mut s.trajectory;
+                t.shape = aerial_arm_control::Shape::Lemniscate;
+                t.amplitude_x = 1.2;
+                t.amplitude_y = 0.3;
+                t.climb = 2.0;
+                t.rotation = 0.4;
+            }
+            "rot" => s.trajectory.rotation = x(),
+            "ax" => s.trajectory.amplitude_x = x(),
+            "ay" => s.trajectory.amplitude_y = x(),
             _ => panic!("unknown variant {k}"),
         }
     }

@@ -140,6 +140,101 @@ pub struct CampaignSummary {
     pub worst: Option<CampaignRun>,
     /// Every run.
     pub all: Vec<CampaignRun>,
+    /// The baselines of the adaptive term on the same runs, when the scenario asks for them
+    /// ([`baseline_campaigns`]); the first row is the scenario's own adaptive term.
+    pub baselines: Vec<BaselineCampaign>,
+}
+
+/// A campaign's figures for one adaptive term: its row of the baselines table.
+#[derive(Debug, Clone, Serialize)]
+pub struct BaselineCampaign {
+    /// The variant ([`crate::baselines`]); `scenario` for the scenario's own term.
+    pub name: String,
+    /// What it is.
+    pub description: String,
+    /// Runs.
+    pub runs: usize,
+    /// Runs that completed (did not stop as diverged or on an FMI error).
+    pub completed: usize,
+    /// Runs whose tracking check passed.
+    pub tracking_passed: usize,
+    /// Percentiles over the runs of the maxima after the transient, and of the payload's
+    /// recovery time when there is one (a run that never recovers counts as infinitely slow).
+    pub percentiles: Vec<Percentiles>,
+    /// Every run (for `baselines.csv`).
+    #[serde(skip)]
+    pub all: Vec<CampaignRun>,
+}
+
+impl BaselineCampaign {
+    /// The row of a campaign that decided the `tracking` check in every run.
+    pub fn of(name: &str, description: &str, c: &CampaignSummary) -> Self {
+        let done: Vec<&RunSummary> = c.all.iter().filter_map(|r| r.summary.as_ref()).collect();
+        let pick = |f: fn(&RunSummary) -> f64| done.iter().map(|s| f(s)).collect::<Vec<_>>();
+        let mut percentiles = vec![
+            percentiles("max ‖e_p‖ (m)", pick(|s| s.after_transient.e_p.max)),
+            percentiles("max ‖e_o‖", pick(|s| s.after_transient.e_o.max)),
+            percentiles(
+                "max vehicle position (m)",
+                pick(|s| s.after_transient.vehicle_position.max),
+            ),
+            percentiles(
+                "max vehicle orientation (rad)",
+                pick(|s| s.after_transient.vehicle_orientation.max),
+            ),
+            percentiles("max joints (rad)", pick(|s| s.after_transient.joints.max)),
+        ];
+        let recovery: Vec<f64> = done
+            .iter()
+            .filter_map(|s| s.payload.as_ref())
+            .map(|p| p.recovery_time.unwrap_or(f64::INFINITY))
+            .collect();
+        if !recovery.is_empty() {
+            percentiles.push(self::percentiles("payload: recovery time (s)", recovery));
+        }
+        BaselineCampaign {
+            name: name.into(),
+            description: description.into(),
+            runs: c.all.len(),
+            completed: done
+                .iter()
+                .filter(|s| s.outcome == Outcome::Completed)
+                .count(),
+            tracking_passed: c
+                .all
+                .iter()
+                .filter(|r| r.checks.iter().any(|(id, p)| id == "tracking" && *p))
+                .count(),
+            percentiles,
+            all: c.all.clone(),
+        }
+    }
+}
+
+/// The campaign of every baseline of the scenario ([`crate::baselines`]), on the same seeds and
+/// plant perturbations, deciding the tracking check alone. `tick` is called after each run.
+pub fn baseline_campaigns(
+    s: &Scenario,
+    runs: usize,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Vec<BaselineCampaign>, HarnessError> {
+    let list = s
+        .baselines
+        .resolve()
+        .map_err(|problem| HarnessError::Scenario {
+            path: s.path.clone(),
+            problem,
+        })?;
+    let mut out = Vec::with_capacity(list.len());
+    for b in list {
+        let sc = b.apply(s);
+        let checks = |_: &crate::run::RunRecord, sum: &RunSummary| {
+            vec![("tracking".to_owned(), crate::tracking_passed(&sc, sum))]
+        };
+        let c = campaign(&sc, runs, &checks, tick)?;
+        out.push(BaselineCampaign::of(&b.name, &b.description, &c));
+    }
+    Ok(out)
 }
 
 /// Decides the checks of one run: `(check id, passed)`.
@@ -274,6 +369,7 @@ pub fn campaign(
         percentiles,
         worst,
         all,
+        baselines: Vec::new(),
     })
 }
 
@@ -302,6 +398,33 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
             "| {} | {:.5} | {:.5} | {:.5} | {:.5} |\n",
             p.name, p.p50, p.p90, p.p99, p.max
         ));
+    }
+    if !c.baselines.is_empty() {
+        md.push_str("\n## Baselines\n\nThe same runs (seeds and plant perturbations) with other adaptive terms: Controller FMU parameters changed, every gain and the controller's model kept. Percentiles over the runs of the maxima after the transient (p50 / p99).\n\n| adaptive term | runs | completed | tracking passes |");
+        let first = &c.baselines[0];
+        for p in &first.percentiles {
+            md.push_str(&format!(" {} p50 / p99 |", p.name));
+        }
+        md.push_str("\n|---|---|---|---|");
+        for _ in &first.percentiles {
+            md.push_str("---|");
+        }
+        md.push('\n');
+        for b in &c.baselines {
+            let name = if b.description.is_empty() {
+                b.name.clone()
+            } else {
+                format!("{} ({})", b.name, b.description)
+            };
+            md.push_str(&format!(
+                "| {name} | {} | {} | {} |",
+                b.runs, b.completed, b.tracking_passed
+            ));
+            for p in &b.percentiles {
+                md.push_str(&format!(" {:.5} / {:.5} |", p.p50, p.p99));
+            }
+            md.push('\n');
+        }
     }
     if let Some(w) = &c.worst {
         md.push_str(&format!(
@@ -364,5 +487,46 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
         csv.push('\n');
     }
     let csv_path = dir.join("runs.csv");
+    std::fs::write(&csv_path, csv).map_err(|e| err(&csv_path, &e))?;
+    if c.baselines.is_empty() {
+        return Ok(());
+    }
+    let mut csv = String::from(
+        "\"variant\",\"run\",\"seed\",\"completed\",\"tracking\",\"e_p_max\",\"e_o_max\",\"vehicle_position_max\",\"vehicle_orientation_max\",\"joints_max\",\"payload_recovery_time\"\n",
+    );
+    for b in &c.baselines {
+        for r in &b.all {
+            let tracking = r.checks.iter().any(|(id, p)| id == "tracking" && *p);
+            let (done, f, recovery) = match &r.summary {
+                Some(s) => (
+                    s.outcome == Outcome::Completed,
+                    [
+                        s.after_transient.e_p.max,
+                        s.after_transient.e_o.max,
+                        s.after_transient.vehicle_position.max,
+                        s.after_transient.vehicle_orientation.max,
+                        s.after_transient.joints.max,
+                    ],
+                    s.payload
+                        .as_ref()
+                        .map_or(f64::NAN, |p| p.recovery_time.unwrap_or(f64::INFINITY)),
+                ),
+                None => (false, [f64::NAN; 5], f64::NAN),
+            };
+            csv.push_str(&format!(
+                "\"{}\",{},{},{},{}",
+                b.name,
+                r.index,
+                r.seed,
+                u8::from(done),
+                u8::from(tracking)
+            ));
+            for x in f.into_iter().chain([recovery]) {
+                csv.push_str(&format!(",{x:?}"));
+            }
+            csv.push('\n');
+        }
+    }
+    let csv_path = dir.join("baselines.csv");
     std::fs::write(&csv_path, csv).map_err(|e| err(&csv_path, &e))
 }

@@ -5,6 +5,7 @@
 
 use std::path::PathBuf;
 
+pub mod baselines;
 pub mod campaign;
 pub mod checks;
 pub mod fmu_log;
@@ -162,6 +163,11 @@ pub fn decide_run(
 /// run without the adaptive term to compare with).
 pub fn decide_per_run(s: &Scenario, rec: &RunRecord, summary: &RunSummary) -> Vec<CheckResult> {
     decide_run(s, rec, summary, None)
+}
+
+/// The tracking verdict alone of a run's figures (a baseline's: no comparison run).
+pub fn tracking_passed(s: &Scenario, summary: &RunSummary) -> bool {
+    checks::tracking(&s.checks, s.experiment.transient, summary, None).passed
 }
 
 /// What stops the harness, always naming the file, FMU or call at fault.

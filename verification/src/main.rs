@@ -11,7 +11,10 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use aerial_arm_verification::campaign::{campaign, perturbation, write as write_campaign};
+use aerial_arm_verification::baselines::run_baselines;
+use aerial_arm_verification::campaign::{
+    BaselineCampaign, baseline_campaigns, campaign, perturbation, write as write_campaign,
+};
 use aerial_arm_verification::checks::CheckResult;
 use aerial_arm_verification::master::Fmus;
 use aerial_arm_verification::report::{RunSummary, write_csv, write_reports};
@@ -128,9 +131,10 @@ fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, 
     let e = &s.experiment;
     let total = ((e.stop_time - e.start_time) * 1000.0) as u64;
     let compare = s.checks.compare_adaptive;
+    let n_baselines = s.baselines.resolve().map_or(0, |b| b.len()) as u64;
     let bar = progress(
         cli.quiet,
-        total * if compare { 2 } else { 1 },
+        total * (if compare { 2 } else { 1 } + n_baselines),
         "co-simulating",
     );
     let start = e.start_time;
@@ -152,6 +156,10 @@ fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, 
     } else {
         None
     };
+    let first_baseline = total * if compare { 2 } else { 1 };
+    let baselines = run_baselines(&s, &fmus, &overrides, &|k, t| {
+        bar.set_position(first_baseline + k as u64 * total + ((t - start) * 1000.0) as u64)
+    })?;
     bar.finish_and_clear();
     let transient_end = e.transient_end();
     let sum_on = RunSummary::of(&on, transient_end, &s.checks);
@@ -171,7 +179,15 @@ fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, 
     files.extend(plot_files.iter().cloned());
     let mut runs = vec![sum_on];
     runs.extend(sum_off);
-    let written = write_reports(&dir, &s, passed, &checks, runs.clone(), files, &plot_files)?;
+    let written = write_reports(
+        &dir,
+        &s,
+        (passed, &checks),
+        runs.clone(),
+        &baselines,
+        files,
+        &plot_files,
+    )?;
     if !cli.quiet {
         println!("{} — {}", s.name, if passed { "PASS" } else { "FAIL" });
         print_checks(&checks);
@@ -195,6 +211,37 @@ fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, 
                 r.wall_time,
                 r.real_time_factor,
             );
+        }
+        if !baselines.is_empty() {
+            println!(
+                "  baselines (same seed and plant; after the transient): tracking, max ||e_p|| (m), max ||e_o||, max joints (rad)"
+            );
+            let tracking = checks
+                .iter()
+                .find(|c| c.id == "tracking")
+                .is_some_and(|c| c.passed);
+            let mut rows = vec![("the scenario's".to_owned(), Some(&runs[0]), tracking)];
+            rows.extend(
+                baselines
+                    .iter()
+                    .map(|b| (b.baseline.name.clone(), b.summary.as_ref(), b.tracking)),
+            );
+            for (name, r, tracking) in rows {
+                match r {
+                    Some(r) => println!(
+                        "    {name:<16} {:<4} {:.4} {:.4} {:.4}{}",
+                        if tracking { "pass" } else { "FAIL" },
+                        r.after_transient.e_p.max,
+                        r.after_transient.e_o.max,
+                        r.after_transient.joints.max,
+                        match &r.outcome {
+                            Outcome::Completed => String::new(),
+                            o => format!(" ({})", describe(o)),
+                        }
+                    ),
+                    None => println!("    {name:<16} did not run (see report.md)"),
+                }
+            }
         }
         println!(
             "  results: {} ({})",
@@ -280,7 +327,25 @@ fn campaign_in(
             .collect()
     };
     let tick = || bar.inc(1);
-    let summary = campaign(s, n, &checks, &tick)?;
+    let mut summary = campaign(s, n, &checks, &tick)?;
+    if !s.baselines.is_empty() {
+        let list = s
+            .baselines
+            .resolve()
+            .map_err(|problem| HarnessError::Scenario {
+                path: path.to_owned(),
+                problem,
+            })?;
+        bar.set_length((n * (1 + list.len())) as u64);
+        bar.set_message("baseline runs");
+        let mut rows = vec![BaselineCampaign::of(
+            "scenario",
+            "the scenario's own adaptive term",
+            &summary,
+        )];
+        rows.extend(baseline_campaigns(s, n, &tick)?);
+        summary.baselines = rows;
+    }
     bar.finish_and_clear();
     let replay = format!("aerial-arm run {}", path.display());
     write_campaign(dir, &summary, &replay)?;
@@ -316,6 +381,24 @@ fn campaign_in(
                 "  {:<32} p50 {:.5}  p90 {:.5}  p99 {:.5}  max {:.5}",
                 p.name, p.p50, p.p90, p.p99, p.max
             );
+        }
+        if !summary.baselines.is_empty() {
+            println!(
+                "  baselines (same runs): tracking passes, max ||e_p|| p50 / p99 (m), max joints p50 / p99 (rad)"
+            );
+            for b in &summary.baselines {
+                let p = |name: &str| {
+                    b.percentiles
+                        .iter()
+                        .find(|p| p.name.starts_with(name))
+                        .map_or((f64::NAN, f64::NAN), |p| (p.p50, p.p99))
+                };
+                let (ep, jt) = (p("max ‖e_p‖"), p("max joints"));
+                println!(
+                    "    {:<16} {:>4}/{:<4} {:.4} / {:.4}  {:.4} / {:.4}",
+                    b.name, b.tracking_passed, b.runs, ep.0, ep.1, jt.0, jt.1
+                );
+            }
         }
         if let Some(w) = &summary.worst {
             println!(

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::HarnessError;
+use crate::baselines::Baseline;
 use crate::checks::CheckResult;
 use crate::run::{ErrorNorms, ErrorStats, Outcome, PAYLOAD_TRANSIENT, RunRecord, Stat};
 use crate::scenario::ChecksSection;
@@ -61,6 +62,8 @@ pub struct RunSummary {
     pub after_transient: ErrorStats,
     /// Fraction of steps with a commanded rotor force below zero.
     pub negative_thrust_fraction: f64,
+    /// Fraction of samples at which an actuator limit cut the controller's command.
+    pub saturated_fraction: f64,
     /// The payload's pick-up, when the run has one inside it.
     pub payload: Option<PayloadRecovery>,
 }
@@ -146,6 +149,7 @@ impl RunSummary {
             whole: r.errors.stats(f64::NEG_INFINITY, &[]),
             after_transient: r.errors.stats(transient_end, &r.payload_windows()),
             negative_thrust_fraction: r.negative_thrust_fraction,
+            saturated_fraction: r.saturated_fraction,
             payload: PayloadRecovery::of(r, limits),
         }
     }
@@ -164,8 +168,73 @@ pub struct Report<'a> {
     pub checks: &'a [CheckResult],
     /// The runs (adaptive on, and off when compared).
     pub runs: Vec<RunSummary>,
+    /// The baselines of the adaptive term, when the scenario asks for them.
+    pub baselines: &'a [BaselineRun],
     /// Files written.
     pub files: Vec<String>,
+}
+
+/// One baseline's run ([`crate::baselines`]): the scenario with another adaptive term.
+#[derive(Debug, Clone, Serialize)]
+pub struct BaselineRun {
+    /// Which.
+    pub baseline: Baseline,
+    /// Its figures, when it ran.
+    pub summary: Option<RunSummary>,
+    /// Why it could not run (for instance a parameter the Controller FMU rejects).
+    pub error: Option<String>,
+    /// The tracking verdict on the scenario's limits.
+    pub tracking: bool,
+}
+
+fn baseline_cells(tracking: bool, r: &RunSummary) -> String {
+    let a = &r.after_transient;
+    let outcome = match &r.outcome {
+        Outcome::Completed => "completed".to_owned(),
+        Outcome::Stopped { time, .. } => format!("stopped at {time:.2} s"),
+    };
+    let (peak, recovery) = match &r.payload {
+        Some(p) => (
+            format!("{:.5}", p.peak.e_p),
+            p.recovery_time
+                .map_or_else(|| "never".to_owned(), |t| format!("{t:.2}")),
+        ),
+        None => ("–".into(), "–".into()),
+    };
+    format!(
+        "{outcome} | {} | {:.5} | {:.5} | {:.5} | {:.5} | {:.5} | {peak} | {recovery} |",
+        if tracking { "pass" } else { "**FAIL**" },
+        a.e_p.max,
+        a.e_o.max,
+        a.vehicle_position.max,
+        a.vehicle_orientation.max,
+        a.joints.max,
+    )
+}
+
+/// The side-by-side table of a run and its baselines (Markdown).
+pub fn baseline_table(scenario: (&RunSummary, bool), baselines: &[BaselineRun]) -> String {
+    let mut md = String::from(
+        "| adaptive term | outcome | tracking | max ‖e_p‖ (m) | max ‖e_o‖ | max vehicle position (m) | max vehicle orientation (rad) | max joints (rad) | payload: peak ‖e_p‖ (m) | payload: recovery (s) |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    md.push_str(&format!(
+        "| the scenario's | {}\n",
+        baseline_cells(scenario.1, scenario.0)
+    ));
+    for b in baselines {
+        let cells = match (&b.summary, &b.error) {
+            (Some(r), _) => baseline_cells(b.tracking, r),
+            (None, e) => format!(
+                "did not run: {} | | | | | | | | |",
+                e.as_deref().unwrap_or("").replace('|', "\\|")
+            ),
+        };
+        md.push_str(&format!(
+            "| {} ({}) | {cells}\n",
+            b.baseline.name, b.baseline.description
+        ));
+    }
+    md
 }
 
 fn stat_cells(s: &Stat) -> String {
@@ -220,6 +289,7 @@ pub fn markdown(
     passed: bool,
     checks: &[CheckResult],
     runs: &[RunSummary],
+    baselines: &[BaselineRun],
     plots: &[String],
 ) -> String {
     let mut md = format!(
@@ -260,20 +330,21 @@ pub fn markdown(
             }
         }
     }
-    md.push_str("\n## Runs\n\n| run | outcome | simulated (s) | wall (s) | × real time | negative rotor force |\n|---|---|---|---|---|---|\n");
+    md.push_str("\n## Runs\n\n| run | outcome | simulated (s) | wall (s) | × real time | negative rotor force | command cut by a limit |\n|---|---|---|---|---|---|---|\n");
     for r in runs {
         let outcome = match &r.outcome {
             Outcome::Completed => "completed".to_owned(),
             Outcome::Stopped { time, reason } => format!("stopped at {time:.3} s: {reason}"),
         };
         md.push_str(&format!(
-            "| adaptive {} | {} | {:.2} | {:.3} | {:.0} | {:.1} % of steps |\n",
+            "| adaptive {} | {} | {:.2} | {:.3} | {:.0} | {:.1} % of steps | {:.1} % of samples |\n",
             if r.adaptive { "on" } else { "off" },
             outcome.replace('|', "\\|"),
             r.simulated_time,
             r.wall_time,
             r.real_time_factor,
-            100.0 * r.negative_thrust_fraction
+            100.0 * r.negative_thrust_fraction,
+            100.0 * r.saturated_fraction
         ));
     }
     error_table(&mut md, "Tracking errors, whole run", runs, |r| &r.whole);
@@ -317,6 +388,18 @@ Payload of {:.4} kg picked up at {} s ({label}): the tracking figures leave out 
             ));
         }
     }
+    if let Some(first) = runs.first()
+        && !baselines.is_empty()
+    {
+        let tracking = checks
+            .iter()
+            .find(|c| c.id == crate::checks::Check::Tracking.id())
+            .is_some_and(|c| c.passed);
+        md.push_str(&format!(
+            "\n## Baselines\n\nThe same seed and plant with other adaptive terms (Controller FMU parameters changed, every gain and the controller's model kept); figures after the transient, on the tracking check's limits.\n\n{}",
+            baseline_table((first, tracking), baselines)
+        ));
+    }
     if !plots.is_empty() {
         md.push_str("\n## Plots\n\n");
         for p in plots {
@@ -326,27 +409,32 @@ Payload of {:.4} kg picked up at {} s ({label}): the tracking figures leave out 
     md
 }
 
-/// Writes `report.json` and `report.md`; returns their paths.
+/// Writes `report.json` and `report.md`; returns their paths. `verdict`: whether every
+/// required check passed, and the checks.
 pub fn write_reports(
     dir: &Path,
     s: &Scenario,
-    passed: bool,
-    checks: &[CheckResult],
+    (passed, checks): (bool, &[CheckResult]),
     runs: Vec<RunSummary>,
+    baselines: &[BaselineRun],
     mut files: Vec<String>,
     plots: &[String],
 ) -> Result<Vec<PathBuf>, HarnessError> {
     let md_path = dir.join("report.md");
     let json_path = dir.join("report.json");
     files.extend(["report.md".to_owned(), "report.json".to_owned()]);
-    std::fs::write(&md_path, markdown(s, passed, checks, &runs, plots))
-        .map_err(|e| out_err(&md_path, e))?;
+    std::fs::write(
+        &md_path,
+        markdown(s, passed, checks, &runs, baselines, plots),
+    )
+    .map_err(|e| out_err(&md_path, e))?;
     let report = Report {
         scenario: &s.name,
         description: &s.description,
         passed,
         checks,
         runs,
+        baselines,
         files,
     };
     let json = serde_json::to_string_pretty(&report).map_err(|e| out_err(&json_path, e))?;

@@ -118,6 +118,9 @@ pub struct RunRecord {
     pub wall_time: f64,
     /// Fraction of steps with a commanded rotor force below zero (SPEC §2: would hit a limit).
     pub negative_thrust_fraction: f64,
+    /// Fraction of samples at which an actuator limit cut the controller's command (its
+    /// `saturated` output).
+    pub saturated_fraction: f64,
     /// The controller configuration the Controller FMU ran with (read back from it).
     pub controller: ControllerConfig,
     /// The plant configuration the Plant FMU ran with.
@@ -448,6 +451,8 @@ pub fn run(
     };
     let mut errors = Errors::default();
     let mut negative = 0usize;
+    let mut saturated = 0usize;
+    let vr_saturated = fmus.controller.require("saturated")?.vr;
     let mut outcome = Outcome::Completed;
     let wall = Instant::now();
     for k in 0..=steps {
@@ -518,7 +523,27 @@ pub fn run(
                 chi_hat: law.weights().to_vec(),
                 basis: law.basis_at(&p_b),
             });
-            if controller.adaptive_enabled {
+            // The FMU's anti-windup: no update from a sample whose command a limit cut.
+            let mut sat = [0];
+            let frozen = match lp.slaves[CONTROLLER].get_boolean(&[vr_saturated], &mut sat) {
+                Ok(()) => sat[0] != 0,
+                Err(err) => {
+                    lp.mark_failed(&err);
+                    outcome = Outcome::Stopped {
+                        time: t,
+                        reason: err.to_string(),
+                    };
+                    break;
+                }
+            };
+            if frozen {
+                saturated += 1;
+            }
+            let anti_windup = controller
+                .actuator_limits
+                .as_ref()
+                .is_some_and(|l| l.anti_windup);
+            if controller.adaptive_enabled && !(frozen && anti_windup) {
                 law.update(&p_b, &meas.into(), &meas_dot.into(), controller.period);
             }
         }
@@ -566,6 +591,7 @@ pub fn run(
         outcome,
         wall_time,
         negative_thrust_fraction: negative as f64 / n as f64,
+        saturated_fraction: saturated as f64 / n as f64,
         controller,
         plant,
         trajectory,

@@ -8,6 +8,7 @@ use aerial_arm_sim::DivergenceLimits;
 use serde::{Deserialize, Serialize};
 
 use crate::HarnessError;
+use crate::baselines::BaselinesSection;
 use crate::checks::Check;
 
 /// The three FMU files.
@@ -242,6 +243,9 @@ pub struct Scenario {
     /// The campaign.
     #[serde(default)]
     pub campaign: CampaignSection,
+    /// Side-by-side baselines of the adaptive term, on the same seeds.
+    #[serde(default)]
+    pub baselines: BaselinesSection,
 }
 
 /// A TOML error on one line: where (line and column, 1-based) and what.
@@ -334,6 +338,7 @@ impl Scenario {
                 Check::ids(Check::ALL).join(", ")
             ));
         }
+        self.baselines.resolve()?;
         if let Some(p) = &self.controller.preset
             && p != "default"
             && p != "paper"

@@ -416,3 +416,106 @@ fn a_payload_pick_up_is_left_out_of_the_figures_and_recovered_from() {
     let (_, without) = campaign::perturbation(&s, 7);
     assert_eq!(&with[..without.len()], &without[..]);
 }
+
+/// Baselines (`[baselines]`): each variant runs the scenario's seed and plant with other
+/// Controller FMU parameters and nothing else. The `none` baseline is the run without
+/// adaptation exactly, `bias+mass` the default preset's own term exactly; the table tells a
+/// term that tracks from one that does not (no adaptation fails where the scenario passes); a
+/// custom variant with a parameter the FMU does not have is reported, not fatal; an unknown
+/// built-in name is a scenario error.
+#[test]
+fn baselines_rerun_the_same_seed_with_other_adaptive_terms() {
+    use aerial_arm_verification::baselines::{BaselinesSection, run_baselines};
+    let mut s = scenario("case-study");
+    s.experiment.stop_time = 12.0;
+    s.plant.payload_mass = Some(0.03);
+    s.plant.payload_pick_time = Some(6.0);
+    s.baselines = BaselinesSection {
+        variants: vec!["none".into(), "bias+mass".into(), "rbf".into()],
+        custom: [(
+            "typo".to_owned(),
+            [("mass_adaptation_ratte".to_owned(), toml::Value::Float(5.0))].into(),
+        )]
+        .into(),
+    };
+    s.validate().unwrap();
+    let f = fmus(&s);
+    let end = s.experiment.transient_end();
+    let on = RunSummary::of(
+        &run(&s, &f, None, &[], false, "", &|_| {}).unwrap(),
+        end,
+        &s.checks,
+    );
+    let off = RunSummary::of(
+        &run(&s, &f, Some(false), &[], false, "-off", &|_| {}).unwrap(),
+        end,
+        &s.checks,
+    );
+    let b = run_baselines(&s, &f, &[], &|_, _| {}).unwrap();
+    assert_eq!(
+        b.iter()
+            .map(|b| b.baseline.name.as_str())
+            .collect::<Vec<_>>(),
+        ["none", "bias+mass", "rbf", "typo"]
+    );
+    let figures = |r: &RunSummary| serde_json::to_value(r.after_transient).unwrap();
+    let none = b[0].summary.as_ref().unwrap();
+    assert!(!none.adaptive);
+    assert_eq!(figures(none), figures(&off));
+    assert_eq!(figures(b[1].summary.as_ref().unwrap()), figures(&on));
+    assert_ne!(figures(b[2].summary.as_ref().unwrap()), figures(&on));
+    let tracking = aerial_arm_verification::tracking_passed(&s, &on);
+    assert!(tracking && b[1].tracking && !b[0].tracking);
+    let err = b[3].error.as_deref().expect("the typo is reported");
+    assert!(err.contains("mass_adaptation_ratte"), "{err}");
+    let table = aerial_arm_verification::report::baseline_table((&on, tracking), &b);
+    assert_eq!(table.lines().count(), 2 + 1 + 4, "{table}");
+    assert!(
+        table.contains("| none (") && table.contains("did not run"),
+        "{table}"
+    );
+    // An unknown built-in name fails the scenario's validation.
+    s.baselines.variants.push("rfb".into());
+    let e = s.validate().unwrap_err();
+    assert!(e.contains("unknown variant `rfb`"), "{e}");
+}
+
+/// A campaign's baselines run the campaign's own seeds and perturbations: the `none` row's
+/// run `k` is the campaign's run `k` without adaptation (replayed alone), and its pass count is
+/// its runs' tracking verdicts.
+#[test]
+fn campaign_baselines_use_the_campaigns_runs() {
+    use aerial_arm_verification::baselines::BaselinesSection;
+    let mut s = scenario("case-study");
+    s.experiment.stop_time = 4.0;
+    s.experiment.transient = 1.0;
+    s.baselines = BaselinesSection {
+        variants: vec!["none".into()],
+        ..Default::default()
+    };
+    let rows = campaign::baseline_campaigns(&s, 3, &|| {}).unwrap();
+    assert_eq!(rows.len(), 1);
+    let none = &rows[0];
+    assert_eq!((none.name.as_str(), none.runs), ("none", 3));
+    let (seed, overrides) = campaign::perturbation(&s, 2);
+    let mut replay = s.clone();
+    replay.plant.seed = Some(seed);
+    let r = run(
+        &replay,
+        &fmus(&s),
+        Some(false),
+        &overrides,
+        false,
+        "",
+        &|_| {},
+    )
+    .unwrap();
+    let e2 = none.all[2].summary.as_ref().unwrap().after_transient;
+    assert_eq!(r.errors.stats(s.experiment.transient_end(), &[]), e2);
+    let passed = none
+        .all
+        .iter()
+        .filter(|r| aerial_arm_verification::tracking_passed(&s, r.summary.as_ref().unwrap()))
+        .count();
+    assert_eq!(none.tracking_passed, passed);
+}

@@ -204,6 +204,11 @@ fn outputs() -> Table<Output> {
         "kg",
         "Mass deviations the mass regressor estimates: vehicle, links 1..5, payload (0 when off)",
         |o| part::<7>(&o.diagnostics.theta_hat, 0),
+    )
+    .boolean_out(
+        "saturated",
+        "An actuator limit cut the command at this sample (with anti-windup, the adaptive estimate is not updated for it; false when actuator_limits_enabled is off)",
+        |o| o.diagnostics.saturated,
     );
     f
 }

@@ -1,0 +1,273 @@
+//! Side-by-side baselines (issue 13): the scenario re-run with other adaptive terms, on the same
+//! seeds and plant perturbations, so that the run and campaign reports show what each part of
+//! the adaptive term buys. A baseline changes only Controller FMU parameters; every gain, filter
+//! and the controller's model stay the scenario's.
+//!
+//! ```toml
+//! [baselines]
+//! variants = ["none", "bias", "rbf", "rbf+bias"]
+//! [baselines.custom.slow-mass]
+//! mass_adaptation_enabled = true
+//! mass_adaptation_rate = 5.0
+//! ```
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::master::Fmus;
+use crate::report::{BaselineRun, RunSummary};
+use crate::scenario::Scenario;
+
+/// The `[baselines]` section of a scenario.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BaselinesSection {
+    /// Built-in variants by name ([`BUILTIN`]), in the order of the reports.
+    pub variants: Vec<String>,
+    /// Variants of one's own: a name, then Controller FMU parameters by variable name, set
+    /// after the scenario's own (`[baselines.custom.NAME]`, `rbf_width = 0.5`).
+    pub custom: BTreeMap<String, BTreeMap<String, toml::Value>>,
+}
+
+/// A built-in variant: its name, what it is, and the Controller FMU switches it sets.
+pub type BuiltIn = (&'static str, &'static str, &'static [(&'static str, bool)]);
+
+/// The built-in variants.
+pub const BUILTIN: [BuiltIn; 7] = [
+    (
+        "none",
+        "no adaptive term (the computed-torque law on the nominal model alone)",
+        &[("adaptive_enabled", false)],
+    ),
+    (
+        "bias",
+        "bias basis only: an integrator per channel",
+        &[
+            ("adaptive_enabled", true),
+            ("rbf_radial", false),
+            ("rbf_bias_term", true),
+            ("mass_adaptation_enabled", false),
+        ],
+    ),
+    (
+        "rbf",
+        "the paper's RBF network (33)-(37) alone, no bias basis",
+        &[
+            ("adaptive_enabled", true),
+            ("rbf_radial", true),
+            ("rbf_bias_term", false),
+            ("mass_adaptation_enabled", false),
+        ],
+    ),
+    (
+        "rbf+bias",
+        "RBF network and bias basis",
+        &[
+            ("adaptive_enabled", true),
+            ("rbf_radial", true),
+            ("rbf_bias_term", true),
+            ("mass_adaptation_enabled", false),
+        ],
+    ),
+    (
+        "mass",
+        "mass regressor alone (beyond the paper)",
+        &[
+            ("adaptive_enabled", true),
+            ("rbf_radial", false),
+            ("rbf_bias_term", false),
+            ("mass_adaptation_enabled", true),
+        ],
+    ),
+    (
+        "bias+mass",
+        "bias basis and mass regressor (the default preset's term)",
+        &[
+            ("adaptive_enabled", true),
+            ("rbf_radial", false),
+            ("rbf_bias_term", true),
+            ("mass_adaptation_enabled", true),
+        ],
+    ),
+    (
+        "rbf+bias+mass",
+        "RBF network, bias basis and mass regressor",
+        &[
+            ("adaptive_enabled", true),
+            ("rbf_radial", true),
+            ("rbf_bias_term", true),
+            ("mass_adaptation_enabled", true),
+        ],
+    ),
+];
+
+/// One baseline: the scenario with some Controller FMU parameters changed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Baseline {
+    /// Its name in the reports.
+    pub name: String,
+    /// What it is.
+    pub description: String,
+    /// The Controller FMU parameters it sets, by variable name.
+    #[serde(skip)]
+    pub parameters: Vec<(String, toml::Value)>,
+}
+
+impl Baseline {
+    /// The scenario this baseline runs: the scenario's controller section with the baseline's
+    /// parameters set last, no comparison run of its own and no baselines.
+    pub fn apply(&self, s: &Scenario) -> Scenario {
+        let mut sc = s.clone();
+        sc.checks.compare_adaptive = false;
+        sc.baselines = BaselinesSection::default();
+        for (k, v) in &self.parameters {
+            if k == "adaptive_enabled" {
+                // The convenience field would be set before the parameters; let the baseline's
+                // value be the one that counts.
+                sc.controller.adaptive = None;
+            }
+            sc.controller.parameters.insert(k.clone(), v.clone());
+        }
+        sc
+    }
+}
+
+impl BaselinesSection {
+    /// Whether the scenario asks for baselines.
+    pub fn is_empty(&self) -> bool {
+        self.variants.is_empty() && self.custom.is_empty()
+    }
+
+    /// The baselines in report order: the built-in variants as listed, then the custom ones by
+    /// name. Fails on an unknown built-in name or a name used twice.
+    pub fn resolve(&self) -> Result<Vec<Baseline>, String> {
+        let mut out: Vec<Baseline> = Vec::new();
+        for v in &self.variants {
+            let Some((name, what, params)) = BUILTIN.iter().find(|(n, _, _)| n == v) else {
+                return Err(format!(
+                    "baselines.variants: unknown variant `{v}` (built in: {}; or define it under [baselines.custom.{v}])",
+                    BUILTIN.map(|b| b.0).join(", ")
+                ));
+            };
+            out.push(Baseline {
+                name: (*name).to_owned(),
+                description: (*what).to_owned(),
+                parameters: params
+                    .iter()
+                    .map(|(k, b)| ((*k).to_owned(), toml::Value::Boolean(*b)))
+                    .collect(),
+            });
+        }
+        for (name, params) in &self.custom {
+            if params.is_empty() {
+                return Err(format!(
+                    "baselines.custom.{name}: sets no parameter (it would repeat the scenario)"
+                ));
+            }
+            let description = params
+                .iter()
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            out.push(Baseline {
+                name: name.clone(),
+                description,
+                parameters: params.iter().map(|(k, v)| (k.clone(), v.clone())).collect(),
+            });
+        }
+        for (k, b) in out.iter().enumerate() {
+            if out[..k].iter().any(|o| o.name == b.name) {
+                return Err(format!("baselines: `{}` is listed twice", b.name));
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Runs every baseline of the scenario once, on the scenario's seed and the plant `overrides`
+/// (a campaign run's, when replaying one). A baseline that cannot run (a parameter the
+/// Controller FMU rejects) is reported with its error; the others still run. `progress` is
+/// called with the index of the baseline and the time now and then.
+pub fn run_baselines(
+    s: &Scenario,
+    fmus: &Fmus,
+    overrides: &[(String, f64)],
+    progress: &dyn Fn(usize, f64),
+) -> Result<Vec<BaselineRun>, crate::HarnessError> {
+    let list = s
+        .baselines
+        .resolve()
+        .map_err(|problem| crate::HarnessError::Scenario {
+            path: s.path.clone(),
+            problem,
+        })?;
+    Ok(list
+        .into_iter()
+        .enumerate()
+        .map(|(k, b)| {
+            let sc = b.apply(s);
+            let tag = format!("-baseline-{}", b.name);
+            match crate::run::run(&sc, fmus, None, overrides, false, &tag, &|t| progress(k, t)) {
+                Ok(rec) => {
+                    let summary = RunSummary::of(&rec, sc.experiment.transient_end(), &sc.checks);
+                    BaselineRun {
+                        tracking: crate::tracking_passed(&sc, &summary),
+                        baseline: b,
+                        summary: Some(summary),
+                        error: None,
+                    }
+                }
+                Err(e) => BaselineRun {
+                    baseline: b,
+                    summary: None,
+                    error: Some(e.to_string()),
+                    tracking: false,
+                },
+            }
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtin_variants_differ_pairwise() {
+        // Two built-in variants that set the same parameters would be one row twice.
+        for (i, a) in BUILTIN.iter().enumerate() {
+            for b in &BUILTIN[..i] {
+                assert_ne!(a.2, b.2, "{} and {} set the same parameters", a.0, b.0);
+            }
+        }
+    }
+
+    #[test]
+    fn resolve_rejects_unknown_and_duplicate_names() {
+        let s = BaselinesSection {
+            variants: vec!["none".into(), "rfb".into()],
+            ..Default::default()
+        };
+        assert!(s.resolve().unwrap_err().contains("unknown variant `rfb`"));
+        let mut custom = BTreeMap::new();
+        custom.insert(
+            "none".to_owned(),
+            BTreeMap::from([("beta".to_owned(), toml::Value::Float(2.0))]),
+        );
+        let s = BaselinesSection {
+            variants: vec!["none".into()],
+            custom,
+        };
+        assert!(s.resolve().unwrap_err().contains("listed twice"));
+        let s = BaselinesSection {
+            variants: vec!["none".into(), "bias".into()],
+            ..Default::default()
+        };
+        let r = s.resolve().unwrap();
+        assert_eq!(
+            r.iter().map(|b| b.name.as_str()).collect::<Vec<_>>(),
+            ["none", "bias"]
+        );
+    }
+}
