@@ -128,9 +128,13 @@ pub struct Diagnostics {
     pub v_i: f64,
     /// `||chi_hat||` at this sample (before this step's update).
     pub chi_norm: f64,
-    /// Whether an actuator limit ([`crate::ActuatorLimits`]) cut the command at this sample;
-    /// with anti-windup, the adaptive estimate is not updated for it.
+    /// Whether an actuator limit ([`crate::ActuatorLimits`]) cut the command at this sample.
     pub saturated: bool,
+    /// The channels (`xi` order) whose command a limit cut at this sample: with anti-windup,
+    /// their errors do not drive the adaptive update. A cut collective thrust or roll/pitch
+    /// torque marks the three position channels (and roll/pitch the two tilt channels), a cut
+    /// yaw torque the yaw channel, a clipped joint torque its joint.
+    pub cut_channels: [bool; NDOF],
 }
 
 /// One step's result.
@@ -496,10 +500,11 @@ impl Controller {
         self.filters = p.filters;
         self.clik.advance(&p.zeta_ddot, h);
         self.last_zeta_ddot = p.zeta_ddot;
-        if self.config.adaptive_enabled && !p.freeze_adaptation {
-            self.adaptive.update(&p.p_b, &p.xi_err, &p.xi_err_dot, h);
+        if self.config.adaptive_enabled {
+            let (err, err_dot) = anti_windup_errors(&p.frozen, &p.xi_err, &p.xi_err_dot);
+            self.adaptive.update(&p.p_b, &err, &err_dot, h);
             if let Some(w) = &p.mass_regressor {
-                self.adaptive.update_mass(w, &p.xi_err, &p.xi_err_dot, h);
+                self.adaptive.update_mass(w, &err, &err_dot, h);
             }
         }
     }
@@ -669,18 +674,32 @@ impl Controller {
             torque: body_torque,
         };
         // Within the actuator limits when the controller knows them: the allocation by
-        // priority (thrust, roll/pitch, then yaw) and the joint torques clipped.
-        let (rotor_thrust, tau, saturated) = match &self.config.actuator_limits {
+        // priority (roll/pitch, then thrust, then yaw) and the joint torques clipped.
+        let mut cut_channels = [false; NDOF];
+        let (rotor_thrust, tau) = match &self.config.actuator_limits {
             Some(l) => {
                 let f = self
                     .allocation
                     .rotor_forces_within(&wrench, l.thrust_min, l.thrust_max);
+                let [thrust_cut, tilt_cut, yaw_cut] = f.cut;
+                if thrust_cut || tilt_cut {
+                    cut_channels[..3].fill(true);
+                }
+                if tilt_cut {
+                    cut_channels[index::THETA] = true;
+                    cut_channels[index::PHI] = true;
+                }
+                cut_channels[index::PSI] = yaw_cut;
                 let m = l.joint_torque_max;
                 let clipped = tau.map(|t| t.clamp(-m, m));
-                (f.forces, clipped, f.saturated || clipped != tau)
+                for (j, (a, b)) in clipped.iter().zip(tau.iter()).enumerate() {
+                    cut_channels[6 + j] = a != b;
+                }
+                (f.forces, clipped)
             }
-            None => (self.allocation.rotor_forces(&wrench), tau, false),
+            None => (self.allocation.rotor_forces(&wrench), tau),
         };
+        let saturated = cut_channels.iter().any(|c| *c);
         if rotor_thrust
             .iter()
             .chain(tau.iter())
@@ -734,15 +753,19 @@ impl Controller {
             xi_err,
             xi_err_dot,
             mass_regressor,
-            // Anti-windup by conditional integration: no update of the estimate from a sample
-            // whose command the limits cut (the error then grows for want of actuation, not of
-            // compensation).
-            freeze_adaptation: saturated
-                && self
-                    .config
-                    .actuator_limits
-                    .as_ref()
-                    .is_some_and(|l| l.anti_windup),
+            // Anti-windup by conditional integration, per channel: no update of the estimate
+            // from the error of a channel whose command the limits cut (that error grows for
+            // want of actuation, not of compensation).
+            frozen: if self
+                .config
+                .actuator_limits
+                .as_ref()
+                .is_some_and(|l| l.anti_windup)
+            {
+                cut_channels
+            } else {
+                [false; NDOF]
+            },
         };
         Ok((
             Output {
@@ -767,11 +790,24 @@ impl Controller {
                     v_i,
                     chi_norm,
                     saturated,
+                    cut_channels,
                 },
             },
             pending,
         ))
     }
+}
+
+/// The errors that drive the adaptive update under anti-windup: those of the `frozen` channels
+/// zeroed (their update stops; the update laws are per channel, and the mass regressor's sums
+/// the channels' errors).
+pub fn anti_windup_errors(
+    frozen: &[bool; NDOF],
+    err: &Vector11,
+    err_dot: &Vector11,
+) -> (Vector11, Vector11) {
+    let keep = Vector11::from_fn(|i, _| if frozen[i] { 0.0 } else { 1.0 });
+    (err.component_mul(&keep), err_dot.component_mul(&keep))
 }
 
 /// A step computed by [`Controller::evaluate`], to be applied by [`Controller::commit`].
@@ -783,5 +819,5 @@ pub struct Pending {
     xi_err: Vector11,
     xi_err_dot: Vector11,
     mass_regressor: Option<MassRegressor>,
-    freeze_adaptation: bool,
+    frozen: [bool; NDOF],
 }

@@ -28,7 +28,7 @@ pub use config::{
 };
 pub use controller::{
     Command, Controller, ControllerState, Diagnostics, FilterState, Measurement, Output, Pending,
-    thrust_and_tilt, thrust_vector, wrap_angle,
+    anti_windup_errors, thrust_and_tilt, thrust_vector, wrap_angle,
 };
 pub use error::{ConfigError, ControlError};
 pub use filters::{FilteredDerivative, LowPass};

@@ -515,13 +515,13 @@ fn an_empty_regressor_steps_with_the_mass_regressor_alone() {
     assert!(c.adaptive().theta().iter().any(|t| *t != 0.0));
 }
 
-/// Actuator limits: every command respects them, a sample whose command a limit cut does not
-/// update the adaptive estimate (anti-windup), and limits that are never reached change nothing.
-/// Negative control: with anti-windup off, the same saturated run moves the estimate.
+/// Actuator limits: every command respects them; the error of a channel whose command a limit
+/// cut does not update that channel's estimate (anti-windup), while the channels not cut still
+/// adapt; limits that are never reached change nothing. Negative control: with anti-windup
+/// off, the same saturated run moves the cut channels' estimates.
 #[test]
 fn actuator_limits_bound_the_command_and_stop_wind_up() {
     use aerial_arm_control::ActuatorLimits;
-    // Hover needs 2.3 kg * 9.81 / 4 = 5.6 N per rotor: 5 N saturates every sample.
     let limited = |anti_windup: bool, thrust_max: f64, joint_torque_max: f64| {
         let mut cfg = config(Preset::Default);
         cfg.actuator_limits = Some(ActuatorLimits {
@@ -532,22 +532,51 @@ fn actuator_limits_bound_the_command_and_stop_wind_up() {
         });
         Controller::new(cfg).unwrap()
     };
-    let mut frozen = limited(true, 5.0, 0.05);
+    // Hover needs 2.3 kg * 9.81 / 4 = 5.6 N per rotor: 5 N cuts the collective at every
+    // sample, which marks the three position channels.
+    let always_cut = |outs: &[Output]| -> Vec<usize> {
+        (0..11)
+            .filter(|&i| outs.iter().all(|o| o.diagnostics.cut_channels[i]))
+            .collect()
+    };
+    let mut frozen = limited(true, 5.0, 1e3);
     let outs = run(&mut frozen, 0, 200);
     for o in &outs {
         let f = o.command.rotor_thrust;
         assert!(f.iter().all(|x| (0.5..=5.0).contains(x)), "{f:?}");
-        assert!(o.command.joint_torque.iter().all(|t| t.abs() <= 0.05));
         assert!(o.diagnostics.saturated);
-        assert_eq!(o.diagnostics.delta_hat, Vector11::zeros());
     }
-    let mut winding = limited(false, 5.0, 0.05);
-    let outs = run(&mut winding, 0, 200);
-    let last = outs.last().unwrap().diagnostics.delta_hat;
+    let cut = always_cut(&outs);
+    assert!(cut.starts_with(&[0, 1, 2]), "{cut:?}");
+    // Each channel's own estimate (the RBF/bias part; the mass regressor's part `W theta`
+    // mixes the channels, and the joints, not cut, move theta).
+    let own = |o: &Output| o.diagnostics.delta_hat - o.diagnostics.delta_hat_mass;
+    let last = own(outs.last().unwrap());
+    for &i in &cut {
+        assert_eq!(last[i], 0.0, "channel {i} wound up: {last:?}");
+    }
+    // The joints were not cut: they adapt.
     assert!(
-        last.norm() > 1e-3,
+        !cut.contains(&6) && last.fixed_rows::<5>(6).norm() > 1e-4,
+        "{last:?}"
+    );
+    let mut winding = limited(false, 5.0, 1e3);
+    let last = own(run(&mut winding, 0, 200).last().unwrap());
+    assert!(
+        cut.iter().all(|&i| last[i] != 0.0),
         "no wind-up without anti-windup: {last:?}"
     );
+    // Joint torques clipped at 0.05 N m: every command within it, the clipped joints frozen.
+    let mut joints = limited(true, 1e3, 0.05);
+    let outs = run(&mut joints, 0, 200);
+    assert!(
+        outs.iter()
+            .all(|o| o.command.joint_torque.iter().all(|t| t.abs() <= 0.05))
+    );
+    let cut = always_cut(&outs);
+    assert!(!cut.is_empty() && cut.iter().all(|&i| i >= 6), "{cut:?}");
+    let last = own(outs.last().unwrap());
+    assert!(cut.iter().all(|&i| last[i] == 0.0), "{last:?}");
     // Generous limits that no sample reaches: the same commands as no limits at all.
     let mut free = Controller::new(config(Preset::Default)).unwrap();
     let mut wide = limited(true, 1e3, 1e3);

@@ -83,6 +83,8 @@ pub struct LimitedForces {
     pub forces: Vector4<f64>,
     /// Whether the requested wrench had to be reduced (a rotor is at a limit).
     pub saturated: bool,
+    /// What was reduced: the collective thrust, the roll/pitch torques, the yaw torque.
+    pub cut: [bool; 3],
 }
 
 /// The largest `s` in `[0, 1]` with `base + s dir` inside `[lo, hi]` in every component, for a
@@ -100,41 +102,60 @@ fn largest_scale(base: &Vector4<f64>, dir: &Vector4<f64>, lo: f64, hi: f64) -> f
 }
 
 impl RotorAllocation {
-    /// Rotor forces within `[f_min, f_max]` (N) for the wrench `w`, by priority: the exact
-    /// inverse of (12) when it fits; otherwise the thrust and the roll/pitch torques are kept
-    /// and the yaw torque scaled down as far as needed; if they do not fit either, the thrust
-    /// is kept with no yaw torque and the roll/pitch torques scaled down together; if the
-    /// thrust alone does not fit, every rotor gives the nearest limit. (Yaw is the weakest and
-    /// least urgent axis of a quadrotor: its torque comes from rotor drag; the tilt is what
-    /// steers the thrust.) `f_min < f_max` is the caller's to ensure.
+    /// Rotor forces within `[f_min, f_max]` (N) for the wrench `w`, by priority, as multirotor
+    /// mixers do (PX4's among them): the exact inverse of (12) when it fits; otherwise the
+    /// roll/pitch torques and the thrust kept and the yaw torque scaled down as far as needed;
+    /// if they do not fit either, the roll/pitch torques kept with no yaw torque and the
+    /// collective thrust moved to the nearest value that fits; if the roll/pitch torques alone
+    /// need more than the range, they are scaled down together to fill it. (The tilt is what
+    /// steers the thrust and keeps the vehicle upright; yaw, from rotor drag, is the weakest and
+    /// least urgent axis.) `f_min < f_max` is the caller's to ensure.
     pub fn rotor_forces_within(&self, w: &Wrench, f_min: f64, f_max: f64) -> LimitedForces {
         let full = self.rotor_forces(w);
         let inside = |f: &Vector4<f64>| f.iter().all(|x| (f_min..=f_max).contains(x));
-        if inside(&full) {
+        // A non-finite wrench or limit has no allocation: returned as is, for the caller's
+        // finiteness check (and no clamp with NaN bounds, which would panic).
+        let finite = full.iter().chain([&f_min, &f_max]).all(|x| x.is_finite());
+        if !finite || inside(&full) {
             return LimitedForces {
                 forces: full,
                 saturated: false,
+                cut: [false; 3],
             };
         }
         let part =
             |thrust: f64, torque: Vector3<f64>| self.rotor_forces(&Wrench { thrust, torque });
         let no_yaw = part(w.thrust, Vector3::new(w.torque.x, w.torque.y, 0.0));
-        let forces = if inside(&no_yaw) {
+        let (forces, cut) = if inside(&no_yaw) {
             let yaw = full - no_yaw;
-            no_yaw + yaw * largest_scale(&no_yaw, &yaw, f_min, f_max)
+            (
+                no_yaw + yaw * largest_scale(&no_yaw, &yaw, f_min, f_max),
+                [false, false, true],
+            )
         } else {
-            let hover = part(w.thrust, Vector3::zeros());
-            if inside(&hover) {
-                let tilt = no_yaw - hover;
-                hover + tilt * largest_scale(&hover, &tilt, f_min, f_max)
+            // The roll/pitch differential (its forces sum to zero) on a collective force `a`.
+            let tilt = part(0.0, Vector3::new(w.torque.x, w.torque.y, 0.0));
+            let (lo, hi) = (tilt.min(), tilt.max());
+            let scale = if hi - lo > f_max - f_min {
+                (f_max - f_min) / (hi - lo)
             } else {
-                hover
-            }
+                1.0
+            };
+            // The collective nearest the requested one with every rotor inside.
+            let a = (w.thrust / 4.0).clamp(
+                f_min - scale * lo,
+                (f_max - scale * hi).max(f_min - scale * lo),
+            );
+            (
+                tilt * scale + Vector4::repeat(a),
+                [a != w.thrust / 4.0, scale < 1.0, w.torque.z != 0.0],
+            )
         };
         // Rounding of the scales aside, already inside; the clamp makes it exact.
         LimitedForces {
             forces: forces.map(|f| f.clamp(f_min, f_max)),
             saturated: true,
+            cut,
         }
     }
 }

@@ -181,11 +181,12 @@ proptest! {
     }
 
     /// The allocation within limits keeps what it promises, by priority: the exact wrench when
-    /// it fits; else the thrust and roll/pitch torques exactly, with the largest yaw torque of
-    /// the requested sign that fits (a rotor at a limit); else the thrust exactly, no yaw, the
-    /// roll/pitch torques scaled by the largest common factor that fits; else every rotor at
-    /// the nearest limit. Always inside the limits. (Plain clipping of the exact forces fails
-    /// this: it changes the thrust.)
+    /// it fits; else the roll/pitch torques and the thrust exactly, with the largest yaw torque
+    /// of the requested sign that fits (a rotor at a limit); else the roll/pitch torques
+    /// exactly, no yaw, and the thrust nearest the requested one that fits; else no yaw and the
+    /// roll/pitch torques scaled by a common factor below 1 that spans the whole range. Always
+    /// inside the limits. (Plain clipping of the exact forces fails this: it changes the
+    /// thrust and the torques together.)
     #[test]
     fn allocation_within_limits_keeps_its_priorities(
         fz in -10.0..80.0f64, mu in prop::array::uniform3(-4.0..4.0f64),
@@ -199,34 +200,51 @@ proptest! {
         let f = out.forces;
         prop_assert!(f.iter().all(|x| (lo..=hi).contains(x)), "{f:?} outside [{lo}, {hi}]");
         let inside = |f: &Vector4<f64>| f.iter().all(|x| (lo - 1e-12..=hi + 1e-12).contains(x));
-        let at_limit = f.iter().any(|x| (x - lo).abs() < 1e-9 || (x - hi).abs() < 1e-9);
+        let near = |x: f64, y: f64| (x - y).abs() < 1e-9;
         let got = a.wrench(&f);
         let exact = a.rotor_forces(&w);
         let no_yaw = a.rotor_forces(&Wrench { thrust: fz, torque: Vector3::new(mu[0], mu[1], 0.0) });
+        let tilt = a.rotor_forces(&Wrench { thrust: 0.0, torque: Vector3::new(mu[0], mu[1], 0.0) });
         if inside(&exact) {
             prop_assert!(!out.saturated);
             assert_relative_eq!(f, exact, epsilon = 1e-12);
             return Ok(());
         }
         prop_assert!(out.saturated);
-        prop_assert!(at_limit, "saturated but no rotor at a limit: {f:?}");
         if inside(&no_yaw) {
+            prop_assert!(f.iter().any(|x| near(*x, lo) || near(*x, hi)), "no rotor at a limit: {f:?}");
             assert_relative_eq!(got.thrust, fz, epsilon = 1e-9);
             assert_relative_eq!(got.torque.x, mu[0], epsilon = 1e-9);
             assert_relative_eq!(got.torque.y, mu[1], epsilon = 1e-9);
             let ratio = got.torque.z / mu[2];
             prop_assert!((-1e-9..1.0).contains(&ratio), "yaw ratio {ratio}");
-        } else if (lo..=hi).contains(&(fz / 4.0)) {
-            assert_relative_eq!(got.thrust, fz, epsilon = 1e-9);
-            prop_assert!(got.torque.z.abs() < 1e-9);
+            return Ok(());
+        }
+        prop_assert!(got.torque.z.abs() < 1e-9, "yaw {}", got.torque.z);
+        if tilt.max() - tilt.min() <= span {
+            assert_relative_eq!(got.torque.x, mu[0], epsilon = 1e-9);
+            assert_relative_eq!(got.torque.y, mu[1], epsilon = 1e-9);
+            // The nearest collective: clamped into the interval that keeps every rotor inside.
+            let collective = (fz / 4.0).clamp(lo - tilt.min(), hi - tilt.max());
+            assert_relative_eq!(got.thrust, 4.0 * collective, epsilon = 1e-9);
+        } else {
             let t = if mu[0].abs() > mu[1].abs() { got.torque.x / mu[0] } else { got.torque.y / mu[1] };
-            prop_assert!((-1e-9..1.0).contains(&t), "tilt ratio {t}");
+            prop_assert!((0.0..1.0).contains(&t), "tilt ratio {t}");
             assert_relative_eq!(got.torque.x, t * mu[0], epsilon = 1e-9);
             assert_relative_eq!(got.torque.y, t * mu[1], epsilon = 1e-9);
-        } else {
-            let limit = (fz / 4.0).clamp(lo, hi);
-            assert_relative_eq!(f, Vector4::repeat(limit), epsilon = 1e-12);
+            prop_assert!(near(f.max() - f.min(), span), "spread {} of {span}", f.max() - f.min());
         }
+    }
+
+    /// A non-finite wrench comes back non-finite (for the caller to reject), never a panic.
+    #[test]
+    fn allocation_within_limits_passes_non_finite_through(k in 0usize..4, bad in prop::sample::select(vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY])) {
+        let a = RotorAllocation { rotor_arm: 0.3, drag_thrust_ratio: 0.02 };
+        let mut v = [20.0, 0.5, -0.5, 0.1];
+        v[k] = bad;
+        let w = Wrench { thrust: v[0], torque: Vector3::new(v[1], v[2], v[3]) };
+        let out = a.rotor_forces_within(&w, 0.0, 8.0);
+        prop_assert!(out.forces.iter().any(|x| !x.is_finite()));
     }
 
     /// Eq. (11) is the power-consistent input map: u . xi' = f_w . p_b' + mu_w . omega_b + tau . q'

@@ -420,7 +420,7 @@ fn config_fields() -> Table<ControllerConfig> {
     .min(0.0)
     .boolean(
         "actuator_limits_enabled",
-        "The controller respects the actuator limits below: rotor forces by priority (thrust, roll/pitch, then yaw), joint torques clipped",
+        "The controller respects the actuator limits below: rotor forces by priority (roll/pitch, then thrust, then yaw), joint torques clipped",
         |c| c.actuator_limits.is_some(),
         |c, v| {
             c.actuator_limits = if v {
@@ -468,7 +468,7 @@ fn config_fields() -> Table<ControllerConfig> {
     .min(0.0)
     .boolean(
         "anti_windup_enabled",
-        "Freezes the adaptive update at every sample whose command an actuator limit cut (when actuator_limits_enabled)",
+        "The error of a channel whose command an actuator limit cut does not drive the adaptive update (when actuator_limits_enabled)",
         |c| c.actuator_limits.clone().unwrap_or_default().anti_windup,
         |c, v| {
             if let Some(l) = &mut c.actuator_limits {

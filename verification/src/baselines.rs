@@ -37,7 +37,7 @@ pub type BuiltIn = (&'static str, &'static str, &'static [(&'static str, bool)])
 pub const BUILTIN: [BuiltIn; 7] = [
     (
         "none",
-        "no adaptive term (the computed-torque law on the nominal model alone)",
+        "no adaptive term: the computed-torque law on the nominal model alone",
         &[("adaptive_enabled", false)],
     ),
     (

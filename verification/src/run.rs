@@ -362,6 +362,7 @@ pub fn run(
                 arr("delta_hat_mass_phi", 3),
                 arr("delta_hat_mass_q", 5),
                 arr("theta_hat", 7),
+                arr("cut_channels", 11),
             ]
             .concat(),
             [
@@ -406,6 +407,7 @@ pub fn run(
         ix(&ctrl_names, "q_r", 5),
     ];
     let i_thrust = ix(&ctrl_names, "rotor_thrust", 4);
+    let i_cut = ix(&ctrl_names, "cut_channels", 11);
     let (i_vo, i_vi) = (idx(&ctrl_names, "V_o"), idx(&ctrl_names, "V_i"));
     let (i_pe, i_qe) = (ix(&plant_names, "p_e", 3), ix(&plant_names, "q_e", 4));
     let i_xi = xi_parts(&plant_names, ["true_p_b", "true_phi_b", "true_q"]);
@@ -452,7 +454,6 @@ pub fn run(
     let mut errors = Errors::default();
     let mut negative = 0usize;
     let mut saturated = 0usize;
-    let vr_saturated = fmus.controller.require("saturated")?.vr;
     let mut outcome = Outcome::Completed;
     let wall = Instant::now();
     for k in 0..=steps {
@@ -523,28 +524,21 @@ pub fn run(
                 chi_hat: law.weights().to_vec(),
                 basis: law.basis_at(&p_b),
             });
-            // The FMU's anti-windup: no update from a sample whose command a limit cut.
-            let mut sat = [0];
-            let frozen = match lp.slaves[CONTROLLER].get_boolean(&[vr_saturated], &mut sat) {
-                Ok(()) => sat[0] != 0,
-                Err(err) => {
-                    lp.mark_failed(&err);
-                    outcome = Outcome::Stopped {
-                        time: t,
-                        reason: err.to_string(),
-                    };
-                    break;
-                }
-            };
-            if frozen {
+            // The FMU's anti-windup: the channels whose command a limit cut do not drive the
+            // update.
+            let cut: [bool; 11] = std::array::from_fn(|j| ct.values[i_cut[j]] != 0.0);
+            if cut.iter().any(|c| *c) {
                 saturated += 1;
             }
             let anti_windup = controller
                 .actuator_limits
                 .as_ref()
                 .is_some_and(|l| l.anti_windup);
-            if controller.adaptive_enabled && !(frozen && anti_windup) {
-                law.update(&p_b, &meas.into(), &meas_dot.into(), controller.period);
+            if controller.adaptive_enabled {
+                let frozen = if anti_windup { cut } else { [false; 11] };
+                let (e, e_dot) =
+                    aerial_arm_control::anti_windup_errors(&frozen, &meas.into(), &meas_dot.into());
+                law.update(&p_b, &e, &e_dot, controller.period);
             }
         }
         if record {

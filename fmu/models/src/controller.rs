@@ -207,8 +207,14 @@ fn outputs() -> Table<Output> {
     )
     .boolean_out(
         "saturated",
-        "An actuator limit cut the command at this sample (with anti-windup, the adaptive estimate is not updated for it; false when actuator_limits_enabled is off)",
+        "An actuator limit cut the command at this sample (false when actuator_limits_enabled is off)",
         |o| o.diagnostics.saturated,
+    )
+    .array_out(
+        "cut_channels",
+        "1",
+        "1 for each channel (xi order: p, psi, theta, phi, q) whose command a limit cut at this sample, else 0; with anti_windup_enabled its error does not drive the adaptive update",
+        |o| std::array::from_fn::<f64, 11, _>(|i| f64::from(u8::from(o.diagnostics.cut_channels[i]))),
     );
     f
 }
