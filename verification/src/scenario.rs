@@ -196,7 +196,7 @@ pub struct CampaignSection {
 impl Default for CampaignSection {
     fn default() -> Self {
         // The case study's campaign (level P1 of the README's baselines): tracking passes in
-        // 100 of 100 runs with the `default` preset, 47 without adaptation.
+        // 100 of 100 runs with the `default` preset, 67 without adaptation (README, the baselines table).
         CampaignSection {
             runs: 100,
             base_seed: 1,
