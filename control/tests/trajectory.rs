@@ -54,6 +54,38 @@ const H: f64 = 0.01;
 /// Relative tolerance of the finite-difference checks (absolute floor 1e-12).
 const TOL: f64 = 1e-7;
 
+/// Velocity, acceleration, angular velocity and angular acceleration of `traj` at `t` against
+/// the finite differences of position, velocity, orientation and angular velocity (relative
+/// tolerance [`TOL`], absolute floor `floor`).
+fn derivatives_match(traj: &CaseStudy, t: f64, floor: f64) -> Result<(), TestCaseError> {
+    let r = traj.at(t);
+    let v = richardson(central(|t| traj.at(t).position, t), H);
+    prop_assert!(
+        common::close(&v, &r.velocity, TOL, floor),
+        "v {v:?} vs {:?}",
+        r.velocity
+    );
+    let a = richardson(central(|t| traj.at(t).velocity, t), H);
+    prop_assert!(
+        common::close(&a, &r.acceleration, TOL, floor),
+        "a {a:?} vs {:?}",
+        r.acceleration
+    );
+    let w = richardson(angular_rate(traj, t), H);
+    prop_assert!(
+        common::close(&w, &r.angular_velocity, TOL, floor),
+        "w {w:?} vs {:?}",
+        r.angular_velocity
+    );
+    let dw = richardson(central(|t| traj.at(t).angular_velocity, t), H);
+    prop_assert!(
+        common::close(&dw, &r.angular_acceleration, TOL, floor),
+        "dw {dw:?} vs {:?}",
+        r.angular_acceleration
+    );
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(500))]
 
@@ -61,19 +93,7 @@ proptest! {
     /// derivatives of position, velocity, orientation and angular velocity.
     #[test]
     fn derivatives_match_finite_differences(t in 0.1..54.9f64) {
-        let traj = CaseStudy::default();
-        let r = traj.at(t);
-        let v = richardson(central(|t| traj.at(t).position, t), H);
-        prop_assert!(common::close(&v, &r.velocity, TOL, 1e-12), "v {v:?} vs {:?}", r.velocity);
-        let a = richardson(central(|t| traj.at(t).velocity, t), H);
-        prop_assert!(common::close(&a, &r.acceleration, TOL, 1e-12), "a {a:?} vs {:?}", r.acceleration);
-        let w = richardson(angular_rate(&traj, t), H);
-        prop_assert!(common::close(&w, &r.angular_velocity, TOL, 1e-12), "w {w:?} vs {:?}", r.angular_velocity);
-        let dw = richardson(central(|t| traj.at(t).angular_velocity, t), H);
-        prop_assert!(
-            common::close(&dw, &r.angular_acceleration, TOL, 1e-12),
-            "dw {dw:?} vs {:?}", r.angular_acceleration
-        );
+        derivatives_match(&CaseStudy::default(), t, 1e-12)?;
     }
 
     /// The path and orientation are SPEC §3's formulas: `p_d = p_e0 + [cos(4 pi s) - 1,
@@ -122,19 +142,7 @@ proptest! {
         climb in -2.0..4.0f64,
         rotation in -0.8..0.8f64,
     ) {
-        let traj = lemniscate(ax, ay, turns, climb, rotation);
-        let r = traj.at(t);
-        let v = richardson(central(|t| traj.at(t).position, t), H);
-        prop_assert!(common::close(&v, &r.velocity, TOL, 1e-11), "v {v:?} vs {:?}", r.velocity);
-        let a = richardson(central(|t| traj.at(t).velocity, t), H);
-        prop_assert!(common::close(&a, &r.acceleration, TOL, 1e-11), "a {a:?} vs {:?}", r.acceleration);
-        let w = richardson(angular_rate(&traj, t), H);
-        prop_assert!(common::close(&w, &r.angular_velocity, TOL, 1e-11), "w {w:?} vs {:?}", r.angular_velocity);
-        let dw = richardson(central(|t| traj.at(t).angular_velocity, t), H);
-        prop_assert!(
-            common::close(&dw, &r.angular_acceleration, TOL, 1e-11),
-            "dw {dw:?} vs {:?}", r.angular_acceleration
-        );
+        derivatives_match(&lemniscate(ax, ay, turns, climb, rotation), t, 1e-11)?;
     }
 
     /// The figure eight is its formula: `p_e0 + [A_x sin(w s), A_y sin(2 w s), climb s]`, the

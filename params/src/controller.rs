@@ -102,6 +102,29 @@ const DEFAULT_TILT_TIME_CONSTANT: f64 = 0.3;
 /// The start of `projection_radius` when projection is off (1).
 const PROJECTION_RADIUS_WHEN_OFF: f64 = 5.0;
 
+/// The getter of one actuator limit: the configured one, or its default when the limits are off.
+fn limit_get(
+    get: fn(&ActuatorLimits) -> f64,
+) -> impl Fn(&ControllerConfig) -> f64 + Send + Sync + 'static {
+    move |c| {
+        c.actuator_limits
+            .as_ref()
+            .map_or_else(|| get(&ActuatorLimits::default()), get)
+    }
+}
+
+/// The setter of one actuator limit: applied only when the limits are on (after
+/// `actuator_limits_enabled`, in table order).
+fn limit_set(
+    set: fn(&mut ActuatorLimits, f64),
+) -> impl Fn(&mut ControllerConfig, f64) + Send + Sync + 'static {
+    move |c, v| {
+        if let Some(l) = &mut c.actuator_limits {
+            set(l, v);
+        }
+    }
+}
+
 /// The parameters of the Controller FMU, in declaration order, with the start values of the
 /// `default` preset. The preset comes first: setting it resets the configuration to the
 /// preset's, and the entries after it overwrite what they set.
@@ -434,36 +457,24 @@ fn config_fields() -> Table<ControllerConfig> {
         "thrust_min",
         "N",
         "Smallest rotor force the allocation may command (when actuator_limits_enabled)",
-        |c| c.actuator_limits.clone().unwrap_or_default().thrust_min,
-        |c, v| {
-            if let Some(l) = &mut c.actuator_limits {
-                l.thrust_min = v;
-            }
-        },
+        limit_get(|l| l.thrust_min),
+        limit_set(|l, v| l.thrust_min = v),
     )
     .min(0.0)
     .scalar(
         "thrust_max",
         "N",
         "Largest rotor force the allocation may command (when actuator_limits_enabled)",
-        |c| c.actuator_limits.clone().unwrap_or_default().thrust_max,
-        |c, v| {
-            if let Some(l) = &mut c.actuator_limits {
-                l.thrust_max = v;
-            }
-        },
+        limit_get(|l| l.thrust_max),
+        limit_set(|l, v| l.thrust_max = v),
     )
     .min(0.0)
     .scalar(
         "joint_torque_max",
         "N.m",
         "Largest joint torque magnitude the controller may command (when actuator_limits_enabled)",
-        |c| c.actuator_limits.clone().unwrap_or_default().joint_torque_max,
-        |c, v| {
-            if let Some(l) = &mut c.actuator_limits {
-                l.joint_torque_max = v;
-            }
-        },
+        limit_get(|l| l.joint_torque_max),
+        limit_set(|l, v| l.joint_torque_max = v),
     )
     .min(0.0)
     .boolean(

@@ -145,6 +145,9 @@ pub struct CampaignSummary {
     pub baselines: Vec<BaselineCampaign>,
 }
 
+/// The name of the payload's recovery-time percentiles.
+const RECOVERY: &str = "payload: recovery time (s)";
+
 /// A campaign's figures for one adaptive term: its row of the baselines table.
 #[derive(Debug, Clone, Serialize)]
 pub struct BaselineCampaign {
@@ -170,28 +173,13 @@ impl BaselineCampaign {
     /// The row of a campaign that decided the `tracking` check in every run.
     pub fn of(name: &str, description: &str, c: &CampaignSummary) -> Self {
         let done: Vec<&RunSummary> = c.all.iter().filter_map(|r| r.summary.as_ref()).collect();
-        let pick = |f: fn(&RunSummary) -> f64| done.iter().map(|s| f(s)).collect::<Vec<_>>();
-        let mut percentiles = vec![
-            percentiles("max ‖e_p‖ (m)", pick(|s| s.after_transient.e_p.max)),
-            percentiles("max ‖e_o‖", pick(|s| s.after_transient.e_o.max)),
-            percentiles(
-                "max vehicle position (m)",
-                pick(|s| s.after_transient.vehicle_position.max),
-            ),
-            percentiles(
-                "max vehicle orientation (rad)",
-                pick(|s| s.after_transient.vehicle_orientation.max),
-            ),
-            percentiles("max joints (rad)", pick(|s| s.after_transient.joints.max)),
-        ];
-        let recovery: Vec<f64> = done
+        // The campaign's own percentiles: the maxima and the payload's recovery time.
+        let percentiles = c
+            .percentiles
             .iter()
-            .filter_map(|s| s.payload.as_ref())
-            .map(|p| p.recovery_time.unwrap_or(f64::INFINITY))
+            .filter(|p| p.name.starts_with("max ") || p.name == RECOVERY)
+            .cloned()
             .collect();
-        if !recovery.is_empty() {
-            percentiles.push(self::percentiles("payload: recovery time (s)", recovery));
-        }
         BaselineCampaign {
             name: name.into(),
             description: description.into(),
@@ -345,10 +333,7 @@ pub fn campaign(
             percentiles_of("payload: peak ‖e_p‖ (m)", of(|p| p.peak.e_p)),
             percentiles_of("payload: peak ‖e_o‖", of(|p| p.peak.e_o)),
             percentiles_of("payload: peak joints (rad)", of(|p| p.peak.joints)),
-            percentiles_of(
-                "payload: recovery time (s)",
-                of(|p| p.recovery_time.unwrap_or(f64::INFINITY)),
-            ),
+            percentiles_of(RECOVERY, of(|p| p.recovery_time.unwrap_or(f64::INFINITY))),
         ]);
     }
     let badness = |r: &CampaignRun| match &r.summary {

@@ -454,6 +454,10 @@ pub fn run(
     let mut errors = Errors::default();
     let mut negative = 0usize;
     let mut saturated = 0usize;
+    let anti_windup = controller
+        .actuator_limits
+        .as_ref()
+        .is_some_and(|l| l.anti_windup);
     let mut outcome = Outcome::Completed;
     let wall = Instant::now();
     for k in 0..=steps {
@@ -530,10 +534,6 @@ pub fn run(
             if cut.iter().any(|c| *c) {
                 saturated += 1;
             }
-            let anti_windup = controller
-                .actuator_limits
-                .as_ref()
-                .is_some_and(|l| l.anti_windup);
             if controller.adaptive_enabled {
                 let frozen = if anti_windup { cut } else { [false; 11] };
                 let (e, e_dot) =
