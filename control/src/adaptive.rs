@@ -3,26 +3,147 @@
 //! `delta_hat = Lambda(xi) chi_hat` with a block-diagonal RBF regressor: every one of the 11
 //! channels of `xi` has its own weights on one shared set of radial basis functions
 //! `lambda_h(xi) = exp(-||x(xi) - c_h||^2 / (2 sigma^2))` (eq. 36, with the square the paper
-//! drops), where `x(xi)` is the vehicle position `p_b` (m): the case-study path moves the vehicle
-//! 6 m and the attitude and joints little, so `p_b` is the coordinate that tells apart the places
-//! where the uncertainty differs. An optional constant basis function (`bias_term`) captures the
-//! part of the uncertainty that is the same everywhere, such as the bias the measurement noise's
+//! drops). The paper leaves the input `x(xi)` open; two are offered ([`RbfInput`]):
+//! - the vehicle position `p_b` (m), with centres along the case-study path: the choice of the
+//!   first implementation, kept for comparison. It tells apart places on one path, not the
+//!   configurations the model error depends on, and on any other path no centre is near;
+//! - the configuration ([`ConfigurationRbf`]): the joints `q` and the tilt `(theta, phi)`,
+//!   normalised to an operating region (each coordinate mapped to [-1, 1]), with centres
+//!   covering the region. The uncertainty the network must cancel (link masses and inertias,
+//!   a payload, the vehicle's inertia) enters through gravity and inertia terms that are
+//!   functions of `q` and the tilt, not of where the vehicle is.
+//!
+//! An optional constant basis function (`bias_term`) captures the part of the uncertainty that
+//! is the same everywhere, such as a vehicle-mass error or the bias the measurement noise's
 //! non-zero mean puts on the tilt. Update law (37): `chi_hat' = (1/beta) Lambda^T B^T Q z`.
 
 use nalgebra::{Matrix2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use aerial_arm_model::{MASS_PARAMETERS, NDOF, Vector11};
+use aerial_arm_model::{ARM_DOF, MASS_PARAMETERS, NDOF, Q0, Vector11};
 
 use crate::trajectory::CaseStudy;
 
-/// The RBF network's centres and width (SPEC §2: not given by the paper; chosen here).
+/// What the RBF network (36) reads (SPEC §2: the paper does not say).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RbfInput {
+    /// The vehicle position `p_b` (m), against [`RbfConfig::centres`] with width
+    /// [`RbfConfig::width`] (m).
+    #[default]
+    VehiclePosition,
+    /// The joints and the tilt, normalised to the operating region of
+    /// [`RbfConfig::configuration`], against its centres and width.
+    Configuration,
+}
+
+/// Number of coordinates of the configuration input: the joints `q_1..q_5`, then the tilt
+/// `theta` (pitch) and `phi` (roll).
+pub const CONFIGURATION_INPUTS: usize = ARM_DOF + 2;
+
+/// The configuration input of the RBF network: an operating region (a box in joint and tilt
+/// space), the normalisation that maps it to `[-1, 1]^7`, and centres that cover it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConfigurationRbf {
+    /// Centre of the region: `q_1..q_5`, `theta`, `phi` (rad).
+    pub region_centre: [f64; CONFIGURATION_INPUTS],
+    /// Half-width of the region per coordinate (rad); the normalised coordinate is
+    /// `(x - region_centre) / half_range`.
+    pub half_range: [f64; CONFIGURATION_INPUTS],
+    /// Centres `c_h` in normalised coordinates (1).
+    pub centres: Vec<[f64; CONFIGURATION_INPUTS]>,
+    /// Common width `sigma` in normalised coordinates (1).
+    pub width: f64,
+}
+
+/// Number of centres of [`ConfigurationRbf::default`].
+pub const DEFAULT_CONFIGURATION_CENTRES: usize = 32;
+
+impl Default for ConfigurationRbf {
+    /// The region around the case study's start: `q0` (rad) and a level vehicle, half-ranges
+    /// 0.5 rad for the joints and 0.25 rad for the tilt; [`DEFAULT_CONFIGURATION_CENTRES`]
+    /// centres, width 0.8 (the normalised spacing of 32 points in a 7-cube is about
+    /// `(2^7 / 32)^(1/7) = 1.22`; a width near 2/3 of it makes neighbours overlap at about
+    /// one half).
+    fn default() -> Self {
+        let mut region_centre = [0.0; CONFIGURATION_INPUTS];
+        region_centre[..ARM_DOF].copy_from_slice(&Q0);
+        let mut half_range = [0.5; CONFIGURATION_INPUTS];
+        half_range[ARM_DOF] = 0.25;
+        half_range[ARM_DOF + 1] = 0.25;
+        ConfigurationRbf::covering(
+            region_centre,
+            half_range,
+            DEFAULT_CONFIGURATION_CENTRES,
+            0.8,
+        )
+    }
+}
+
+/// The `k`-th element (k >= 1) of the van der Corput sequence in base `b`, in (0, 1).
+fn radical_inverse(mut k: usize, b: usize) -> f64 {
+    let mut f = 1.0;
+    let mut x = 0.0;
+    while k > 0 {
+        f /= b as f64;
+        x += f * (k % b) as f64;
+        k /= b;
+    }
+    x
+}
+
+/// The first seven primes: the bases of the Halton sequence in seven dimensions.
+const HALTON_BASES: [usize; CONFIGURATION_INPUTS] = [2, 3, 5, 7, 11, 13, 17];
+
+impl ConfigurationRbf {
+    /// `n` centres covering the region: the region's centre, then the first `n - 1` points of
+    /// the Halton sequence (bases 2..17, a low-discrepancy cover of the cube; Halton 1960)
+    /// mapped to `[-1, 1]^7`.
+    pub fn covering(
+        region_centre: [f64; CONFIGURATION_INPUTS],
+        half_range: [f64; CONFIGURATION_INPUTS],
+        n: usize,
+        width: f64,
+    ) -> Self {
+        let centres = (0..n)
+            .map(|k| {
+                if k == 0 {
+                    [0.0; CONFIGURATION_INPUTS]
+                } else {
+                    std::array::from_fn(|d| 2.0 * radical_inverse(k, HALTON_BASES[d]) - 1.0)
+                }
+            })
+            .collect();
+        ConfigurationRbf {
+            region_centre,
+            half_range,
+            centres,
+            width,
+        }
+    }
+
+    /// The normalised input at the configuration `xi` (p_b, psi, theta, phi, q): each of
+    /// `q_1..q_5, theta, phi` minus the region's centre over its half-range (1).
+    pub fn normalised(&self, xi: &Vector11) -> [f64; CONFIGURATION_INPUTS] {
+        std::array::from_fn(|d| {
+            let x = if d < ARM_DOF {
+                xi[6 + d]
+            } else {
+                xi[4 + d - ARM_DOF]
+            };
+            (x - self.region_centre[d]) / self.half_range[d]
+        })
+    }
+}
+
+/// The RBF network's input, centres and width (SPEC §2: not given by the paper; chosen here).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RbfConfig {
-    /// Centres `c_h` in vehicle-position space (m).
+    /// Centres `c_h` in vehicle-position space (m), read when `input` is the vehicle position.
     pub centres: Vec<[f64; 3]>,
-    /// Common width `sigma` (m).
+    /// Common width `sigma` of those centres (m).
     pub width: f64,
     /// Adds a constant basis function `lambda_0 = 1` to every channel.
     pub bias_term: bool,
@@ -31,6 +152,19 @@ pub struct RbfConfig {
     /// gets `true` (the paper's network).
     #[serde(default = "yes")]
     pub radial: bool,
+    /// Divides the radial values by their sum (a normalised RBF network, Moody and Darken 1989):
+    /// they then sum to 1 wherever any is non-zero, so the adaptation gain `sum lambda_h^2`
+    /// stays at most 1 whatever the width and the number of centres, and far from every centre
+    /// the nearest one's weight still acts. A file that omits it gets `false` (the paper's (36)).
+    #[serde(default)]
+    pub normalised: bool,
+    /// What the network reads. A file that omits it gets the vehicle position.
+    #[serde(default)]
+    pub input: RbfInput,
+    /// The configuration input's region, centres and width, read when `input` is the
+    /// configuration. A file that omits it gets [`ConfigurationRbf::default`].
+    #[serde(default)]
+    pub configuration: ConfigurationRbf,
 }
 
 fn yes() -> bool {
@@ -40,7 +174,7 @@ fn yes() -> bool {
 impl RbfConfig {
     /// `n` centres equally spaced by arc length along the vehicle path of the case study (the
     /// end-effector path shifted by the initial end-effector offset `p_b0 - p_e0`), width equal
-    /// to the spacing, with the bias term.
+    /// to the spacing, with the bias term; input the vehicle position.
     pub fn along_case_study(n: usize, vehicle_offset: Vector3<f64>) -> Self {
         let traj = CaseStudy::default();
         let samples = 2000;
@@ -76,6 +210,9 @@ impl RbfConfig {
             width: spacing.max(1e-3),
             bias_term: true,
             radial: true,
+            normalised: false,
+            input: RbfInput::VehiclePosition,
+            configuration: ConfigurationRbf::default(),
         }
     }
 
@@ -84,21 +221,76 @@ impl RbfConfig {
         self.radial_len() + usize::from(self.bias_term)
     }
 
-    /// Number of radial basis functions in use (0 when `radial` is off).
+    /// Number of radial basis functions in use: the centres of the selected input (0 when
+    /// `radial` is off).
     pub fn radial_len(&self) -> usize {
-        if self.radial { self.centres.len() } else { 0 }
+        match (self.radial, self.input) {
+            (false, _) => 0,
+            (true, RbfInput::VehiclePosition) => self.centres.len(),
+            (true, RbfInput::Configuration) => self.configuration.centres.len(),
+        }
     }
 
-    /// Eq. (36): the basis functions at vehicle position `p_b` (m), written into `out`.
-    pub fn evaluate(&self, p_b: &Vector3<f64>, out: &mut [f64]) {
-        let inv = -0.5 / (self.width * self.width);
-        for (o, c) in out.iter_mut().zip(&self.centres[..self.radial_len()]) {
-            let d = p_b - Vector3::from(*c);
-            *o = (d.norm_squared() * inv).exp();
+    /// Eq. (36): the basis functions at the configuration `xi` (p_b in m, psi, theta, phi, q
+    /// in rad), written into `out` (`basis_len` values, the bias term last).
+    pub fn evaluate(&self, xi: &Vector11, out: &mut [f64]) {
+        let n = self.radial_len();
+        match self.input {
+            RbfInput::VehiclePosition => {
+                let inv = -0.5 / (self.width * self.width);
+                let p_b: Vector3<f64> = xi.fixed_rows::<3>(0).into();
+                for (o, c) in out.iter_mut().zip(&self.centres[..n]) {
+                    let d = p_b - Vector3::from(*c);
+                    *o = (d.norm_squared() * inv).exp();
+                }
+            }
+            RbfInput::Configuration => {
+                let cfg = &self.configuration;
+                let inv = -0.5 / (cfg.width * cfg.width);
+                let x = cfg.normalised(xi);
+                for (o, c) in out.iter_mut().zip(&cfg.centres[..n]) {
+                    let d2: f64 = x.iter().zip(c).map(|(a, b)| (a - b) * (a - b)).sum();
+                    *o = (d2 * inv).exp();
+                }
+            }
+        }
+        if self.normalised {
+            let sum: f64 = out[..n].iter().sum();
+            if sum > 0.0 {
+                out[..n].iter_mut().for_each(|o| *o /= sum);
+            }
         }
         if self.bias_term {
-            out[self.radial_len()] = 1.0;
+            out[n] = 1.0;
         }
+    }
+
+    /// Checks what [`RbfConfig::evaluate`] needs: positive finite widths and half-ranges,
+    /// finite centres. The error names the field.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        let positive = |name: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err((name, format!("{v} is not a positive finite number")))
+            }
+        };
+        positive("rbf.width", self.width)?;
+        if self.centres.iter().flatten().any(|c| !c.is_finite()) {
+            return Err(("rbf.centres", "not finite".into()));
+        }
+        let cfg = &self.configuration;
+        positive("rbf.configuration.width", cfg.width)?;
+        for &h in &cfg.half_range {
+            positive("rbf.configuration.half_range", h)?;
+        }
+        if cfg.region_centre.iter().any(|c| !c.is_finite()) {
+            return Err(("rbf.configuration.region_centre", "not finite".into()));
+        }
+        if cfg.centres.iter().flatten().any(|c| !c.is_finite()) {
+            return Err(("rbf.configuration.centres", "not finite".into()));
+        }
+        Ok(())
     }
 }
 
@@ -259,11 +451,11 @@ impl Adaptive {
         self.reversed = true;
     }
 
-    /// The basis values `Lambda(xi)` (36) at vehicle position `p_b` (m), one per weight of a
-    /// channel (the bias term last).
-    pub fn basis_at(&self, p_b: &Vector3<f64>) -> Vec<f64> {
+    /// The basis values `Lambda(xi)` (36) at the configuration `xi` (p_b in m, psi, theta,
+    /// phi, q in rad), one per weight of a channel (the bias term last).
+    pub fn basis_at(&self, xi: &Vector11) -> Vec<f64> {
         let mut out = vec![0.0; self.rbf.basis_len()];
-        self.rbf.evaluate(p_b, &mut out);
+        self.rbf.evaluate(xi, &mut out);
         out
     }
 
@@ -304,26 +496,32 @@ impl Adaptive {
         out
     }
 
-    fn refresh_basis(&mut self, p_b: &Vector3<f64>) {
+    fn refresh_basis(&mut self, xi: &Vector11) {
         if self.basis.len() != self.rbf.basis_len() {
             self.basis = vec![0.0; self.rbf.basis_len()];
         }
-        self.rbf.evaluate(p_b, &mut self.basis);
+        self.rbf.evaluate(xi, &mut self.basis);
     }
 
-    /// Eq. (35): `delta_hat = Lambda(xi) chi_hat` (m/s^2, rad/s^2) at vehicle position `p_b`.
-    pub fn estimate(&self, p_b: &Vector3<f64>) -> Vector11 {
+    /// Eq. (35): `delta_hat = Lambda(xi) chi_hat` (m/s^2, rad/s^2) at the configuration `xi`.
+    pub fn estimate(&self, xi: &Vector11) -> Vector11 {
         let n = self.rbf.basis_len();
-        let inv = -0.5 / (self.rbf.width * self.rbf.width);
         let mut delta = Vector11::zeros();
-        for h in 0..n {
-            let lambda = match self.rbf.centres[..self.rbf.radial_len()].get(h) {
-                Some(c) => ((p_b - Vector3::from(*c)).norm_squared() * inv).exp(),
-                None => 1.0, // the bias term
-            };
-            for (i, d) in delta.iter_mut().enumerate() {
-                *d += self.chi[i * n + h] * lambda;
-            }
+        if n == 0 {
+            return delta;
+        }
+        // The basis values on the stack for networks of up to 64 functions.
+        let mut stack = [0.0; 64];
+        let mut heap = Vec::new();
+        let basis: &mut [f64] = if n <= stack.len() {
+            &mut stack[..n]
+        } else {
+            heap.resize(n, 0.0);
+            &mut heap
+        };
+        self.rbf.evaluate(xi, basis);
+        for (d, chi) in delta.iter_mut().zip(self.chi.chunks_exact(n)) {
+            *d = chi.iter().zip(basis.iter()).map(|(c, l)| c * l).sum();
         }
         delta
     }
@@ -333,10 +531,11 @@ impl Adaptive {
         Vector11::from_fn(|i, _| self.b[i] * err[i] + err_dot[i])
     }
 
-    /// The rate of eq. (37), `chi_hat' = (1/beta) Lambda^T B^T Q z`, at `p_b` with
-    /// `z = [xi_r - xi; xi_r' - xi']`, before projection. Channel-major, like the weights.
-    pub fn rate(&mut self, p_b: &Vector3<f64>, err: &Vector11, err_dot: &Vector11) -> Vec<f64> {
-        self.refresh_basis(p_b);
+    /// The rate of eq. (37), `chi_hat' = (1/beta) Lambda^T B^T Q z`, at the configuration
+    /// `xi` with `z = [xi_r - xi; xi_r' - xi']`, before projection. Channel-major, like the
+    /// weights.
+    pub fn rate(&mut self, xi: &Vector11, err: &Vector11, err_dot: &Vector11) -> Vec<f64> {
+        self.refresh_basis(xi);
         let s = self.sliding(err, err_dot);
         let n = self.basis.len();
         let mut r = vec![0.0; NDOF * n];
@@ -352,8 +551,8 @@ impl Adaptive {
     /// projection radius `r`, the rate's outward radial part is removed on the sphere
     /// `||chi_hat_i|| = r` (the projection operator, Astrom and Wittenmark 1995) and the result
     /// is clipped to the ball, so `||chi_hat_i|| <= r` always.
-    pub fn update(&mut self, p_b: &Vector3<f64>, err: &Vector11, err_dot: &Vector11, dt: f64) {
-        self.refresh_basis(p_b);
+    pub fn update(&mut self, xi: &Vector11, err: &Vector11, err_dot: &Vector11, dt: f64) {
+        self.refresh_basis(xi);
         let s = self.sliding(err, err_dot);
         let n = self.basis.len();
         if n == 0 {

@@ -465,7 +465,9 @@ impl ControllerConfig {
         }
         positive("min_thrust", self.min_thrust)?;
         positive("dls_threshold", self.dls_threshold)?;
-        positive("rbf.width", self.rbf.width)?;
+        self.rbf
+            .validate()
+            .map_err(|(field, e)| ConfigError::new(field, e))?;
         if !(self.lyapunov_b_ratio > 0.0 && self.lyapunov_b_ratio < 1.0) {
             return Err(ConfigError::new(
                 "lyapunov_b_ratio",
@@ -477,9 +479,6 @@ impl ControllerConfig {
         }
         if let ClikTilt::Filtered { time_constant } = self.clik_tilt {
             positive("clik_tilt.time_constant", time_constant)?;
-        }
-        if self.rbf.centres.iter().flatten().any(|c| !c.is_finite()) {
-            return Err(ConfigError::new("rbf.centres", "not finite".into()));
         }
         if let Some(l) = &self.actuator_limits {
             l.validate()

@@ -41,6 +41,15 @@ impl Measurement {
         }
     }
 
+    /// The measured configuration `xi = [p_b; phi_b; q]` (m, rad).
+    pub fn xi(&self) -> Vector11 {
+        let mut xi = Vector11::zeros();
+        xi.fixed_rows_mut::<3>(0).copy_from(&self.p_b);
+        xi.fixed_rows_mut::<3>(3).copy_from(&self.phi_b);
+        xi.fixed_rows_mut::<ARM_DOF>(6).copy_from(&self.q);
+        xi
+    }
+
     fn zeta(&self) -> Zeta {
         let mut z = Zeta::zeros();
         z.fixed_rows_mut::<3>(0).copy_from(&self.p_b);
@@ -502,7 +511,7 @@ impl Controller {
         self.last_zeta_ddot = p.zeta_ddot;
         if self.config.adaptive_enabled {
             let (err, err_dot) = anti_windup_errors(&p.frozen, &p.xi_err, &p.xi_err_dot);
-            self.adaptive.update(&p.p_b, &err, &err_dot, h);
+            self.adaptive.update(&p.xi, &err, &err_dot, h);
             if let Some(w) = &p.mass_regressor {
                 self.adaptive.update_mass(w, &err, &err_dot, h);
             }
@@ -558,10 +567,7 @@ impl Controller {
         let clik = self.clik.evaluate(r, &tilt)?;
 
         // Bottom layer at the measured configuration.
-        let mut xi = Vector11::zeros();
-        xi.fixed_rows_mut::<3>(0).copy_from(&y.p_b);
-        xi.fixed_rows_mut::<3>(3).copy_from(&y.phi_b);
-        xi.fixed_rows_mut::<ARM_DOF>(6).copy_from(&y.q);
+        let xi = y.xi();
         let mut xi_dot = Vector11::zeros();
         xi_dot.fixed_rows_mut::<3>(0).copy_from(&p_dot);
         xi_dot.fixed_rows_mut::<3>(3).copy_from(&y.dphi_b);
@@ -613,7 +619,7 @@ impl Controller {
             .as_ref()
             .map_or_else(Vector11::zeros, |w| self.adaptive.mass_estimate(w));
         let delta_hat = if self.config.adaptive_enabled {
-            self.adaptive.estimate(&y.p_b) + delta_hat_mass
+            self.adaptive.estimate(&xi) + delta_hat_mass
         } else {
             Vector11::zeros()
         };
@@ -749,7 +755,7 @@ impl Controller {
         let pending = Pending {
             filters,
             zeta_ddot: zr_ddot,
-            p_b: y.p_b,
+            xi,
             xi_err,
             xi_err_dot,
             mass_regressor,
@@ -815,7 +821,8 @@ pub fn anti_windup_errors(
 pub struct Pending {
     filters: FilterState,
     zeta_ddot: Zeta,
-    p_b: Vector3<f64>,
+    /// The measured configuration the estimate was evaluated at (m, rad).
+    xi: Vector11,
     xi_err: Vector11,
     xi_err_dot: Vector11,
     mass_regressor: Option<MassRegressor>,

@@ -19,7 +19,8 @@ mod filters;
 mod trajectory;
 
 pub use adaptive::{
-    Adaptive, ChannelGains, MassAdaptation, MassRegressor, MassVector, RbfConfig, inner_lyapunov,
+    Adaptive, CONFIGURATION_INPUTS, ChannelGains, ConfigurationRbf, DEFAULT_CONFIGURATION_CENTRES,
+    MassAdaptation, MassRegressor, MassVector, RbfConfig, RbfInput, inner_lyapunov,
 };
 pub use clik::{Clik, ClikGains, ClikOutput, Sigma, TiltInput, Zeta, orientation_error};
 pub use config::{

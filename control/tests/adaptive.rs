@@ -4,18 +4,27 @@
 mod common;
 
 use aerial_arm_control::{
-    Adaptive, ChannelGains, MassAdaptation, MassRegressor, MassVector, RbfConfig, inner_lyapunov,
-    vehicle_offset,
+    Adaptive, ChannelGains, MassAdaptation, MassRegressor, MassVector, RbfConfig, RbfInput,
+    inner_lyapunov, vehicle_offset,
 };
 use aerial_arm_model::{MASS_PARAMETERS, NDOF, Vector11};
 use approx::{assert_relative_eq, relative_eq};
 use nalgebra::{Matrix2, Vector2, Vector3};
 use proptest::prelude::*;
 
-fn basis(rbf: &RbfConfig, p: &Vector3<f64>) -> Vec<f64> {
+fn basis(rbf: &RbfConfig, xi: &Vector11) -> Vec<f64> {
     let mut out = vec![f64::NAN; rbf.basis_len()];
-    rbf.evaluate(p, &mut out);
+    rbf.evaluate(xi, &mut out);
     out
+}
+
+/// The configuration with vehicle position `p` (m), level, the joints at `q0`.
+fn at(p: &Vector3<f64>) -> Vector11 {
+    let mut xi = Vector11::zeros();
+    xi.fixed_rows_mut::<3>(0).copy_from(p);
+    xi.fixed_rows_mut::<5>(6)
+        .copy_from(&nalgebra::SVector::<f64, 5>::from(aerial_arm_model::Q0));
+    xi
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -31,18 +40,44 @@ proptest! {
 
     /// Every basis function is 1 at its own centre; the bias term (if on) is the last element,
     /// equals 1, and is counted by `basis_len`; every value is
-    /// `exp(-||p - c_h||^2 / (2 width^2))`.
+    /// `exp(-||x - c_h||^2 / (2 width^2))`, with `x` the vehicle position or the normalised
+    /// configuration (joints, then theta and phi, each minus the region's centre over its
+    /// half-range; written out here element by element).
     #[test]
-    fn rbf_values(rbf in common::rbf_config(), p in common::vec3(6.0), pick in any::<prop::sample::Index>()) {
-        let n = rbf.centres.len();
+    fn rbf_values(rbf in common::rbf_config(), xi in common::configuration(), pick in any::<prop::sample::Index>()) {
+        let configuration = rbf.input == RbfInput::Configuration;
+        let n = if configuration { rbf.configuration.centres.len() } else { rbf.centres.len() };
         prop_assert_eq!(rbf.basis_len(), n + usize::from(rbf.bias_term));
         let h = pick.index(n);
-        let at_centre = basis(&rbf, &Vector3::from(rbf.centres[h]));
-        prop_assert_eq!(at_centre[h], 1.0);
-        let out = basis(&rbf, &p);
-        for (k, c) in rbf.centres.iter().enumerate() {
-            let d2 = (p - Vector3::from(*c)).norm_squared();
-            let x = d2 / (2.0 * rbf.width * rbf.width);
+        let centre_xi = if configuration {
+            let c = &rbf.configuration;
+            let mut x = xi;
+            for d in 0..5 {
+                x[6 + d] = c.region_centre[d] + c.half_range[d] * c.centres[h][d];
+            }
+            x[4] = c.region_centre[5] + c.half_range[5] * c.centres[h][5];
+            x[5] = c.region_centre[6] + c.half_range[6] * c.centres[h][6];
+            x
+        } else {
+            at(&Vector3::from(rbf.centres[h]))
+        };
+        let at_centre = basis(&rbf, &centre_xi);
+        prop_assert!(relative_eq!(at_centre[h], 1.0, max_relative = 1e-12));
+        let out = basis(&rbf, &xi);
+        let (d2s, width): (Vec<f64>, f64) = if configuration {
+            let c = &rbf.configuration;
+            let x: Vec<f64> = [xi[6], xi[7], xi[8], xi[9], xi[10], xi[4], xi[5]]
+                .iter()
+                .enumerate()
+                .map(|(d, v)| (v - c.region_centre[d]) / c.half_range[d])
+                .collect();
+            (c.centres.iter().map(|cc| x.iter().zip(cc).map(|(a, b)| (a - b).powi(2)).sum()).collect(), c.width)
+        } else {
+            let p = Vector3::new(xi[0], xi[1], xi[2]);
+            (rbf.centres.iter().map(|c| (p - Vector3::from(*c)).norm_squared()).collect(), rbf.width)
+        };
+        for (k, d2) in d2s.iter().enumerate() {
+            let x = d2 / (2.0 * width * width);
             let expected = (-x).exp();
             // exp amplifies the exponent's relative rounding by |x|.
             let tol = 1e-13 * x.max(1.0);
@@ -63,9 +98,9 @@ proptest! {
         d in 0.0..5.0f64,
         width in 0.1..3.0f64,
     ) {
-        let rbf = RbfConfig { centres: vec![[c.x, c.y, c.z]], width, bias_term: false, radial: true };
+        let rbf = RbfConfig { centres: vec![[c.x, c.y, c.z]], width, bias_term: false, ..RbfConfig::along_case_study(1, Vector3::zeros()) };
         prop_assert_eq!(rbf.basis_len(), 1);
-        let v = basis(&rbf, &(c + dir * d))[0];
+        let v = basis(&rbf, &at(&(c + dir * d)))[0];
         let x = d * d / (2.0 * width * width);
         let expected = (-x).exp();
         let tol = 1e-13 * x.max(1.0);
@@ -83,9 +118,9 @@ fn rbf_at_one_width_is_exp_minus_half() {
             centres: vec![[1.0, -2.0, 0.5]],
             width,
             bias_term: true,
-            radial: true,
+            ..RbfConfig::along_case_study(1, Vector3::zeros())
         };
-        let out = basis(&rbf, &Vector3::new(1.0, -2.0 + width, 0.5));
+        let out = basis(&rbf, &at(&Vector3::new(1.0, -2.0 + width, 0.5)));
         assert_relative_eq!(out[0], (-0.5f64).exp(), max_relative = 1e-14);
         assert_eq!(out[1], 1.0);
         assert!((out[0] - (-1.0 / (2.0 * width)).exp()).abs() > 1e-3 || width == 1.0);
@@ -198,7 +233,7 @@ proptest! {
     fn lyapunov_identity(
         channels in common::channels(),
         (rbf, chi_tilde) in common::rbf_with_weights(10.0),
-        p_b in common::vec3(6.0),
+        xi in common::configuration(),
         err in common::vec11(10.0),
         err_dot in common::vec11(10.0),
         beta in prop::array::uniform11(0.1..10.0f64),
@@ -206,8 +241,8 @@ proptest! {
         let b: [f64; NDOF] = std::array::from_fn(|i| channels[i].b);
         let mut adaptive = Adaptive::new(rbf.clone(), beta, b, None);
         let n = rbf.basis_len();
-        let lambda = basis(&rbf, &p_b);
-        let rate = adaptive.rate(&p_b, &err, &err_dot);
+        let lambda = basis(&rbf, &xi);
+        let rate = adaptive.rate(&xi, &err, &err_dot);
         prop_assert_eq!(rate.len(), NDOF * n);
         let chi_tilde_dot: Vec<f64> = rate.iter().map(|r| -r).collect();
 
@@ -280,7 +315,7 @@ proptest! {
     fn update_law_structure(
         channels in common::channels(),
         (rbf, chi0) in common::rbf_with_weights(3.0),
-        p_b in common::vec3(6.0),
+        xi in common::configuration(),
         err in common::vec11(10.0),
         err_dot in common::vec11(10.0),
         beta in prop::array::uniform11(0.1..10.0f64),
@@ -300,10 +335,10 @@ proptest! {
             prop_assert!(relative_eq!(*n2, dot(c, c), epsilon = 0.0, max_relative = 1e-14));
         }
 
-        let lambda = basis(&rbf, &p_b);
+        let lambda = basis(&rbf, &xi);
         let s = a.sliding(&err, &err_dot);
-        let rate = a.rate(&p_b, &err, &err_dot);
-        let est = a.estimate(&p_b);
+        let rate = a.rate(&xi, &err, &err_dot);
+        let est = a.estimate(&xi);
         for (i, c) in channels.iter().enumerate() {
             let qz = c.q() * Vector2::new(err[i], err_dot[i]);
             prop_assert!(relative_eq!(s[i], qz[1], epsilon = 1e-12, max_relative = 1e-12));
@@ -315,7 +350,7 @@ proptest! {
             let mag: f64 = lambda.iter().zip(&chi0[i * n..(i + 1) * n]).map(|(l, c)| (l * c).abs()).sum();
             prop_assert!((est[i] - direct).abs() <= 1e-13 * mag);
         }
-        a.update(&p_b, &err, &err_dot, dt);
+        a.update(&xi, &err, &err_dot, dt);
         for k in 0..NDOF * n {
             let expected = chi0[k] + dt * rate[k];
             prop_assert!(relative_eq!(a.weights()[k], expected, epsilon = 1e-15, max_relative = 1e-13));
@@ -350,8 +385,8 @@ proptest! {
         };
         for k in 0..3000 {
             let p = p0 + v * (k as f64 * dt);
-            with.update(&p, &err, &err_dot, dt);
-            without.update(&p, &err, &err_dot, dt);
+            with.update(&at(&p), &err, &err_dot, dt);
+            without.update(&at(&p), &err, &err_dot, dt);
             for i in 0..NDOF {
                 let nrm = channel_norm(&with, i);
                 prop_assert!(nrm <= radius + 1e-12, "step {k} channel {i}: {nrm} > {radius}");

@@ -3,7 +3,8 @@
 //! parameters of the controller's internal model, over [`ControllerConfig`].
 
 use aerial_arm_control::{
-    ActuatorLimits, AttitudeLaw, ClikTilt, ControllerConfig, MassAdaptation, Preset,
+    ActuatorLimits, AttitudeLaw, ClikTilt, ConfigurationRbf, ControllerConfig, MassAdaptation,
+    Preset, RbfInput,
 };
 
 use crate::field;
@@ -34,6 +35,21 @@ static ATTITUDE_LAW: Enumeration = Enumeration {
     name: "AttitudeLaw",
     description: "Attitude law",
     items: &[("feed_forward", "Eqs. (26)-(27)"), ("pd", "Eqs. (28)-(29)")],
+};
+
+static RBF_INPUT: Enumeration = Enumeration {
+    name: "RbfInput",
+    description: "What the RBF network reads",
+    items: &[
+        (
+            "vehicle_position",
+            "The vehicle position p_b, centres rbf_centre (m)",
+        ),
+        (
+            "configuration",
+            "The joints and the tilt, normalised to the region rbf_region_*",
+        ),
+    ],
 };
 
 static CLIK_TILT: Enumeration = Enumeration {
@@ -367,9 +383,61 @@ fn config_fields() -> Table<ControllerConfig> {
     .min(0.0)
     .boolean_field(
         "rbf_radial",
-        "Uses the radial basis functions of the centres rbf_centre (off: the bias term alone)",
+        "Uses the radial basis functions of the selected input (off: the bias term alone)",
         field!(rbf.radial),
     )
+    .boolean_field(
+        "rbf_normalised",
+        "Divides the radial values by their sum (normalised RBF network; off: the paper's (36))",
+        field!(rbf.normalised),
+    )
+    .enumeration(
+        "rbf_input",
+        &RBF_INPUT,
+        "What the RBFs (36) read",
+        |c| match c.rbf.input {
+            RbfInput::VehiclePosition => 1,
+            RbfInput::Configuration => 2,
+        },
+        |c, v| {
+            c.rbf.input = if v == 2 {
+                RbfInput::Configuration
+            } else {
+                RbfInput::VehiclePosition
+            }
+        },
+    )
+    .integer(
+        "rbf_configuration_centres",
+        (1, 256),
+        "Number of RBF centres covering the configuration region (the region's centre, then Halton points)",
+        |c| c.rbf.configuration.centres.len() as i32,
+        |c, v| {
+            let q = &c.rbf.configuration;
+            c.rbf.configuration =
+                ConfigurationRbf::covering(q.region_centre, q.half_range, v.max(1) as usize, q.width);
+        },
+    )
+    .scalar_field(
+        "rbf_configuration_width",
+        "1",
+        "Width sigma of the configuration RBFs (36), in normalised coordinates",
+        field!(rbf.configuration.width),
+    )
+    .min(0.0)
+    .array_field(
+        "rbf_region_centre",
+        "rad",
+        "Centre of the configuration region: q1..q5, theta, phi",
+        field!(rbf.configuration.region_centre),
+    )
+    .array_field(
+        "rbf_region_half_range",
+        "rad",
+        "Half-width of the configuration region per coordinate (q1..q5, theta, phi): the RBFs read (x - centre) / half_range",
+        field!(rbf.configuration.half_range),
+    )
+    .min(0.0)
     .boolean(
         "mass_adaptation_enabled",
         "Adds the mass regressor (vehicle, links, payload masses) beside the RBF network",

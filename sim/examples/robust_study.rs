@@ -285,6 +285,25 @@ fn variant(s: &mut Scenario, v: &str) {
                 t.climb = 2.0;
                 t.rotation = 0.4;
             }
+            // The RBF network on the configuration (joints, tilt), radial functions on.
+            "rbfq" => {
+                c.rbf.input = aerial_arm_control::RbfInput::Configuration;
+                c.rbf.radial = true;
+            }
+            "rbfp" => c.rbf.radial = true,
+            "qnorm" => c.rbf.normalised = true,
+            "qw" => c.rbf.configuration.width = x(),
+            "qn" => {
+                let q = &c.rbf.configuration;
+                c.rbf.configuration = aerial_arm_control::ConfigurationRbf::covering(
+                    q.region_centre,
+                    q.half_range,
+                    x() as usize,
+                    q.width,
+                );
+            }
+            "qhr" => c.rbf.configuration.half_range[..5].fill(x()),
+            "qht" => c.rbf.configuration.half_range[5..].fill(x()),
             "rot" => s.trajectory.rotation = x(),
             "ax" => s.trajectory.amplitude_x = x(),
             "ay" => s.trajectory.amplitude_y = x(),

@@ -172,7 +172,7 @@ fn sample(
         delta_hat: d.delta_hat.into(),
         delta_hat_mass: d.delta_hat_mass.into(),
         chi_hat,
-        basis: controller.adaptive().basis_at(&plant.measurement().p_b),
+        basis: controller.adaptive().basis_at(&plant.measurement().xi()),
     };
     let errors = ErrorNorms::new(
         &r.position,

@@ -30,74 +30,135 @@ pub struct BaselinesSection {
     pub custom: BTreeMap<String, BTreeMap<String, toml::Value>>,
 }
 
-/// A built-in variant: its name, what it is, and the Controller FMU switches it sets.
-pub type BuiltIn = (&'static str, &'static str, &'static [(&'static str, bool)]);
+/// The value a built-in variant gives a Controller FMU parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Setting {
+    /// A Boolean.
+    Flag(bool),
+    /// An item of an enumeration, by name.
+    Item(&'static str),
+}
 
-/// The built-in variants.
-pub const BUILTIN: [BuiltIn; 7] = [
+use Setting::{Flag, Item};
+
+/// A built-in variant: its name, what it is, and the Controller FMU parameters it sets.
+pub type BuiltIn = (
+    &'static str,
+    &'static str,
+    &'static [(&'static str, Setting)],
+);
+
+/// The built-in variants. The RBF variants name their input: `rbf` reads the vehicle position
+/// (centres along the case-study path, the paper's (36)), `qrbf` the configuration (joints and
+/// tilt, centres covering the region `rbf_region_*`), normalised (the sum of the radial values
+/// is 1: without it the adaptation gain grows with the width and the number of centres, and a
+/// width of 1.6 diverged in 40 of 40 payload runs where the normalised network tracked in 33).
+pub const BUILTIN: [BuiltIn; 10] = [
     (
         "none",
         "no adaptive term: the computed-torque law on the nominal model alone",
-        &[("adaptive_enabled", false)],
+        &[("adaptive_enabled", Flag(false))],
     ),
     (
         "bias",
         "bias basis only: an integrator per channel",
         &[
-            ("adaptive_enabled", true),
-            ("rbf_radial", false),
-            ("rbf_bias_term", true),
-            ("mass_adaptation_enabled", false),
+            ("adaptive_enabled", Flag(true)),
+            ("rbf_radial", Flag(false)),
+            ("rbf_bias_term", Flag(true)),
+            ("mass_adaptation_enabled", Flag(false)),
         ],
     ),
     (
         "rbf",
         "the paper's RBF network (33)-(37) alone, no bias basis",
         &[
-            ("adaptive_enabled", true),
-            ("rbf_radial", true),
-            ("rbf_bias_term", false),
-            ("mass_adaptation_enabled", false),
+            ("adaptive_enabled", Flag(true)),
+            ("rbf_radial", Flag(true)),
+            ("rbf_input", Item("vehicle_position")),
+            ("rbf_normalised", Flag(false)),
+            ("rbf_bias_term", Flag(false)),
+            ("mass_adaptation_enabled", Flag(false)),
         ],
     ),
     (
         "rbf+bias",
         "RBF network and bias basis",
         &[
-            ("adaptive_enabled", true),
-            ("rbf_radial", true),
-            ("rbf_bias_term", true),
-            ("mass_adaptation_enabled", false),
+            ("adaptive_enabled", Flag(true)),
+            ("rbf_radial", Flag(true)),
+            ("rbf_input", Item("vehicle_position")),
+            ("rbf_normalised", Flag(false)),
+            ("rbf_bias_term", Flag(true)),
+            ("mass_adaptation_enabled", Flag(false)),
         ],
     ),
     (
         "mass",
         "mass regressor alone (beyond the paper)",
         &[
-            ("adaptive_enabled", true),
-            ("rbf_radial", false),
-            ("rbf_bias_term", false),
-            ("mass_adaptation_enabled", true),
+            ("adaptive_enabled", Flag(true)),
+            ("rbf_radial", Flag(false)),
+            ("rbf_bias_term", Flag(false)),
+            ("mass_adaptation_enabled", Flag(true)),
         ],
     ),
     (
         "bias+mass",
         "bias basis and mass regressor (the default preset's term)",
         &[
-            ("adaptive_enabled", true),
-            ("rbf_radial", false),
-            ("rbf_bias_term", true),
-            ("mass_adaptation_enabled", true),
+            ("adaptive_enabled", Flag(true)),
+            ("rbf_radial", Flag(false)),
+            ("rbf_bias_term", Flag(true)),
+            ("mass_adaptation_enabled", Flag(true)),
         ],
     ),
     (
         "rbf+bias+mass",
         "RBF network, bias basis and mass regressor",
         &[
-            ("adaptive_enabled", true),
-            ("rbf_radial", true),
-            ("rbf_bias_term", true),
-            ("mass_adaptation_enabled", true),
+            ("adaptive_enabled", Flag(true)),
+            ("rbf_radial", Flag(true)),
+            ("rbf_input", Item("vehicle_position")),
+            ("rbf_normalised", Flag(false)),
+            ("rbf_bias_term", Flag(true)),
+            ("mass_adaptation_enabled", Flag(true)),
+        ],
+    ),
+    (
+        "qrbf",
+        "RBF network on the configuration (joints, tilt) alone, no bias basis",
+        &[
+            ("adaptive_enabled", Flag(true)),
+            ("rbf_radial", Flag(true)),
+            ("rbf_input", Item("configuration")),
+            ("rbf_normalised", Flag(true)),
+            ("rbf_bias_term", Flag(false)),
+            ("mass_adaptation_enabled", Flag(false)),
+        ],
+    ),
+    (
+        "qrbf+bias",
+        "RBF network on the configuration and bias basis",
+        &[
+            ("adaptive_enabled", Flag(true)),
+            ("rbf_radial", Flag(true)),
+            ("rbf_input", Item("configuration")),
+            ("rbf_normalised", Flag(true)),
+            ("rbf_bias_term", Flag(true)),
+            ("mass_adaptation_enabled", Flag(false)),
+        ],
+    ),
+    (
+        "qrbf+bias+mass",
+        "RBF network on the configuration, bias basis and mass regressor",
+        &[
+            ("adaptive_enabled", Flag(true)),
+            ("rbf_radial", Flag(true)),
+            ("rbf_input", Item("configuration")),
+            ("rbf_normalised", Flag(true)),
+            ("rbf_bias_term", Flag(true)),
+            ("mass_adaptation_enabled", Flag(true)),
         ],
     ),
 ];
@@ -155,7 +216,13 @@ impl BaselinesSection {
                 description: (*what).to_owned(),
                 parameters: params
                     .iter()
-                    .map(|(k, b)| ((*k).to_owned(), toml::Value::Boolean(*b)))
+                    .map(|(k, v)| {
+                        let v = match v {
+                            Flag(b) => toml::Value::Boolean(*b),
+                            Item(i) => toml::Value::String((*i).to_owned()),
+                        };
+                        ((*k).to_owned(), v)
+                    })
                     .collect(),
             });
         }

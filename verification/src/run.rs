@@ -516,7 +516,7 @@ pub fn run(
             }
             err[3] = aerial_arm_control::wrap_angle(err[3]);
             meas[3] = aerial_arm_control::wrap_angle(meas[3]);
-            let p_b = Vector3::new(y[0], y[1], y[2]);
+            let y_xi = aerial_arm_model::Vector11::from(y);
             inner.push(InnerSample {
                 time: t,
                 xi_err: err,
@@ -526,7 +526,7 @@ pub fn run(
                 delta_hat: gather(&ct.values, &i_delta_hat),
                 delta_hat_mass: gather(&ct.values, &i_delta_hat_mass),
                 chi_hat: law.weights().to_vec(),
-                basis: law.basis_at(&p_b),
+                basis: law.basis_at(&y_xi),
             });
             // The FMU's anti-windup: the channels whose command a limit cut do not drive the
             // update.
@@ -538,7 +538,7 @@ pub fn run(
                 let frozen = if anti_windup { cut } else { [false; 11] };
                 let (e, e_dot) =
                     aerial_arm_control::anti_windup_errors(&frozen, &meas.into(), &meas_dot.into());
-                law.update(&p_b, &e, &e_dot, controller.period);
+                law.update(&y_xi, &e, &e_dot, controller.period);
             }
         }
         if record {

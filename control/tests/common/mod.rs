@@ -5,7 +5,9 @@
 
 use std::f64::consts::PI;
 
-use aerial_arm_control::{ChannelGains, ClikGains, ControllerConfig, Gains, Preset, RbfConfig};
+use aerial_arm_control::{
+    ChannelGains, ClikGains, ConfigurationRbf, ControllerConfig, Gains, Preset, RbfConfig, RbfInput,
+};
 use aerial_arm_model::{Model, NDOF, NZETA, Params, Q0, Vector11};
 use nalgebra::{SVector, Vector3};
 use proptest::prelude::*;
@@ -43,19 +45,60 @@ pub fn channels() -> impl Strategy<Value = [ChannelGains; NDOF]> {
     prop::array::uniform11(channel_gains())
 }
 
-/// An RBF set: 1 to 7 centres in a 10 m box, width in (0.2, 3) m, with or without the bias term.
+/// An RBF set: either input. Vehicle position: 1 to 7 centres in a 10 m box, width in
+/// (0.2, 3) m. Configuration: 1 to 7 centres in `[-1.5, 1.5]^7`, width in (0.2, 3), a region
+/// centred within 1 rad of `q0` and level, half-ranges in (0.1, 1) rad. With or without the
+/// bias term.
 pub fn rbf_config() -> impl Strategy<Value = RbfConfig> {
     (
         prop::collection::vec(prop::array::uniform3(-5.0..5.0f64), 1..8),
         0.2..3.0f64,
         any::<bool>(),
+        any::<bool>(),
+        prop::collection::vec(prop::array::uniform7(-1.5..1.5f64), 1..8),
+        0.2..3.0f64,
+        prop::array::uniform7(-1.0..1.0f64),
+        prop::array::uniform7(0.1..1.0f64),
     )
-        .prop_map(|(centres, width, bias_term)| RbfConfig {
-            centres,
-            width,
-            bias_term,
-            radial: true,
-        })
+        .prop_map(
+            |(centres, width, bias_term, configuration, q_centres, q_width, shift, half_range)| {
+                let mut region_centre = shift;
+                for (c, q) in region_centre.iter_mut().zip(Q0) {
+                    *c += q;
+                }
+                RbfConfig {
+                    centres,
+                    width,
+                    bias_term,
+                    radial: true,
+                    normalised: false,
+                    input: if configuration {
+                        RbfInput::Configuration
+                    } else {
+                        RbfInput::VehiclePosition
+                    },
+                    configuration: ConfigurationRbf {
+                        region_centre,
+                        half_range,
+                        centres: q_centres,
+                        width: q_width,
+                    },
+                }
+            },
+        )
+}
+
+/// A configuration `xi` (p_b in m, psi, theta, phi, q in rad) near the operating region:
+/// vehicle position within 6 m, angles within 1 rad, joints within 1 rad of `q0`.
+pub fn configuration() -> impl Strategy<Value = Vector11> {
+    (vec3(6.0), prop::array::uniform8(-1.0..1.0f64)).prop_map(|(p, a)| {
+        let mut xi = Vector11::zeros();
+        xi.fixed_rows_mut::<3>(0).copy_from(&p);
+        for k in 0..8 {
+            xi[3 + k] = a[k] + if k >= 3 { Q0[k - 3] } else { 0.0 };
+        }
+        xi
+    })
 }
 
 /// An RBF set with the bias term on (so the regressor never vanishes).

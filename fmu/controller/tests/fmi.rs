@@ -400,14 +400,21 @@ fn forged_state_with_out_of_range_values_is_rejected() {
     let mut s = i.get_state();
     let bytes = i.serialize(s);
     let text = std::str::from_utf8(testkit::blob::payload(&bytes)).unwrap();
+    let integers = "\"integer\":[1,2,3,1,32]";
     assert!(
-        text.contains("\"integer\":[1,2,3]"),
-        "preset, attitude_law, clik_tilt"
+        text.contains(integers),
+        "preset, attitude_law, clik_tilt, rbf_input, rbf_configuration_centres"
     );
-    let forged = testkit::blob::forge(&bytes, "\"integer\":[1,2,3]", "\"integer\":[1,2,99]");
-    let (st, p) = i.deserialize(&forged);
-    assert!(p.is_null());
-    i.assert_error(st, &["clik_tilt", "outside"]);
+    for (forged_integers, name) in [
+        ("\"integer\":[1,2,99,1,32]", "clik_tilt"),
+        ("\"integer\":[1,2,3,3,32]", "rbf_input"),
+        ("\"integer\":[1,2,3,1,0]", "rbf_configuration_centres"),
+    ] {
+        let forged = testkit::blob::forge(&bytes, integers, forged_integers);
+        let (st, p) = i.deserialize(&forged);
+        assert!(p.is_null());
+        i.assert_error(st, &[name, "outside"]);
+    }
     assert_eq!(i.free_state(&mut s), Status::Ok);
 }
 
@@ -578,6 +585,8 @@ fn only_the_gains_are_tunable_and_invalid_gains_fail_at_the_sample() {
         "period",
         "rbf_width",
         "rbf_centre[1,1]",
+        "rbf_configuration_width",
+        "rbf_region_half_range[6]",
         "nominal_factor",
         "filter_time_constant",
         "lyapunov_b_ratio",
@@ -589,6 +598,9 @@ fn only_the_gains_are_tunable_and_invalid_gains_fail_at_the_sample() {
     let i = k.initialized();
     let s = i.set_integer("preset", 2);
     i.assert_error(s, &["`preset` is a fixed parameter"]);
+    let i = k.initialized();
+    let s = i.set_integer("rbf_input", 2);
+    i.assert_error(s, &["`rbf_input` is a fixed parameter"]);
     let i = k.initialized();
     let s = i.set_boolean("adaptive_enabled", false);
     i.assert_error(s, &["`adaptive_enabled` is a fixed parameter"]);
