@@ -74,6 +74,17 @@ fn main() {
             "payload {} worst joints {:.4} at {:.2} s",
             s.plant.payload.mass, worst.errors.joints, worst.time
         );
+        // How far the run goes from the configuration region's centre: max |q_j - q0_j| per
+        // joint and max |theta|, |phi| (rad).
+        let mut reach = [0.0f64; 7];
+        for smp in &r.samples {
+            for (j, r) in reach.iter_mut().take(5).enumerate() {
+                *r = r.max((smp.xi[6 + j] - aerial_arm_model::Q0[j]).abs());
+            }
+            reach[5] = reach[5].max(smp.xi[4].abs());
+            reach[6] = reach[6].max(smp.xi[5].abs());
+        }
+        println!("max |q - q0|, |theta|, |phi|: {reach:.3?}");
         let every: usize = std::env::var("EVERY").map_or(250, |v| v.parse().unwrap());
         for smp in r.samples.iter().step_by(every) {
             let e = smp.errors;
