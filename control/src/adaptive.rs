@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use aerial_arm_model::{ARM_DOF, MASS_PARAMETERS, NDOF, Q0, Vector11};
 
+use crate::error::ConfigError;
 use crate::trajectory::CaseStudy;
 
 /// What the RBF network (36) reads (SPEC §2: the paper does not say).
@@ -267,30 +268,27 @@ impl RbfConfig {
 
     /// Checks what [`RbfConfig::evaluate`] needs: positive finite widths and half-ranges,
     /// finite centres. The error names the field.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let positive = |name: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let positive = ConfigError::positive;
+        let finite = |name: &str, mut values: std::slice::Iter<'_, f64>| {
+            if values.all(|c| c.is_finite()) {
                 Ok(())
             } else {
-                Err((name, format!("{v} is not a positive finite number")))
+                Err(ConfigError::new(name, "not finite".into()))
             }
         };
         positive("rbf.width", self.width)?;
-        if self.centres.iter().flatten().any(|c| !c.is_finite()) {
-            return Err(("rbf.centres", "not finite".into()));
-        }
+        finite("rbf.centres", self.centres.as_flattened().iter())?;
         let cfg = &self.configuration;
         positive("rbf.configuration.width", cfg.width)?;
         for &h in &cfg.half_range {
             positive("rbf.configuration.half_range", h)?;
         }
-        if cfg.region_centre.iter().any(|c| !c.is_finite()) {
-            return Err(("rbf.configuration.region_centre", "not finite".into()));
-        }
-        if cfg.centres.iter().flatten().any(|c| !c.is_finite()) {
-            return Err(("rbf.configuration.centres", "not finite".into()));
-        }
-        Ok(())
+        finite("rbf.configuration.region_centre", cfg.region_centre.iter())?;
+        finite(
+            "rbf.configuration.centres",
+            cfg.centres.as_flattened().iter(),
+        )
     }
 }
 

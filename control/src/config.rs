@@ -430,16 +430,7 @@ impl ControllerConfig {
     /// Checks ranges: positive period, gains and time constants; `b` ratio in (0, 1); a factor
     /// in (0, 2]; a valid model.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(ConfigError::new(
-                    name,
-                    format!("must be finite and > 0, got {v}"),
-                ))
-            }
-        };
+        let positive = ConfigError::positive;
         let g = &self.gains;
         positive("period", self.period)?;
         positive("nominal_factor", self.nominal_factor)?;
@@ -465,9 +456,7 @@ impl ControllerConfig {
         }
         positive("min_thrust", self.min_thrust)?;
         positive("dls_threshold", self.dls_threshold)?;
-        self.rbf
-            .validate()
-            .map_err(|(field, e)| ConfigError::new(field, e))?;
+        self.rbf.validate()?;
         if !(self.lyapunov_b_ratio > 0.0 && self.lyapunov_b_ratio < 1.0) {
             return Err(ConfigError::new(
                 "lyapunov_b_ratio",

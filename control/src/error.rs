@@ -20,6 +20,18 @@ impl ConfigError {
             reason,
         }
     }
+
+    /// `Ok` if `v` is finite and > 0; else the error naming `name`.
+    pub(crate) fn positive(name: &str, v: f64) -> Result<(), ConfigError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(ConfigError::new(
+                name,
+                format!("must be finite and > 0, got {v}"),
+            ))
+        }
+    }
 }
 
 /// Why a controller step produced no output. After an error the controller's state is the one
