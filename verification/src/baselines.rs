@@ -30,23 +30,61 @@ pub struct BaselinesSection {
     pub custom: BTreeMap<String, BTreeMap<String, toml::Value>>,
 }
 
-/// The value a built-in variant gives a Controller FMU parameter.
+/// The RBF network of a built-in variant, by its input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Setting {
-    /// A Boolean.
-    Flag(bool),
-    /// An item of an enumeration, by name.
-    Item(&'static str),
+pub enum Rbf {
+    /// The vehicle position, centres along the case-study path: the paper's (36), plain.
+    VehiclePosition,
+    /// The configuration (joints and tilt), centres covering the region `rbf_region_*`,
+    /// normalised.
+    Configuration,
 }
 
-use Setting::{Flag, Item};
+/// The parts of the adaptive term a built-in variant switches on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Parts {
+    /// The RBF network, if on.
+    pub rbf: Option<Rbf>,
+    /// The bias basis.
+    pub bias: bool,
+    /// The mass regressor.
+    pub mass: bool,
+}
 
-/// A built-in variant: its name, what it is, and the Controller FMU parameters it sets.
-pub type BuiltIn = (
-    &'static str,
-    &'static str,
-    &'static [(&'static str, Setting)],
-);
+impl Parts {
+    /// The Controller FMU parameters that switch these parts (`None`: no adaptive term).
+    fn parameters(parts: Option<Parts>) -> Vec<(String, toml::Value)> {
+        let flag = |k: &str, b: bool| (k.to_owned(), toml::Value::Boolean(b));
+        let Some(p) = parts else {
+            return vec![flag("adaptive_enabled", false)];
+        };
+        let mut out = vec![
+            flag("adaptive_enabled", true),
+            flag("rbf_radial", p.rbf.is_some()),
+        ];
+        if let Some(rbf) = p.rbf {
+            let (input, normalised) = match rbf {
+                Rbf::VehiclePosition => ("vehicle_position", false),
+                Rbf::Configuration => ("configuration", true),
+            };
+            out.push(("rbf_input".into(), toml::Value::String(input.into())));
+            out.push(flag("rbf_normalised", normalised));
+        }
+        out.push(flag("rbf_bias_term", p.bias));
+        out.push(flag("mass_adaptation_enabled", p.mass));
+        out
+    }
+}
+
+/// A built-in variant: its name, what it is, and the parts of the adaptive term it runs
+/// (`None`: none).
+pub type BuiltIn = (&'static str, &'static str, Option<Parts>);
+
+const fn parts(rbf: Option<Rbf>, bias: bool, mass: bool) -> Option<Parts> {
+    Some(Parts { rbf, bias, mass })
+}
+
+use Rbf::{Configuration, VehiclePosition};
 
 /// The built-in variants. The RBF variants name their input: `rbf` reads the vehicle position
 /// (centres along the case-study path, the paper's (36)), `qrbf` the configuration (joints and
@@ -57,109 +95,52 @@ pub const BUILTIN: [BuiltIn; 10] = [
     (
         "none",
         "no adaptive term: the computed-torque law on the nominal model alone",
-        &[("adaptive_enabled", Flag(false))],
+        None,
     ),
     (
         "bias",
         "bias basis only: an integrator per channel",
-        &[
-            ("adaptive_enabled", Flag(true)),
-            ("rbf_radial", Flag(false)),
-            ("rbf_bias_term", Flag(true)),
-            ("mass_adaptation_enabled", Flag(false)),
-        ],
+        parts(None, true, false),
     ),
     (
         "rbf",
         "the paper's RBF network (33)-(37) alone, no bias basis",
-        &[
-            ("adaptive_enabled", Flag(true)),
-            ("rbf_radial", Flag(true)),
-            ("rbf_input", Item("vehicle_position")),
-            ("rbf_normalised", Flag(false)),
-            ("rbf_bias_term", Flag(false)),
-            ("mass_adaptation_enabled", Flag(false)),
-        ],
+        parts(Some(VehiclePosition), false, false),
     ),
     (
         "rbf+bias",
         "RBF network and bias basis",
-        &[
-            ("adaptive_enabled", Flag(true)),
-            ("rbf_radial", Flag(true)),
-            ("rbf_input", Item("vehicle_position")),
-            ("rbf_normalised", Flag(false)),
-            ("rbf_bias_term", Flag(true)),
-            ("mass_adaptation_enabled", Flag(false)),
-        ],
+        parts(Some(VehiclePosition), true, false),
     ),
     (
         "mass",
         "mass regressor alone (beyond the paper)",
-        &[
-            ("adaptive_enabled", Flag(true)),
-            ("rbf_radial", Flag(false)),
-            ("rbf_bias_term", Flag(false)),
-            ("mass_adaptation_enabled", Flag(true)),
-        ],
+        parts(None, false, true),
     ),
     (
         "bias+mass",
         "bias basis and mass regressor (the default preset's term)",
-        &[
-            ("adaptive_enabled", Flag(true)),
-            ("rbf_radial", Flag(false)),
-            ("rbf_bias_term", Flag(true)),
-            ("mass_adaptation_enabled", Flag(true)),
-        ],
+        parts(None, true, true),
     ),
     (
         "rbf+bias+mass",
         "RBF network, bias basis and mass regressor",
-        &[
-            ("adaptive_enabled", Flag(true)),
-            ("rbf_radial", Flag(true)),
-            ("rbf_input", Item("vehicle_position")),
-            ("rbf_normalised", Flag(false)),
-            ("rbf_bias_term", Flag(true)),
-            ("mass_adaptation_enabled", Flag(true)),
-        ],
+        parts(Some(VehiclePosition), true, true),
     ),
     (
         "qrbf",
         "RBF network on the configuration (joints, tilt) alone, no bias basis",
-        &[
-            ("adaptive_enabled", Flag(true)),
-            ("rbf_radial", Flag(true)),
-            ("rbf_input", Item("configuration")),
-            ("rbf_normalised", Flag(true)),
-            ("rbf_bias_term", Flag(false)),
-            ("mass_adaptation_enabled", Flag(false)),
-        ],
+        parts(Some(Configuration), false, false),
     ),
     (
         "qrbf+bias",
         "RBF network on the configuration and bias basis",
-        &[
-            ("adaptive_enabled", Flag(true)),
-            ("rbf_radial", Flag(true)),
-            ("rbf_input", Item("configuration")),
-            ("rbf_normalised", Flag(true)),
-            ("rbf_bias_term", Flag(true)),
-            ("mass_adaptation_enabled", Flag(false)),
-        ],
+        parts(Some(Configuration), true, false),
     ),
     (
         "qrbf+bias+mass",
         "RBF network on the configuration, bias basis and mass regressor",
-        &[
-            ("adaptive_enabled", Flag(true)),
-            ("rbf_radial", Flag(true)),
-            ("rbf_input", Item("configuration")),
-            ("rbf_normalised", Flag(true)),
-            ("rbf_bias_term", Flag(true)),
-            ("mass_adaptation_enabled", Flag(true)),
-        ],
+        parts(Some(Configuration), true, true),
     ),
 ];
 
@@ -205,7 +186,7 @@ impl BaselinesSection {
     pub fn resolve(&self) -> Result<Vec<Baseline>, String> {
         let mut out: Vec<Baseline> = Vec::new();
         for v in &self.variants {
-            let Some((name, what, params)) = BUILTIN.iter().find(|(n, _, _)| n == v) else {
+            let Some((name, what, parts)) = BUILTIN.iter().find(|(n, _, _)| n == v) else {
                 return Err(format!(
                     "baselines.variants: unknown variant `{v}` (built in: {}; or define it under [baselines.custom.{v}])",
                     BUILTIN.map(|b| b.0).join(", ")
@@ -214,16 +195,7 @@ impl BaselinesSection {
             out.push(Baseline {
                 name: (*name).to_owned(),
                 description: (*what).to_owned(),
-                parameters: params
-                    .iter()
-                    .map(|(k, v)| {
-                        let v = match v {
-                            Flag(b) => toml::Value::Boolean(*b),
-                            Item(i) => toml::Value::String((*i).to_owned()),
-                        };
-                        ((*k).to_owned(), v)
-                    })
-                    .collect(),
+                parameters: Parts::parameters(*parts),
             });
         }
         for (name, params) in &self.custom {
@@ -308,6 +280,49 @@ mod tests {
                 assert_ne!(a.2, b.2, "{} and {} set the same parameters", a.0, b.0);
             }
         }
+    }
+
+    #[test]
+    fn builtin_parameters_switch_each_part() {
+        let set = |name: &str| {
+            let (_, _, parts) = BUILTIN.iter().find(|b| b.0 == name).unwrap();
+            Parts::parameters(*parts)
+                .into_iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(set("none"), ["adaptive_enabled=false"]);
+        assert_eq!(
+            set("bias"),
+            [
+                "adaptive_enabled=true",
+                "rbf_radial=false",
+                "rbf_bias_term=true",
+                "mass_adaptation_enabled=false"
+            ]
+        );
+        assert_eq!(
+            set("rbf+bias+mass"),
+            [
+                "adaptive_enabled=true",
+                "rbf_radial=true",
+                "rbf_input=\"vehicle_position\"",
+                "rbf_normalised=false",
+                "rbf_bias_term=true",
+                "mass_adaptation_enabled=true"
+            ]
+        );
+        assert_eq!(
+            set("qrbf"),
+            [
+                "adaptive_enabled=true",
+                "rbf_radial=true",
+                "rbf_input=\"configuration\"",
+                "rbf_normalised=true",
+                "rbf_bias_term=false",
+                "mass_adaptation_enabled=false"
+            ]
+        );
     }
 
     #[test]
