@@ -382,6 +382,12 @@ impl Controller {
         &self.config
     }
 
+    /// The per-axis `Q_P` of `V_o` (45) for the CLIK's `[e_P; e_P']` (m, m/s): the solution of
+    /// `Q A + A^T Q = -I` for `A = [[0, 1], [-K_p,k, -K_v,k]]`.
+    pub fn v_o_position_forms(&self) -> &[Matrix2<f64>; 3] {
+        &self.q_p
+    }
+
     /// The per-channel inner-loop gains in `xi` order.
     pub fn channels(&self) -> &[ChannelGains; NDOF] {
         &self.channels

@@ -84,7 +84,8 @@ pub struct Stat {
 }
 
 impl Stat {
-    /// Max and RMS of a series (zeros for an empty one).
+    /// Max and RMS of a series; NaN for an empty one (no sample, no figure: a window with
+    /// nothing in it must not read as a perfect run).
     pub fn of(values: impl Iterator<Item = f64>) -> Stat {
         let (mut max, mut sum, mut n) = (0.0f64, 0.0, 0usize);
         for v in values {
@@ -92,9 +93,15 @@ impl Stat {
             sum += v * v;
             n += 1;
         }
+        if n == 0 {
+            return Stat {
+                max: f64::NAN,
+                rms: f64::NAN,
+            };
+        }
         Stat {
             max,
-            rms: if n > 0 { (sum / n as f64).sqrt() } else { 0.0 },
+            rms: (sum / n as f64).sqrt(),
         }
     }
 }
@@ -112,6 +119,9 @@ pub struct ErrorStats {
     pub vehicle_orientation: Stat,
     /// Joints (rad).
     pub joints: Stat,
+    /// Samples the figures are taken over (0: every figure is NaN).
+    #[serde(default)]
+    pub samples: usize,
 }
 
 impl ErrorStats {
@@ -122,7 +132,8 @@ impl ErrorStats {
             e_o: Stat::of(norms.clone().map(|n| n.e_o)),
             vehicle_position: Stat::of(norms.clone().map(|n| n.vehicle_position)),
             vehicle_orientation: Stat::of(norms.clone().map(|n| n.vehicle_orientation)),
-            joints: Stat::of(norms.map(|n| n.joints)),
+            joints: Stat::of(norms.clone().map(|n| n.joints)),
+            samples: norms.count(),
         }
     }
 

@@ -101,9 +101,43 @@ pub struct Percentiles {
     pub p99: f64,
     /// Maximum.
     pub max: f64,
+    /// Runs counted as `∞` (infinitely bad) in these percentiles: runs that stopped (diverged,
+    /// or an FMI error) and, for the recovery time, runs that never recover.
+    pub infinite: usize,
+}
+
+/// A figure of the campaign tables: `∞` for a stopped run's, `NaN` for none, else 5 decimals.
+pub fn figure(x: f64) -> String {
+    if x == f64::INFINITY {
+        "∞".to_owned()
+    } else {
+        format!("{x:.5}")
+    }
+}
+
+/// How a run ended, in words: `completed`, `stopped at 0.196 s: reason` or `failed: error`.
+pub fn run_outcome(r: &CampaignRun) -> String {
+    match (&r.summary, &r.error) {
+        (Some(s), _) => match &s.outcome {
+            Outcome::Completed => "completed".to_owned(),
+            Outcome::Stopped { time, reason } => format!("stopped at {time:.3} s: {reason}"),
+        },
+        (None, Some(e)) => format!("failed: {e}"),
+        (None, None) => "did not run".to_owned(),
+    }
+}
+
+/// A figure of one run for the percentiles: `f` of its summary when it completed, `∞` when it
+/// stopped or failed (its error is unbounded, or unknown: it counts as the worst).
+fn run_figure(r: &CampaignRun, f: impl Fn(&RunSummary) -> f64) -> f64 {
+    match &r.summary {
+        Some(s) if s.outcome == Outcome::Completed => f(s),
+        _ => f64::INFINITY,
+    }
 }
 
 fn percentiles(name: &str, mut v: Vec<f64>) -> Percentiles {
+    let infinite = v.iter().filter(|x| **x == f64::INFINITY).count();
     v.sort_by(f64::total_cmp);
     let q = |p: f64| {
         if v.is_empty() {
@@ -118,6 +152,7 @@ fn percentiles(name: &str, mut v: Vec<f64>) -> Percentiles {
         p90: q(0.9),
         p99: q(0.99),
         max: q(1.0),
+        infinite,
     }
 }
 
@@ -304,8 +339,7 @@ pub fn campaign(
             (id.clone(), passed, all.len())
         })
         .collect();
-    let done: Vec<&RunSummary> = all.iter().filter_map(|r| r.summary.as_ref()).collect();
-    let pick = |f: fn(&RunSummary) -> f64| done.iter().map(|s| f(s)).collect::<Vec<_>>();
+    let pick = |f: fn(&RunSummary) -> f64| all.iter().map(|r| run_figure(r, f)).collect::<Vec<_>>();
     let percentiles_of = percentiles;
     let mut percentiles = vec![
         percentiles_of("max ‖e_p‖ (m)", pick(|s| s.after_transient.e_p.max)),
@@ -324,10 +358,20 @@ pub fn campaign(
     ];
     // The payload's pick-up: peaks in the window the figures above leave out, and the time to
     // recover (a run that never recovers counts as infinitely slow).
-    let payload: Vec<_> = done.iter().filter_map(|s| s.payload.as_ref()).collect();
-    if !payload.is_empty() {
+    // A run that stopped counts as infinitely bad here too.
+    let payload: Vec<Option<&crate::report::PayloadRecovery>> = all
+        .iter()
+        .filter_map(|r| match &r.summary {
+            Some(s) if s.outcome == Outcome::Completed => s.payload.as_ref().map(Some),
+            _ => Some(None),
+        })
+        .collect();
+    if payload.iter().any(Option::is_some) {
         let of = |f: fn(&crate::report::PayloadRecovery) -> f64| {
-            payload.iter().map(|p| f(p)).collect::<Vec<_>>()
+            payload
+                .iter()
+                .map(|p| p.map_or(f64::INFINITY, f))
+                .collect::<Vec<_>>()
         };
         percentiles.extend([
             percentiles_of("payload: peak ‖e_p‖ (m)", of(|p| p.peak.e_p)),
@@ -377,11 +421,35 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
     for (id, p, n) in &c.pass_rates {
         md.push_str(&format!("| {id} | {p} | {n} |\n"));
     }
-    md.push_str("\n## Tracking after the transient\n\n| figure | p50 | p90 | p99 | max |\n|---|---|---|---|---|\n");
+    let stopped = c
+        .all
+        .iter()
+        .filter(|r| {
+            r.summary
+                .as_ref()
+                .is_none_or(|s| s.outcome != Outcome::Completed)
+        })
+        .count();
+    md.push_str(&format!(
+        "\n## Tracking after the transient\n\n{}| figure | p50 | p90 | p99 | max |\n|---|---|---|---|---|\n",
+        if stopped > 0 {
+            format!(
+                "{stopped} of {} runs stopped (diverged or failed, see runs.csv): their errors \
+                 count as ∞, the worst.\n\n",
+                c.all.len()
+            )
+        } else {
+            String::new()
+        }
+    ));
     for p in &c.percentiles {
         md.push_str(&format!(
-            "| {} | {:.5} | {:.5} | {:.5} | {:.5} |\n",
-            p.name, p.p50, p.p90, p.p99, p.max
+            "| {} | {} | {} | {} | {} |\n",
+            p.name,
+            figure(p.p50),
+            figure(p.p90),
+            figure(p.p99),
+            figure(p.max)
         ));
     }
     if !c.baselines.is_empty() {
@@ -406,7 +474,7 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
                 b.runs, b.completed, b.tracking_passed
             ));
             for p in &b.percentiles {
-                md.push_str(&format!(" {:.5} / {:.5} |", p.p50, p.p99));
+                md.push_str(&format!(" {} / {} |", figure(p.p50), figure(p.p99)));
             }
             md.push('\n');
         }
@@ -416,13 +484,12 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
             "\n## Worst run\n\nRun {} (seed {}): {}. Replay: `{replay} --campaign-run {}`.\n\n| plant parameter | value |\n|---|---|\n",
             w.index,
             w.seed,
-            match (&w.summary, &w.error) {
-                (Some(s), _) => format!(
-                    "max ‖e_p‖ = {:.5} m, max ‖e_o‖ = {:.5} after the transient, outcome {:?}",
-                    s.after_transient.e_p.max, s.after_transient.e_o.max, s.outcome
+            match &w.summary {
+                Some(s) if s.outcome == Outcome::Completed => format!(
+                    "max ‖e_p‖ = {:.5} m, max ‖e_o‖ = {:.5} after the transient",
+                    s.after_transient.e_p.max, s.after_transient.e_o.max
                 ),
-                (None, Some(e)) => format!("failed: {e}"),
-                _ => String::new(),
+                _ => run_outcome(w),
             },
             w.index
         ));
@@ -433,7 +500,7 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
     let md_path = dir.join("campaign.md");
     std::fs::write(&md_path, md).map_err(|e| err(&md_path, &e))?;
     let mut csv = String::from(
-        "\"run\",\"seed\",\"completed\",\"e_p_max\",\"e_p_rms\",\"e_o_max\",\"vehicle_position_max\",\"vehicle_orientation_max\",\"joints_max\"",
+        "\"run\",\"seed\",\"completed\",\"stopped_at\",\"stop_reason\",\"e_p_max\",\"e_p_rms\",\"e_o_max\",\"vehicle_position_max\",\"vehicle_orientation_max\",\"joints_max\"",
     );
     if let Some(first) = c.all.first() {
         for (k, _) in &first.overrides {
@@ -445,9 +512,10 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
     }
     csv.push('\n');
     for r in &c.all {
+        // A stopped or failed run has no figures: NaN, never the zeros of an empty window.
         let (done, f) = match &r.summary {
-            Some(s) => (
-                s.outcome == Outcome::Completed,
+            Some(s) if s.outcome == Outcome::Completed => (
+                true,
                 [
                     s.after_transient.e_p.max,
                     s.after_transient.e_p.rms,
@@ -457,9 +525,26 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
                     s.after_transient.joints.max,
                 ],
             ),
-            None => (false, [f64::NAN; 6]),
+            _ => (false, [f64::NAN; 6]),
         };
-        csv.push_str(&format!("{},{},{}", r.index, r.seed, u8::from(done)));
+        let stopped_at = match &r.summary {
+            Some(s) => match &s.outcome {
+                Outcome::Stopped { time, .. } => format!("{time:?}"),
+                Outcome::Completed => String::new(),
+            },
+            None => "NaN".to_owned(),
+        };
+        let reason = if done {
+            String::new()
+        } else {
+            format!("\"{}\"", run_outcome(r).replace('"', "'"))
+        };
+        csv.push_str(&format!(
+            "{},{},{},{stopped_at},{reason}",
+            r.index,
+            r.seed,
+            u8::from(done)
+        ));
         for x in f {
             csv.push_str(&format!(",{x:?}"));
         }
@@ -483,7 +568,7 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
         for r in &b.all {
             let tracking = r.checks.iter().any(|(id, p)| id == "tracking" && *p);
             let (done, f, recovery) = match &r.summary {
-                Some(s) => (
+                Some(s) if s.outcome == Outcome::Completed => (
                     s.outcome == Outcome::Completed,
                     [
                         s.after_transient.e_p.max,
@@ -496,7 +581,7 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
                         .as_ref()
                         .map_or(f64::NAN, |p| p.recovery_time.unwrap_or(f64::INFINITY)),
                 ),
-                None => (false, [f64::NAN; 5], f64::NAN),
+                _ => (false, [f64::NAN; 5], f64::NAN),
             };
             csv.push_str(&format!(
                 "\"{}\",{},{},{},{}",

@@ -90,18 +90,44 @@ fn linearization_of(rec: &RunRecord) -> CheckResult {
 fn lyapunov_along_the_run(s: &Scenario, rec: &RunRecord) -> CheckResult {
     let e = &rec.errors;
     let exact = rec.controller.nominal_factor == 1.0 && !rec.plant.noise.enabled;
-    let series =
-        checks::lyapunov_series(&e.time, &e.v_o, &e.v_i, exact, s.experiment.transient_end());
+    let level = checks::v_o_level(
+        &rec.controller,
+        s.checks.divergence_position,
+        s.checks.divergence_tilt,
+    );
+    let series = checks::lyapunov_series(
+        &e.time,
+        &e.v_o,
+        &e.v_i,
+        exact,
+        s.experiment.transient_end(),
+        level,
+    );
     let mut lyap = checks::lyapunov(&rec.controller, Some(&series));
     let decision = inner_decision_of(s, rec);
     match &decision {
         Some(d) => {
+            if lyap.passed
+                && d.verdict == checks::Verdict::NotYetDecided
+                && d.estimate_is_the_laws()
+            {
+                lyap.not_evaluated = Some(
+                    "the inner-loop decision is not yet decided: the error has not entered its \
+                     ultimate bound within the run"
+                        .into(),
+                );
+            }
             lyap.passed &= d.passed();
             lyap.summary = format!("{} {}.", lyap.summary, capitalise(&d.sentence()));
             lyap.rows.extend(d.rows());
             lyap.notes.push(checks::DECISION_NOTE.to_owned());
         }
         None => {
+            if lyap.passed {
+                lyap.not_evaluated = Some(
+                    "the inner-loop decision needs at least 4 samples after the transient".into(),
+                );
+            }
             lyap.passed = false;
             lyap.summary = format!(
                 "{} The inner-loop decision is NOT EVALUATED: fewer than 4 samples after the \

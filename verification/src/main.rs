@@ -13,11 +13,12 @@ use std::process::ExitCode;
 
 use aerial_arm_verification::baselines::run_baselines;
 use aerial_arm_verification::campaign::{
-    BaselineCampaign, baseline_campaigns, campaign, perturbation, write as write_campaign,
+    BaselineCampaign, baseline_campaigns, campaign, figure, perturbation, run_outcome,
+    write as write_campaign,
 };
 use aerial_arm_verification::checks::CheckResult;
 use aerial_arm_verification::master::Fmus;
-use aerial_arm_verification::report::{RunSummary, write_csv, write_reports};
+use aerial_arm_verification::report::{Provenance, Replay, RunSummary, write_csv, write_reports};
 use aerial_arm_verification::run::{Outcome, RunRecord, run};
 use aerial_arm_verification::scenario::Scenario;
 use aerial_arm_verification::{HarnessError, decide_per_run, decide_run, decide_static, plots};
@@ -45,9 +46,14 @@ enum Command {
     Run {
         /// Scenario file (TOML).
         scenario: PathBuf,
-        /// Replays run K of the scenario's campaign (its seed and plant perturbation).
+        /// Replays run K of the scenario's campaign: its seed and plant perturbation, the
+        /// campaign's required checks, into results/<scenario name>-campaign-run-K.
         #[arg(long, value_name = "K")]
         campaign_run: Option<usize>,
+        /// With --campaign-run: the campaign's number of runs, that K must be below (default:
+        /// the scenario's `[campaign] runs`).
+        #[arg(long, value_name = "N", requires = "campaign_run")]
+        runs: Option<usize>,
     },
     /// The checks that need no simulation: Hurwitz, condition (48), the linearisation, the
     /// Lyapunov matrices, for the gains the Controller FMU runs with.
@@ -60,12 +66,12 @@ enum Command {
     Campaign {
         /// Scenario file (TOML).
         scenario: PathBuf,
-        /// Number of runs (default: the scenario's).
-        #[arg(long)]
-        runs: Option<usize>,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
+        /// Number of runs, at least 1 (default: the scenario's).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        runs: Option<u64>,
+        /// Worker threads, at least 1 (default: all cores).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        threads: Option<u64>,
     },
 }
 
@@ -107,7 +113,7 @@ fn print_checks(checks: &[CheckResult]) {
     for c in checks {
         println!(
             "  {:<4} {:<40} {}{}",
-            if c.passed { "pass" } else { "FAIL" },
+            c.verdict(),
             c.title,
             c.summary,
             if c.required { "" } else { " (not required)" }
@@ -115,18 +121,49 @@ fn print_checks(checks: &[CheckResult]) {
     }
 }
 
-fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, HarnessError> {
+fn cmd_run(
+    cli: &Cli,
+    path: &Path,
+    campaign_run: Option<usize>,
+    runs: Option<usize>,
+) -> Result<bool, HarnessError> {
     let mut s = Scenario::load(path)?;
-    let fmus = Fmus::load(&s.fmus.trajectory, &s.fmus.controller, &s.fmus.plant)?;
-    let overrides = match campaign_run {
+    let replay = match campaign_run {
         Some(k) => {
-            let (seed, o) = perturbation(&s, k);
+            let n = runs.unwrap_or(s.campaign.runs);
+            if k >= n {
+                return Err(HarnessError::Scenario {
+                    path: path.to_owned(),
+                    problem: format!(
+                        "--campaign-run {k}: the campaign has runs 0 to {} (`[campaign] runs` = \
+                         {n}; pass --runs N for a campaign run with another --runs)",
+                        n.saturating_sub(1)
+                    ),
+                });
+            }
+            let (seed, perturbation) = perturbation(&s, k);
             s.plant.seed = Some(seed);
-            o
+            // Decide what the campaign decided: its required checks, no comparison run.
+            s.checks.required = s.campaign.required.clone();
+            s.checks.compare_adaptive = false;
+            Some(Replay {
+                campaign_run: k,
+                seed,
+                perturbation,
+            })
         }
-        None => Vec::new(),
+        None => None,
     };
-    let dir = out_dir(cli, &s, "");
+    let overrides = replay
+        .as_ref()
+        .map(|r| r.perturbation.clone())
+        .unwrap_or_default();
+    let fmus = Fmus::load(&s.fmus.trajectory, &s.fmus.controller, &s.fmus.plant)?;
+    let suffix = replay
+        .as_ref()
+        .map(|r| format!("-campaign-run-{}", r.campaign_run))
+        .unwrap_or_default();
+    let dir = out_dir(cli, &s, &suffix);
     create(&dir)?;
     let e = &s.experiment;
     let total = ((e.stop_time - e.start_time) * 1000.0) as u64;
@@ -179,6 +216,7 @@ fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, 
     files.extend(plot_files.iter().cloned());
     let mut runs = vec![sum_on];
     runs.extend(sum_off);
+    let provenance = Provenance::of(&s, &on, replay.clone());
     let written = write_reports(
         &dir,
         &s,
@@ -187,12 +225,26 @@ fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, 
         &baselines,
         files,
         &plot_files,
+        &provenance,
     )?;
     if !cli.quiet {
         println!("{} — {}", s.name, if passed { "PASS" } else { "FAIL" });
+        if let Some(r) = &replay {
+            println!(
+                "  replay of campaign run {} (seed {}), the campaign's required checks ({}); plant: {}",
+                r.campaign_run,
+                r.seed,
+                s.checks.required.join(", "),
+                r.perturbation
+                    .iter()
+                    .map(|(k, v)| format!("{k} = {v:.4}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
         print_checks(&checks);
         for r in &runs {
-            let figures = if r.simulated_time >= e.transient {
+            let figures = if r.after_transient.samples > 0 {
                 format!(
                     "after {} s: max ||e_p|| {:.4} m, max ||e_o|| {:.4}, vehicle position RMS {:.4} m",
                     e.transient,
@@ -201,7 +253,10 @@ fn cmd_run(cli: &Cli, path: &Path, campaign_run: Option<usize>) -> Result<bool, 
                     r.after_transient.vehicle_position.rms
                 )
             } else {
-                format!("stopped before the {} s transient ended", e.transient)
+                format!(
+                    "no sample after the {} s transient: no tracking figures",
+                    e.transient
+                )
             };
             println!(
                 "  run (adaptive {}): {}, {:.2} s simulated in {:.3} s ({:.0}x real time); {figures}",
@@ -376,10 +431,32 @@ fn campaign_in(
             };
             println!("  {id:<14} {p}/{total}{req}");
         }
+        let stopped: Vec<&aerial_arm_verification::campaign::CampaignRun> = summary
+            .all
+            .iter()
+            .filter(|r| {
+                r.summary
+                    .as_ref()
+                    .is_none_or(|s| s.outcome != Outcome::Completed)
+            })
+            .collect();
+        if let Some(first) = stopped.first() {
+            println!(
+                "  {} of {} runs stopped, their errors counted as ∞ (run {}: {})",
+                stopped.len(),
+                summary.all.len(),
+                first.index,
+                run_outcome(first)
+            );
+        }
         for p in &summary.percentiles {
             println!(
-                "  {:<32} p50 {:.5}  p90 {:.5}  p99 {:.5}  max {:.5}",
-                p.name, p.p50, p.p90, p.p99, p.max
+                "  {:<32} p50 {}  p90 {}  p99 {}  max {}",
+                p.name,
+                figure(p.p50),
+                figure(p.p90),
+                figure(p.p99),
+                figure(p.max)
             );
         }
         if !summary.baselines.is_empty() {
@@ -395,8 +472,14 @@ fn campaign_in(
                 };
                 let (ep, jt) = (p("max ‖e_p‖"), p("max joints"));
                 println!(
-                    "    {:<16} {:>4}/{:<4} {:.4} / {:.4}  {:.4} / {:.4}",
-                    b.name, b.tracking_passed, b.runs, ep.0, ep.1, jt.0, jt.1
+                    "    {:<16} {:>4}/{:<4} {} / {}  {} / {}",
+                    b.name,
+                    b.tracking_passed,
+                    b.runs,
+                    figure(ep.0),
+                    figure(ep.1),
+                    figure(jt.0),
+                    figure(jt.1)
                 );
             }
         }
@@ -417,13 +500,19 @@ fn main() -> ExitCode {
         Command::Run {
             scenario,
             campaign_run,
-        } => cmd_run(&cli, scenario, *campaign_run),
+            runs,
+        } => cmd_run(&cli, scenario, *campaign_run, *runs),
         Command::Check { scenario } => cmd_check(&cli, scenario),
         Command::Campaign {
             scenario,
             runs,
             threads,
-        } => cmd_campaign(&cli, scenario, *runs, *threads),
+        } => cmd_campaign(
+            &cli,
+            scenario,
+            runs.map(|n| n as usize),
+            threads.map(|n| n as usize),
+        ),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,

@@ -155,6 +155,56 @@ impl RunSummary {
     }
 }
 
+/// A replay of one campaign run (`aerial-arm run SCENARIO --campaign-run K`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Replay {
+    /// The run's index `K`.
+    pub campaign_run: usize,
+    /// Its noise and perturbation seed (`base_seed + K`).
+    pub seed: u64,
+    /// Its plant perturbation: the plant parameters set, by FMU variable name (SI units).
+    pub perturbation: Vec<(String, f64)>,
+}
+
+/// Where a report's figures come from: the scenario as resolved (every default filled in), the
+/// configurations the FMUs ran with (read back from them), and the campaign run it replays.
+#[derive(Debug, Clone, Serialize)]
+pub struct Provenance<'a> {
+    /// The scenario file.
+    pub scenario_file: String,
+    /// The scenario with every default filled in: FMU paths, experiment, controller and plant
+    /// sections with their parameters, the check limits as numbers, the campaign.
+    pub scenario: &'a Scenario,
+    /// The noise seed of the run (`plant.seed`, or the replayed run's), `None`: the FMU's own.
+    pub seed: Option<u64>,
+    /// Whether the plant's measurement noise was on (read back from the Plant FMU).
+    pub noise: bool,
+    /// The replayed campaign run, if this is one.
+    pub replay: Option<Replay>,
+    /// The controller's configuration as the Controller FMU reported it (every gain).
+    pub controller: &'a aerial_arm_control::ControllerConfig,
+    /// The plant's configuration as the Plant FMU reported it (every physical parameter).
+    pub plant: &'a aerial_arm_sim::PlantConfig,
+    /// The reference's parameters as the Trajectory FMU reported them.
+    pub trajectory: &'a aerial_arm_control::CaseStudyParams,
+}
+
+impl<'a> Provenance<'a> {
+    /// The provenance of the run `rec` of scenario `s` (`replay`: the campaign run it replays).
+    pub fn of(s: &'a Scenario, rec: &'a RunRecord, replay: Option<Replay>) -> Self {
+        Provenance {
+            scenario_file: s.path.display().to_string(),
+            scenario: s,
+            seed: s.plant.seed,
+            noise: rec.plant.noise.enabled,
+            replay,
+            controller: &rec.controller,
+            plant: &rec.plant,
+            trajectory: &rec.trajectory,
+        }
+    }
+}
+
 /// The JSON report.
 #[derive(Debug, Serialize)]
 pub struct Report<'a> {
@@ -164,6 +214,10 @@ pub struct Report<'a> {
     pub description: &'a str,
     /// Whether every required check passed.
     pub passed: bool,
+    /// The required checks that were not evaluated (they fail the run), by id.
+    pub not_evaluated: Vec<&'static str>,
+    /// What the figures come from.
+    pub provenance: &'a Provenance<'a>,
     /// The checks.
     pub checks: &'a [CheckResult],
     /// The runs (adaptive on, and off when compared).
@@ -291,11 +345,42 @@ pub fn markdown(
     runs: &[RunSummary],
     baselines: &[BaselineRun],
     plots: &[String],
+    provenance: &Provenance<'_>,
 ) -> String {
     let mut md = format!(
         "# {} — verification report\n\n{}\n\n",
         s.name, s.description
     );
+    if let Some(r) = &provenance.replay {
+        md.push_str(&format!(
+            "**Replay of campaign run {} (seed {})**, deciding the campaign's required checks \
+             ({}). Its plant: {}.\n\n",
+            r.campaign_run,
+            r.seed,
+            s.checks.required.join(", "),
+            r.perturbation
+                .iter()
+                .map(|(k, v)| format!("{k} = {v:.6}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    md.push_str(&format!(
+        "Scenario `{}`; noise {} (seed {}); limits after the {} s transient: e_p_max {} m, \
+         e_o_max {}, vehicle_position_max {} m, vehicle_orientation_max {} rad, joint_max {} \
+         rad. report.json has the resolved scenario and every parameter the FMUs ran with.\n\n",
+        provenance.scenario_file,
+        if provenance.noise { "on" } else { "off" },
+        provenance
+            .seed
+            .map_or_else(|| "the FMU's".to_owned(), |k| k.to_string()),
+        s.experiment.transient,
+        s.checks.e_p_max,
+        s.checks.e_o_max,
+        s.checks.vehicle_position_max,
+        s.checks.vehicle_orientation_max,
+        s.checks.joint_max
+    ));
     md.push_str(&format!(
         "**Verdict: {}** (required checks: {}).\n\n",
         if passed { "PASS" } else { "FAIL" },
@@ -307,7 +392,11 @@ pub fn markdown(
             "| {} | {} | {} | {} |\n",
             c.title,
             if c.required { "yes" } else { "no" },
-            if c.passed { "pass" } else { "**FAIL**" },
+            if c.passed {
+                "pass".to_owned()
+            } else {
+                format!("**{}**", c.verdict())
+            },
             c.summary.replace('|', "\\|")
         ));
     }
@@ -411,6 +500,7 @@ Payload of {:.4} kg picked up at {} s ({label}): the tracking figures leave out 
 
 /// Writes `report.json` and `report.md`; returns their paths. `verdict`: whether every
 /// required check passed, and the checks.
+#[allow(clippy::too_many_arguments)]
 pub fn write_reports(
     dir: &Path,
     s: &Scenario,
@@ -419,19 +509,26 @@ pub fn write_reports(
     baselines: &[BaselineRun],
     mut files: Vec<String>,
     plots: &[String],
+    provenance: &Provenance<'_>,
 ) -> Result<Vec<PathBuf>, HarnessError> {
     let md_path = dir.join("report.md");
     let json_path = dir.join("report.json");
     files.extend(["report.md".to_owned(), "report.json".to_owned()]);
     std::fs::write(
         &md_path,
-        markdown(s, passed, checks, &runs, baselines, plots),
+        markdown(s, passed, checks, &runs, baselines, plots, provenance),
     )
     .map_err(|e| out_err(&md_path, e))?;
     let report = Report {
         scenario: &s.name,
         description: &s.description,
         passed,
+        not_evaluated: checks
+            .iter()
+            .filter(|c| c.required && c.not_evaluated.is_some())
+            .map(|c| c.id)
+            .collect(),
+        provenance,
         checks,
         runs,
         baselines,

@@ -256,7 +256,29 @@ fn toml_error(text: &str, e: &toml::de::Error) -> String {
             let before = &text[..span.start.min(text.len())];
             let line = before.matches('\n').count() + 1;
             let column = before.len() - before.rfind('\n').map_or(0, |k| k + 1) + 1;
-            format!("line {line}, column {column}: {what}")
+            // An unknown key in a section that takes FMU parameters: say where they go.
+            let section = before
+                .lines()
+                .rev()
+                .map(str::trim)
+                .find(|l| l.starts_with('[') && !l.starts_with("[["))
+                .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_owned());
+            let hint = match section {
+                Some(sec)
+                    if what.starts_with("unknown field")
+                        && what.contains("`parameters`")
+                        && !sec.ends_with(".parameters") =>
+                {
+                    let key = what.split('`').nth(1).unwrap_or("name");
+                    format!(
+                        " (an FMU parameter by its variable name goes under \
+                         [{sec}.parameters]: `[{sec}.parameters]` then `{key} = ...`; every key \
+                         is in scenarios/TEMPLATE.toml)"
+                    )
+                }
+                _ => String::new(),
+            };
+            format!("line {line}, column {column}: {what}{hint}")
         }
         None => what,
     }
@@ -307,7 +329,24 @@ impl Scenario {
         if e.transient.is_nan() || e.transient < 0.0 {
             return Err("experiment.transient must be >= 0".into());
         }
+        let k = &self.checks;
+        for (name, v) in [
+            ("checks.e_p_max", k.e_p_max),
+            ("checks.e_o_max", k.e_o_max),
+            ("checks.vehicle_position_max", k.vehicle_position_max),
+            ("checks.vehicle_orientation_max", k.vehicle_orientation_max),
+            ("checks.joint_max", k.joint_max),
+            ("checks.divergence_position", k.divergence_position),
+            ("checks.divergence_tilt", k.divergence_tilt),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} = {v} must be > 0"));
+            }
+        }
         let c = &self.campaign;
+        if c.runs == 0 {
+            return Err("campaign.runs = 0: a campaign needs at least 1 run".into());
+        }
         for (name, v) in [
             ("campaign.vehicle_mass", c.vehicle_mass),
             ("campaign.vehicle_inertia", c.vehicle_inertia),
@@ -337,6 +376,69 @@ impl Scenario {
                 "checks.required: unknown check `{bad}` (known: {})",
                 Check::ids(Check::ALL).join(", ")
             ));
+        }
+        // One place for each setting: a parameter the harness sets from a section's own key
+        // is refused in `parameters`, where it would silently win over that key (and, for
+        // `adaptive_enabled`, over the comparison run without adaptation).
+        let owned: [(&str, &str, &BTreeMap<String, toml::Value>); 9] = [
+            ("preset", "[controller] preset", &self.controller.parameters),
+            (
+                "adaptive_enabled",
+                "[controller] adaptive (and [checks] compare_adaptive)",
+                &self.controller.parameters,
+            ),
+            (
+                "nominal_factor",
+                "[controller] nominal_factor",
+                &self.controller.parameters,
+            ),
+            ("noise_enabled", "[plant] noise", &self.plant.parameters),
+            (
+                "noise_seed",
+                "[plant] seed (a campaign sets it per run)",
+                &self.plant.parameters,
+            ),
+            (
+                "payload_mass",
+                "[plant] payload_mass",
+                &self.plant.parameters,
+            ),
+            (
+                "payload_pick_time",
+                "[plant] payload_pick_time",
+                &self.plant.parameters,
+            ),
+            (
+                "payload_release_time",
+                "[plant] payload_release_time",
+                &self.plant.parameters,
+            ),
+            (
+                "initial_",
+                "[plant.initial] p_b, phi_b, q",
+                &self.plant.parameters,
+            ),
+        ];
+        for (key, instead, table) in owned {
+            let clash = table.keys().find(|k| {
+                if key == "initial_" {
+                    k.starts_with("initial_p_b")
+                        || k.starts_with("initial_phi_b")
+                        || k.starts_with("initial_q")
+                } else {
+                    *k == key
+                }
+            });
+            if let Some(k) = clash {
+                let section = if std::ptr::eq(table, &self.controller.parameters) {
+                    "controller"
+                } else {
+                    "plant"
+                };
+                return Err(format!(
+                    "{section}.parameters: `{k}` is set through {instead}; set it there, once"
+                ));
+            }
         }
         self.baselines.resolve()?;
         if let Some(p) = &self.controller.preset

@@ -266,7 +266,7 @@ fn reports_serialise_to_json() {
 fn lyapunov_series_decreasing_exponential() {
     let time: Vec<f64> = (0..=1000).map(|k| k as f64 * 0.01).collect();
     let v: Vec<f64> = time.iter().map(|t| (-t).exp()).collect();
-    let s = checks::lyapunov_series(&time, &v, &v, true, 1.0);
+    let s = checks::lyapunov_series(&time, &v, &v, true, 1.0, None);
     assert_eq!(s.v_o.decrease_fraction, 1.0);
     assert_eq!(s.v_i.decrease_fraction, 1.0);
     assert_eq!(s.v_i.largest_increase, 0.0);
@@ -283,7 +283,7 @@ fn lyapunov_series_growth_is_not_bounded() {
     let time: Vec<f64> = (0..=1000).map(|k| k as f64 * 0.01).collect();
     let decaying: Vec<f64> = time.iter().map(|t| (-t).exp()).collect();
     let growing: Vec<f64> = time.iter().map(|t| 1e-3 * (0.5 * t).exp()).collect();
-    let s = checks::lyapunov_series(&time, &decaying, &growing, false, 1.0);
+    let s = checks::lyapunov_series(&time, &decaying, &growing, false, 1.0, None);
     assert!(s.v_o.bounded);
     assert!(!s.v_i.bounded);
     assert_eq!(s.v_i.decrease_fraction, 0.0);
@@ -295,7 +295,7 @@ fn lyapunov_series_growth_is_not_bounded() {
     // A non-finite sample is not bounded either.
     let mut nan = decaying.clone();
     nan[500] = f64::NAN;
-    assert!(!checks::lyapunov_series(&time, &nan, &decaying, false, 1.0).passed());
+    assert!(!checks::lyapunov_series(&time, &nan, &decaying, false, 1.0, None).passed());
 }
 
 #[test]
@@ -306,9 +306,47 @@ fn lyapunov_series_noise_is_bounded() {
         .iter()
         .map(|t| 1e-3 * (1.0 + 0.5 * (7.0 * t).sin() * (1.3 * t).cos()))
         .collect();
-    let s = checks::lyapunov_series(&time, &v, &v, false, 2.0);
+    let s = checks::lyapunov_series(&time, &v, &v, false, 2.0, None);
     assert!(s.passed());
     assert!(s.v_o.decrease_fraction > 0.3 && s.v_o.decrease_fraction < 0.7);
+}
+
+#[test]
+fn lyapunov_series_growth_below_the_limit_level_is_bounded() {
+    // A V_o that rises with the reference (its last third's maximum 4 times the first two thirds') but stays
+    // below its limit level is bounded; the same growth past the level is not.
+    let time: Vec<f64> = (0..=3000).map(|k| k as f64 * 0.01).collect();
+    let rising: Vec<f64> = time.iter().map(|t| 1e-7 * (t / 6.5).exp()).collect();
+    let top = rising.iter().copied().fold(0.0, f64::max);
+    let flat = vec![1.0; time.len()];
+    let below = checks::lyapunov_series(&time, &rising, &flat, false, 2.0, Some(2.0 * top));
+    assert!(below.v_o.growing, "the test series must grow");
+    assert!(below.v_o.within_level && below.v_o.bounded && below.passed());
+    let above = checks::lyapunov_series(&time, &rising, &flat, false, 2.0, Some(0.5 * top));
+    assert!(above.v_o.growing && !above.v_o.within_level);
+    assert!(!above.v_o.bounded && !above.passed());
+    // Without a level the growth decides.
+    assert!(!checks::lyapunov_series(&time, &rising, &flat, false, 2.0, None).passed());
+    // A non-finite sample is not bounded, whatever the level.
+    let mut nan = rising.clone();
+    nan[10] = f64::NAN;
+    assert!(!checks::lyapunov_series(&time, &nan, &flat, false, 2.0, Some(1e9)).passed());
+}
+
+#[test]
+fn v_o_level_is_the_divergence_limits_level_set() {
+    // c_o = min(2 (1 - cos(angle / 2)), lambda_min(Q_P) position^2): with a generous position
+    // the angle decides, with a tight one the position, and it scales with its square.
+    let cfg = default_cfg();
+    let l = checks::v_o_level(&cfg, 1e3, 1.2).expect("a level");
+    assert!((l - 2.0 * (1.0 - 0.6f64.cos())).abs() < 1e-15, "{l}");
+    let tight = checks::v_o_level(&cfg, 1e-3, 1.2).expect("a level");
+    assert!(tight < l);
+    let half = checks::v_o_level(&cfg, 0.5e-3, 1.2).expect("a level");
+    assert!((tight / half - 4.0).abs() < 1e-9, "{tight} {half}");
+    // An error angle of pi is the whole sphere: 2 (1 - cos(pi/2)) = 2.
+    let sphere = checks::v_o_level(&cfg, 1e3, 10.0).expect("a level");
+    assert!((sphere - 2.0).abs() < 1e-12, "{sphere}");
 }
 
 /// The tilt factor `k` (test-only `predicted_tilt_scale`) at which the linearisation of the

@@ -519,3 +519,331 @@ fn campaign_baselines_use_the_campaigns_runs() {
         .count();
     assert_eq!(none.tracking_passed, passed);
 }
+
+/// A scenario file next to the test's results: `edit` applied to the case study's text, the
+/// FMU paths made absolute.
+fn scenario_file(dir: &Path, name: &str, edit: impl Fn(String) -> String) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let text = std::fs::read_to_string(root().join("scenarios/case-study.toml")).unwrap();
+    let fmu = root().join("target/fmu");
+    let text = text.replace("../target/fmu", &fmu.display().to_string());
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, edit(text)).unwrap();
+    path
+}
+
+fn report_json(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap()
+}
+
+/// The case study cut at 30 s, in the middle of the helix's acceleration, decides every check
+/// as the full run does (before, V_o's growth test failed the Lyapunov check there: V_o follows
+/// the reference's acceleration, 1.9e-5 in the first two thirds and 6.6e-5 in the last).
+#[test]
+fn the_verdicts_do_not_depend_on_where_the_run_stops() {
+    let mut s = scenario("case-study");
+    s.experiment.stop_time = 30.0;
+    let rec = run(&s, &fmus(&s), None, &[], false, "", &|_| {}).unwrap();
+    let sum = RunSummary::of(&rec, s.experiment.transient_end(), &s.checks);
+    let mut all = decide(&s, &rec);
+    all.push(checks::tracking(
+        &s.checks,
+        s.experiment.transient,
+        &sum,
+        None,
+    ));
+    for c in &all {
+        assert!(c.passed, "{}: {}", c.id, c.summary);
+    }
+    let lyap = all.iter().find(|c| c.id == "lyapunov").unwrap();
+    let v_o = &lyap.details["series"]["v_o"];
+    assert_eq!(v_o["growing"], true, "the cut is where V_o grows: {v_o}");
+    assert_eq!(v_o["within_level"], true, "{v_o}");
+}
+
+/// Runs that cannot decide tracking (shorter than the transient, or a transient longer than the
+/// run) are NOT EVALUATED with the reason, and the run does not exit 0.
+#[test]
+fn a_run_that_cannot_decide_tracking_does_not_exit_0() {
+    let bin = env!("CARGO_BIN_EXE_aerial-arm");
+    let dir = std::env::temp_dir().join(format!("aerial-arm-degenerate-{}", std::process::id()));
+    for (name, from, to) in [
+        ("short", "stop_time = 60.0", "stop_time = 1.0"),
+        ("long-transient", "transient = 2.0", "transient = 70.0"),
+    ] {
+        let path = scenario_file(&dir, name, |t| t.replace(from, to));
+        let out_dir = dir.join(name);
+        let out = Command::new(bin)
+            .args(["run"])
+            .arg(&path)
+            .arg("--out")
+            .arg(&out_dir)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(out.status.code(), Some(1), "{name}: {stdout}");
+        assert!(
+            stdout.contains("NOT EVALUATED 5. Tracking"),
+            "{name}: {stdout}"
+        );
+        assert!(!stdout.contains("0.0000 m"), "{name}: {stdout}");
+        let report = report_json(&out_dir);
+        assert_eq!(report["passed"], false);
+        let tracking = report["checks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["id"] == "tracking")
+            .unwrap();
+        assert_eq!(tracking["passed"], false);
+        let why = tracking["not_evaluated"].as_str().expect("a reason");
+        assert!(why.contains("no sample after the"), "{name}: {why}");
+        let md = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+        assert!(md.contains("**NOT EVALUATED**"), "{name}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A campaign whose runs diverge records them as stopped, with the time and reason and NaN
+/// figures (never 0.0), counts them as the worst in the percentiles, and fails.
+#[test]
+fn a_diverging_campaign_records_its_stopped_runs() {
+    let bin = env!("CARGO_BIN_EXE_aerial-arm");
+    let dir = std::env::temp_dir().join(format!("aerial-arm-diverging-{}", std::process::id()));
+    let out = Command::new(bin)
+        .args(["campaign"])
+        .arg(root().join("scenarios/paper.toml"))
+        .args(["--runs", "2", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("2 of 2 runs stopped"), "{stdout}");
+    assert!(stdout.contains("p50 ∞"), "{stdout}");
+    assert!(!stdout.contains("0.00000"), "{stdout}");
+    let csv = std::fs::read_to_string(dir.join("runs.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == format!("\"{name}\""))
+            .unwrap()
+    };
+    for line in lines {
+        // The reason is quoted and may hold commas: read the fixed columns before it.
+        let cells: Vec<&str> = line.splitn(5, ',').collect();
+        assert_eq!(cells[col("completed")], "0", "{line}");
+        let t: f64 = cells[col("stopped_at")].parse().unwrap();
+        assert!(t > 0.0 && t < 5.0, "{line}");
+        assert!(
+            cells[4].contains("stopped at") && cells[4].contains("diverged"),
+            "{line}"
+        );
+        assert!(line.contains(",NaN,NaN,NaN,NaN,NaN,NaN,"), "{line}");
+    }
+    let md = std::fs::read_to_string(dir.join("campaign.md")).unwrap();
+    assert!(md.contains("2 of 2 runs stopped"), "{md}");
+    assert!(!md.contains("Stopped {"), "{md}");
+    assert!(md.contains("| max ‖e_p‖ (m) | ∞ | ∞ | ∞ | ∞ |"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--runs 0`, `--threads 0` and `campaign.runs = 0` are refused with a message.
+#[test]
+fn a_campaign_needs_a_run_and_a_thread() {
+    let bin = env!("CARGO_BIN_EXE_aerial-arm");
+    let dir = std::env::temp_dir().join(format!("aerial-arm-zero-{}", std::process::id()));
+    let scenario = root().join("scenarios/case-study.toml");
+    for args in [["--runs", "0"], ["--threads", "0"]] {
+        let out = Command::new(bin)
+            .arg("campaign")
+            .arg(&scenario)
+            .args(args)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        let msg = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {msg}");
+        assert!(
+            msg.contains(args[0]) && msg.contains('0'),
+            "{args:?}: {msg}"
+        );
+    }
+    let path = scenario_file(&dir, "zero", |t| t.replace("runs = 100", "runs = 0"));
+    let out = Command::new(bin)
+        .arg("campaign")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{msg}");
+    assert!(msg.contains("campaign.runs = 0"), "{msg}");
+    assert!(!dir.join("runs.csv").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// scenarios/TEMPLATE.toml, every key at its default, runs and passes through the binary.
+#[test]
+fn the_template_runs_and_passes() {
+    let bin = env!("CARGO_BIN_EXE_aerial-arm");
+    let dir = std::env::temp_dir().join(format!("aerial-arm-template-{}", std::process::id()));
+    let out = Command::new(bin)
+        .args(["--quiet", "run"])
+        .arg(root().join("scenarios/TEMPLATE.toml"))
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(report_json(&dir)["passed"], true);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The README's example scenario runs as written (its FMU paths resolved from a scenario
+/// folder) and passes.
+#[test]
+fn the_readme_example_scenario_runs() {
+    let bin = env!("CARGO_BIN_EXE_aerial-arm");
+    let dir = std::env::temp_dir().join(format!("aerial-arm-readme-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let example = readme
+        .split("```toml")
+        .skip(1)
+        .map(|b| b.split("```").next().unwrap())
+        .find(|b| b.trim_start().starts_with("name ="))
+        .expect("a whole scenario in the README");
+    let fmu = root().join("target/fmu");
+    let path = dir.join("example.toml");
+    std::fs::write(
+        &path,
+        example.replace("../target/fmu", &fmu.display().to_string()),
+    )
+    .unwrap();
+    let out = Command::new(bin)
+        .args(["--quiet", "run"])
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = report_json(&dir.join("out"));
+    assert_eq!(
+        report["provenance"]["controller"]["gains"]["pitch_p"],
+        100.0
+    );
+    assert_eq!(report["provenance"]["seed"], 7);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A replay of a campaign run names its run, seed and perturbation, writes to its own folder,
+/// checks the index, and decides the checks the campaign decided, with the same verdicts.
+#[test]
+fn a_replay_is_the_campaigns_run() {
+    let bin = env!("CARGO_BIN_EXE_aerial-arm");
+    let dir = std::env::temp_dir().join(format!("aerial-arm-replay-{}", std::process::id()));
+    let path = scenario_file(&dir, "short", |t| {
+        t.replace("stop_time = 60.0", "stop_time = 6.0")
+            .replace("transient = 2.0", "transient = 1.0")
+    });
+    let out = Command::new(bin)
+        .args(["--quiet", "campaign"])
+        .arg(&path)
+        .args(["--runs", "3"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.code().is_some_and(|c| c <= 1), "{out:?}");
+    let campaign: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("results/case-study-campaign/campaign.json")).unwrap(),
+    )
+    .unwrap();
+    let k = 2;
+    let out = Command::new(bin)
+        .args(["--quiet", "run"])
+        .arg(&path)
+        .args(["--campaign-run", &k.to_string(), "--runs", "3"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let replay_dir = dir.join(format!("results/case-study-campaign-run-{k}"));
+    assert!(replay_dir.join("report.json").exists(), "{out:?}");
+    assert!(
+        !dir.join("results/case-study/report.json").exists(),
+        "a replay does not overwrite the nominal results"
+    );
+    let report = report_json(&replay_dir);
+    let run = &campaign["all"][k];
+    let r = &report["provenance"]["replay"];
+    assert_eq!(r["campaign_run"], k);
+    assert_eq!(r["seed"], run["seed"]);
+    assert_eq!(r["perturbation"], run["overrides"]);
+    assert_eq!(report["provenance"]["seed"], run["seed"]);
+    // The campaign's checks, with its verdicts; its exit status follows them.
+    let decided: Vec<(String, bool)> = report["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["required"] == true)
+        .map(|c| (c["id"].as_str().unwrap().to_owned(), c["passed"] == true))
+        .collect();
+    let required = campaign_required();
+    let expected: Vec<(String, bool)> = run["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| (c[0].as_str().unwrap().to_owned(), c[1] == true))
+        .filter(|(id, _)| required.contains(id))
+        .collect();
+    assert_eq!(decided, expected);
+    assert_eq!(
+        out.status.code(),
+        Some(if expected.iter().all(|(_, p)| *p) {
+            0
+        } else {
+            1
+        })
+    );
+    let md = std::fs::read_to_string(replay_dir.join("report.md")).unwrap();
+    assert!(
+        md.contains(&format!(
+            "Replay of campaign run {k} (seed {})",
+            run["seed"]
+        )),
+        "{md}"
+    );
+    // An index the campaign does not have is refused.
+    let out = Command::new(bin)
+        .args(["run"])
+        .arg(&path)
+        .args(["--campaign-run", "100000"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{msg}");
+    assert!(
+        msg.contains("--campaign-run 100000") && msg.contains("0 to 99"),
+        "{msg}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The case study's `[campaign] required`.
+fn campaign_required() -> Vec<String> {
+    scenario("case-study").campaign.required
+}

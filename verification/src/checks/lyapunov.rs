@@ -18,11 +18,26 @@
 //!   below the floor `FLOOR_RELATIVE * max + FLOOR_ABSOLUTE` counts as not increasing: round-off
 //!   around zero is not an increase), the largest increase (absolute, and relative to the
 //!   previous value or the floor), the maxima and the final value;
-//! - boundedness: every sample finite, and no growth: the maximum over the last third of the
-//!   window is at most [`GROWTH_FACTOR`] times the maximum over its first two thirds (plus the
-//!   floor). A signal that settles or stays stationary passes; one that keeps growing
-//!   (exponentially at any rate above `ln(GROWTH_FACTOR) / (window / 3)`, or by blowing up at the
-//!   end of a diverging run) fails.
+//! - boundedness: every sample finite, and either no growth (the maximum over the last third of
+//!   the window is at most [`GROWTH_FACTOR`] times the maximum over its first two thirds, plus
+//!   the floor) or the whole window below the series' *limit level*, when it has one. A signal
+//!   that settles or stays stationary passes; one that keeps growing (exponentially at any rate
+//!   above `ln(GROWTH_FACTOR) / (window / 3)`, or by blowing up at the end of a diverging run)
+//!   past its level fails.
+//!
+//! **The limit level of `V_o`** ([`v_o_level`]). `V_o` (45) is driven by the reference: it
+//! rises while the reference accelerates and falls when it slows down, so a growth test alone
+//! decides on where the run stops (the case study cut at 30 s, in the middle of the helix's
+//! acceleration, failed it). What boundedness must exclude is the CLIK diverging, in the sense
+//! the harness stops a run for (`divergence_position`, 1 m; `divergence_tilt`, 1.2 rad):
+//! `V_o >= |q_d - q_e|^2 + sum_k e_P,k^T Q_P,k e_P,k`, `|q_d - q_e|^2 = 2 (1 - cos(theta/2))`
+//! for the error angle `theta` (same hemisphere), so below
+//! `c_o = min(2 (1 - cos(divergence_tilt / 2)), min_k lambda_min(Q_P,k) divergence_position^2)`
+//! the CLIK's own orientation error is under `divergence_tilt` and its position error under
+//! `divergence_position`: provably not diverged, wherever the run stops. A series that stays
+//! below `c_o` is bounded; one that grows past it is decided by the growth test. (A level on
+//! the tracking limits instead is too tight to be useful: `V_o` carries the CLIK's velocity
+//! errors too, and the case study's `V_o` peaks at 3 times the level of `e_p_max`.)
 //!
 //! With the exact model and no noise (`nominal_factor = 1`, noise off) the decrease fractions
 //! are the test of the theory; otherwise only boundedness is claimed. The verdict of the check is
@@ -149,11 +164,24 @@ pub struct SignalAnalysis {
     pub max_late: f64,
     /// The last value.
     pub final_value: f64,
-    /// Finite and not growing (module docs).
+    /// The limit level (module docs; units of `V`), when the series has one.
+    pub level: Option<f64>,
+    /// Every sample of the window at or below [`SignalAnalysis::level`].
+    pub within_level: bool,
+    /// The last third's maximum above [`GROWTH_FACTOR`] times the first two thirds' (plus the
+    /// floor).
+    pub growing: bool,
+    /// Finite, and not growing or within its level (module docs).
     pub bounded: bool,
 }
 
-fn analyse(name: &'static str, time: &[f64], v: &[f64], transient: f64) -> SignalAnalysis {
+fn analyse(
+    name: &'static str,
+    time: &[f64],
+    v: &[f64],
+    transient: f64,
+    level: Option<f64>,
+) -> SignalAnalysis {
     let n = time.len().min(v.len());
     let (time, v) = (&time[..n], &v[..n]);
     let finite = v.iter().all(|x| x.is_finite()) && n > 0;
@@ -197,7 +225,7 @@ fn analyse(name: &'static str, time: &[f64], v: &[f64], transient: f64) -> Signa
             f64::NAN
         }
     };
-    let (max_early, max_late, bounded) = if w.len() >= MIN_SAMPLES {
+    let (max_early, max_late, growing) = if w.len() >= MIN_SAMPLES {
         let (t0, t1) = (tw[0], tw[tw.len() - 1]);
         let split = t1 - (t1 - t0) / 3.0;
         let cut = tw
@@ -207,10 +235,12 @@ fn analyse(name: &'static str, time: &[f64], v: &[f64], transient: f64) -> Signa
             .max(1);
         let (early, late) = w.split_at(cut);
         let (me, ml) = (fmax(early), fmax(late));
-        (me, ml, finite && ml <= GROWTH_FACTOR * me + floor)
+        (me, ml, ml > GROWTH_FACTOR * me + floor)
     } else {
-        (max_window, max_window, finite)
+        (max_window, max_window, false)
     };
+    let within_level = level.is_some_and(|l| max_window <= l);
+    let bounded = finite && (!growing || within_level);
     SignalAnalysis {
         name,
         samples: n,
@@ -228,6 +258,9 @@ fn analyse(name: &'static str, time: &[f64], v: &[f64], transient: f64) -> Signa
         max_early,
         max_late,
         final_value: v.last().copied().unwrap_or(f64::NAN),
+        level,
+        within_level,
+        growing,
         bounded,
     }
 }
@@ -254,19 +287,37 @@ impl LyapunovSeries {
     }
 }
 
+/// The limit level `c_o` of `V_o` (module docs; units of `V_o`) for the CLIK gains of `cfg`, a
+/// position error `position` (m) and an orientation error angle `angle` (rad, at most pi): below
+/// it the CLIK's own errors are inside both. `None` when the configuration is not a valid
+/// controller.
+pub fn v_o_level(cfg: &ControllerConfig, position: f64, angle: f64) -> Option<f64> {
+    let c = aerial_arm_control::Controller::new(cfg.clone()).ok()?;
+    let lambda = c
+        .v_o_position_forms()
+        .iter()
+        .map(|q| q.symmetric_eigen().eigenvalues.min())
+        .fold(f64::INFINITY, f64::min);
+    let orientation = 2.0 * (1.0 - (0.5 * angle.min(std::f64::consts::PI)).cos());
+    let level = orientation.min(lambda * position * position);
+    (level.is_finite() && level > 0.0).then_some(level)
+}
+
 /// Analyses `V_o(t)` and `V_i(t)` sampled at `time` (s) (module docs). `exact_and_noise_free`:
 /// the run had `nominal_factor = 1` and no noise. Samples before `transient` (s) are left out of
-/// the window. Series of different lengths are cut to the shortest.
+/// the window. `v_o_level`: `V_o`'s limit level ([`v_o_level`]), if known. Series of different
+/// lengths are cut to the shortest.
 pub fn lyapunov_series(
     time: &[f64],
     v_o: &[f64],
     v_i: &[f64],
     exact_and_noise_free: bool,
     transient: f64,
+    v_o_level: Option<f64>,
 ) -> LyapunovSeries {
     LyapunovSeries {
-        v_o: analyse("V_o", time, v_o, transient),
-        v_i: analyse("V_i", time, v_i, transient),
+        v_o: analyse("V_o", time, v_o, transient, v_o_level),
+        v_i: analyse("V_i", time, v_i, transient, None),
         exact_and_noise_free,
         transient,
         growth_factor: GROWTH_FACTOR,
@@ -319,12 +370,30 @@ fn series_rows(s: &SignalAnalysis, exact: bool, rows: &mut Vec<(String, String)>
         ),
     ));
     rows.push((
-        format!("{n}: bounded (max last third <= {GROWTH_FACTOR} x max first two thirds)"),
+        format!("{n}: growing (max last third > {GROWTH_FACTOR} x max first two thirds)"),
         format!(
-            "{} ({} vs {}; finite: {})",
-            if s.bounded { "yes" } else { "no" },
+            "{} ({} vs {})",
+            if s.growing { "yes" } else { "no" },
             g4(s.max_late),
             g4(s.max_early),
+        ),
+    ));
+    if let Some(level) = s.level {
+        rows.push((
+            format!("{n}: window max within its limit level"),
+            format!(
+                "{} ({} vs level {})",
+                if s.within_level { "yes" } else { "no" },
+                g4(s.max_window),
+                g4(level)
+            ),
+        ));
+    }
+    rows.push((
+        format!("{n}: bounded (finite, and not growing or within its level)"),
+        format!(
+            "{} (finite: {})",
+            if s.bounded { "yes" } else { "no" },
             s.finite
         ),
     ));
@@ -404,12 +473,20 @@ pub fn lyapunov(cfg: &ControllerConfig, series: Option<&LyapunovSeries>) -> Chec
             g4(s.v_o.window_start)
         ));
         notes.push(format!(
-            "Bounded: every sample finite and the maximum over the last third of the window \
-             (after the {} s transient) at most {GROWTH_FACTOR} times the maximum over its first \
-             two thirds (plus a round-off floor of {:e} x max + {:e}).",
+            "Bounded: every sample finite, and either the maximum over the last third of the \
+             window (after the {} s transient) at most {GROWTH_FACTOR} times the maximum over \
+             its first two thirds (plus a round-off floor of {:e} x max + {:e}), or, for V_o, \
+             the whole window below its limit level c_o = min(2 (1 - cos(divergence_tilt / \
+             2)), min_k lambda_min(Q_P,k) divergence_position^2){}: below it the CLIK's own \
+             errors are inside the divergence limits, so growth there (V_o follows the \
+             reference's acceleration) is not divergence, and the verdict does not depend on \
+             where the run stops.",
             g4(s.transient),
             FLOOR_RELATIVE,
-            FLOOR_ABSOLUTE
+            FLOOR_ABSOLUTE,
+            s.v_o
+                .level
+                .map_or_else(|| " (unknown here)".to_owned(), |l| format!(" = {}", g4(l)))
         ));
         if s.exact_and_noise_free {
             notes.push(

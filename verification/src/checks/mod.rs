@@ -33,9 +33,9 @@ pub use linearization::{
 };
 pub use lyapunov::{
     GROWTH_FACTOR, LyapunovMatrices, LyapunovSeries, SignalAnalysis, lyapunov, lyapunov_matrices,
-    lyapunov_matrix_figures, lyapunov_series,
+    lyapunov_matrix_figures, lyapunov_series, v_o_level,
 };
-pub use tracking::tracking;
+pub use tracking::{TrackingFigure, tracking, tracking_figures};
 pub use ultimate_bound::{
     ChannelDecision, DECISION_NOTE, ESTIMATE_TOLERANCE, InnerDecision, MARGIN, Verdict, Violation,
     inner_decision,
@@ -114,8 +114,11 @@ pub struct CheckResult {
     pub id: &'static str,
     /// Its [`Check::title`].
     pub title: String,
-    /// Whether the condition holds.
+    /// Whether the condition holds (false when it was not evaluated).
     pub passed: bool,
+    /// Why the check could not be decided on this run's data (a run shorter than its
+    /// transient, ...), if so; then `passed` is false, and a required check fails the run.
+    pub not_evaluated: Option<String>,
     /// Whether the scenario requires it (set when decided for a scenario).
     pub required: bool,
     /// One-sentence verdict with the key figure(s).
@@ -136,11 +139,23 @@ impl CheckResult {
             id: check.id(),
             title: check.title().to_owned(),
             passed: false,
+            not_evaluated: None,
             required: false,
             summary: String::new(),
             notes: Vec::new(),
             rows: Vec::new(),
             details: serde_json::Value::Null,
+        }
+    }
+
+    /// The verdict as reports print it: `pass`, `FAIL` or `NOT EVALUATED`.
+    pub fn verdict(&self) -> &'static str {
+        if self.passed {
+            "pass"
+        } else if self.not_evaluated.is_some() {
+            "NOT EVALUATED"
+        } else {
+            "FAIL"
         }
     }
 }

@@ -3,10 +3,87 @@
 
 use crate::checks::{Check, CheckResult};
 use crate::report::RunSummary;
-use crate::run::Outcome;
+use crate::run::{ErrorStats, Outcome};
 use crate::scenario::ChecksSection;
 
-/// The tracking verdict of the run with the adaptive term (`on`), compared with `off`.
+/// One figure of the tracking check against its limit (the JSON report's `figures`).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TrackingFigure {
+    /// What (`max ‖e_p‖`, ...).
+    pub name: &'static str,
+    /// The scenario's key for its limit (`e_p_max`, ...).
+    pub limit_key: &'static str,
+    /// Unit (`m`, `rad`, or empty for the dimensionless `‖e_o‖`).
+    pub unit: &'static str,
+    /// The measured maximum after the transient (NaN without a sample).
+    pub value: f64,
+    /// The limit.
+    pub limit: f64,
+    /// `value <= limit` (false for NaN).
+    pub within: bool,
+}
+
+impl TrackingFigure {
+    /// `max ‖e_p‖ = 0.0349 m > 0.015 m (e_p_max): EXCEEDED` or `... <= ...: ok`.
+    pub fn sentence(&self) -> String {
+        let u = if self.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", self.unit)
+        };
+        format!(
+            "{} = {:.4}{u} {} {}{u} ({}): {}",
+            self.name,
+            self.value,
+            if self.within { "<=" } else { ">" },
+            self.limit,
+            self.limit_key,
+            if self.within { "ok" } else { "EXCEEDED" }
+        )
+    }
+}
+
+/// The figures of a run after the transient against the scenario's limits.
+pub fn tracking_figures(limits: &ChecksSection, on: &RunSummary) -> Vec<TrackingFigure> {
+    let a = &on.after_transient;
+    let f = |name, limit_key, unit, value: f64, limit: f64| TrackingFigure {
+        name,
+        limit_key,
+        unit,
+        value,
+        limit,
+        within: value <= limit,
+    };
+    vec![
+        f("max ‖e_p‖", "e_p_max", "m", a.e_p.max, limits.e_p_max),
+        f("max ‖e_o‖", "e_o_max", "", a.e_o.max, limits.e_o_max),
+        f(
+            "max vehicle position error",
+            "vehicle_position_max",
+            "m",
+            a.vehicle_position.max,
+            limits.vehicle_position_max,
+        ),
+        f(
+            "max vehicle orientation error",
+            "vehicle_orientation_max",
+            "rad",
+            a.vehicle_orientation.max,
+            limits.vehicle_orientation_max,
+        ),
+        f(
+            "max joint error",
+            "joint_max",
+            "rad",
+            a.joints.max,
+            limits.joint_max,
+        ),
+    ]
+}
+
+/// The tracking verdict of the run with the adaptive term (`on`), compared with `off`. A run
+/// that stopped (diverged, or an FMI error) fails; a run that completed with no sample after
+/// the transient (shorter than it, or every sample in a payload's window) is not evaluated.
 pub fn tracking(
     limits: &ChecksSection,
     transient: f64,
@@ -14,35 +91,18 @@ pub fn tracking(
     off: Option<&RunSummary>,
 ) -> CheckResult {
     let a = &on.after_transient;
-    let bounds = [
-        ("max ‖e_p‖ (m)", a.e_p.max, limits.e_p_max),
-        ("max ‖e_o‖", a.e_o.max, limits.e_o_max),
-        (
-            "max vehicle position error (m)",
-            a.vehicle_position.max,
-            limits.vehicle_position_max,
-        ),
-        (
-            "max vehicle orientation error (rad)",
-            a.vehicle_orientation.max,
-            limits.vehicle_orientation_max,
-        ),
-        ("max joint error (rad)", a.joints.max, limits.joint_max),
-    ];
+    let figures = tracking_figures(limits, on);
     let completed = on.outcome == Outcome::Completed;
-    let within = bounds.iter().all(|(_, v, max)| v <= max);
-    let mut rows: Vec<(String, String)> = bounds
+    let evaluated = a.samples > 0;
+    let within = figures.iter().all(|f| f.within);
+    let mut rows: Vec<(String, String)> = figures
         .iter()
-        .map(|(k, v, max)| {
-            (
-                format!("{k} after {transient} s"),
-                format!(
-                    "{v:.5} (limit {max}) {}",
-                    if v <= max { "ok" } else { "EXCEEDED" }
-                ),
-            )
-        })
+        .map(|f| (format!("{} after {transient} s", f.name), f.sentence()))
         .collect();
+    rows.push((
+        "samples after the transient".into(),
+        format!("{}", a.samples),
+    ));
     let mut notes = vec![
         "Errors on the true (noise-free) plant state: e_p = p_e,d − p_e, e_o the vector part of the quaternion error (SPEC §2); vehicle and joint errors against the controller's references.".to_owned(),
     ];
@@ -62,27 +122,108 @@ pub fn tracking(
             "‖e_p‖ RMS, adaptive on / off (m)".into(),
             format!("{:.5} / {:.5}", a.e_p.rms, off.after_transient.e_p.rms),
         ));
-        notes.push("Fig. 5 of the paper: the adaptive term visibly reduces the vehicle position and attitude errors.".into());
+        notes.push(adaptive_comparison(a, &off.after_transient));
     }
-    let passed = completed && within;
+    let not_evaluated = (completed && !evaluated).then(|| {
+        format!(
+            "no sample after the {transient} s transient (the run simulated {:.3} s{})",
+            on.simulated_time,
+            if on.payload.is_some() {
+                ", less the windows after a payload's pick-up or release"
+            } else {
+                ""
+            }
+        )
+    });
+    let passed = completed && evaluated && within;
     let summary = if let Outcome::Stopped { time, reason } = &on.outcome {
         format!("the run stopped at {time:.3} s: {reason}")
-    } else {
+    } else if let Some(why) = &not_evaluated {
+        format!("NOT EVALUATED: {why}")
+    } else if within {
         format!(
-            "after {transient} s: max ‖e_p‖ = {:.4} m (≤ {}), max ‖e_o‖ = {:.4} (≤ {}){}",
-            a.e_p.max,
-            limits.e_p_max,
-            a.e_o.max,
-            limits.e_o_max,
-            if within { "" } else { "; a limit is exceeded" }
+            "after {transient} s: {}",
+            figures
+                .iter()
+                .take(2)
+                .map(TrackingFigure::sentence)
+                .collect::<Vec<_>>()
+                .join("; ")
+        )
+    } else {
+        let exceeded: Vec<String> = figures
+            .iter()
+            .filter(|f| !f.within)
+            .map(TrackingFigure::sentence)
+            .collect();
+        format!(
+            "after {transient} s, {} of {} limits exceeded: {}",
+            exceeded.len(),
+            figures.len(),
+            exceeded.join("; ")
         )
     };
     CheckResult {
         passed,
+        not_evaluated,
         summary,
         notes,
         rows,
-        details: serde_json::json!({ "adaptive_on": on, "adaptive_off": off }),
+        details: serde_json::json!({
+            "figures": figures,
+            "samples_after_transient": a.samples,
+            "adaptive_on": on,
+            "adaptive_off": off,
+        }),
         ..CheckResult::new(Check::Tracking)
     }
+}
+
+/// What this run measured of the adaptive term (Fig. 5's comparison), in words: which of the
+/// errors it reduced and which it did not.
+fn adaptive_comparison(on: &ErrorStats, off: &ErrorStats) -> String {
+    let pairs = [
+        (
+            "vehicle position RMS",
+            on.vehicle_position.rms,
+            off.vehicle_position.rms,
+        ),
+        (
+            "vehicle orientation RMS",
+            on.vehicle_orientation.rms,
+            off.vehicle_orientation.rms,
+        ),
+        ("joint RMS", on.joints.rms, off.joints.rms),
+        ("‖e_p‖ RMS", on.e_p.rms, off.e_p.rms),
+        ("‖e_o‖ RMS", on.e_o.rms, off.e_o.rms),
+    ];
+    let describe = |(name, a, b): &(&str, f64, f64)| {
+        format!(
+            "{name} {:.5} against {:.5} ({:+.0} %)",
+            a,
+            b,
+            100.0 * (a / b - 1.0)
+        )
+    };
+    let lower: Vec<String> = pairs
+        .iter()
+        .filter(|(_, a, b)| a < b)
+        .map(describe)
+        .collect();
+    let not_lower: Vec<String> = pairs
+        .iter()
+        .filter(|(_, a, b)| a >= b || a.is_nan() || b.is_nan())
+        .map(describe)
+        .collect();
+    let mut s = String::from("Adaptive term on against off, in this run (after the transient): ");
+    if lower.is_empty() {
+        s.push_str("it reduced none of the errors");
+    } else {
+        s.push_str(&format!("lower with it: {}", lower.join(", ")));
+    }
+    if !not_lower.is_empty() {
+        s.push_str(&format!("; not lower: {}", not_lower.join(", ")));
+    }
+    s.push('.');
+    s
 }
