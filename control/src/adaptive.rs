@@ -25,7 +25,7 @@ use aerial_arm_model::{ARM_DOF, MASS_PARAMETERS, NDOF, Q0, Vector11};
 use crate::error::ConfigError;
 use crate::trajectory::CaseStudy;
 
-/// What the RBF network (36) reads (SPEC §2: the paper does not say).
+/// What the RBF network (36) reads (docs/SPEC.md §2: the paper does not say).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RbfInput {
@@ -138,7 +138,7 @@ impl ConfigurationRbf {
     }
 }
 
-/// The RBF network's input, centres and width (SPEC §2: not given by the paper; chosen here).
+/// The RBF network's input, centres and width (docs/SPEC.md §2: not given by the paper; chosen here).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RbfConfig {
@@ -292,7 +292,7 @@ impl RbfConfig {
     }
 }
 
-/// Per-channel gains of the inner loop: `xi~'' = -k_V xi~' - k_P xi~ + delta~` (SPEC §2, the
+/// Per-channel gains of the inner loop: `xi~'' = -k_V xi~' - k_P xi~ + delta~` (docs/SPEC.md §2, the
 /// corrected (38)), with the channel's Lyapunov weight
 /// `Q = [[k_P + b k_V, b], [b, 1]]`, `0 < b < k_V`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -594,7 +594,7 @@ impl Adaptive {
     }
 }
 
-/// Eq. (40) with the factor 1/2 (SPEC §2) and a gain per channel:
+/// Eq. (40) with the factor 1/2 (docs/SPEC.md §2) and a gain per channel:
 /// `V_i = sum_i (1/2 z_i^T Q_i z_i + beta_i/2 |chi~_i|^2)`, `z_i = [xi~_i, xi~_i']`,
 /// `chi_tilde_norm2[i] = |chi~_i|^2`.
 pub fn inner_lyapunov(

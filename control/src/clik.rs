@@ -1,5 +1,5 @@
 //! Top layer: the second-order closed-loop inverse kinematics (13)-(14) (Caccavale, Chiaverini
-//! and Siciliano 1997) with the corrected quaternion error (SPEC §2), null-space damping of the
+//! and Siciliano 1997) with the corrected quaternion error (docs/SPEC.md §2), null-space damping of the
 //! internal motions, and the CLIK's own reference state `(zeta_r, zeta_r')` integrated at the
 //! controller rate.
 
@@ -16,7 +16,7 @@ pub type Zeta = SVector<f64, NZETA>;
 /// Roll/pitch `sigma_b = [theta, phi]` (rad) or their rates.
 pub type Sigma = SVector<f64, 2>;
 
-/// The roll/pitch signals the CLIK's kinematics use (SPEC §2 choice, see `ClikTilt`).
+/// The roll/pitch signals the CLIK's kinematics use (docs/SPEC.md §2 choice, see `ClikTilt`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TiltInput {
     /// `sigma_b` (rad).
@@ -38,7 +38,7 @@ pub struct ClikOutput {
     pub zeta_ddot: Zeta,
     /// Position error `e_P = p_e,d - p_e` of the CLIK's kinematics (m), eq. (15).
     pub e_p: Vector3<f64>,
-    /// Orientation error `e_O = eta_e eps_d - eta_d eps_e - S(eps_d) eps_e` (SPEC §2).
+    /// Orientation error `e_O = eta_e eps_d - eta_d eps_e - S(eps_d) eps_e` (docs/SPEC.md §2).
     pub e_o: Vector3<f64>,
     /// Velocity error `v_e,d - v_e` (m/s, rad/s).
     pub v_err: Vector6<f64>,
@@ -118,7 +118,7 @@ impl PseudoInverse {
     }
 }
 
-/// The orientation error of SPEC §2 (the paper's (15) has the wrong sign):
+/// The orientation error of docs/SPEC.md §2 (the paper's (15) has the wrong sign):
 /// `e_O = eta_e eps_d - eta_d eps_e - S(eps_d) eps_e`, the vector part of `q_d q_e^-1`, with the
 /// actual quaternion's sign aligned to the desired one's (`q` and `-q` are the same rotation).
 /// Returns `e_O` and the sign-aligned actual quaternion.

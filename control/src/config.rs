@@ -1,5 +1,5 @@
 //! Controller parameters: the gains of Table 1, the two presets, and every choice the paper leaves
-//! open (SPEC §2), each a parameter with its unit.
+//! open (docs/SPEC.md §2), each a parameter with its unit.
 
 use serde::{Deserialize, Serialize};
 
@@ -49,7 +49,7 @@ pub struct Gains {
 }
 
 impl Gains {
-    /// Table 1 verbatim. Known problems (SPEC §2): its CLIK gains violate condition (48)
+    /// Table 1 verbatim. Known problems (docs/SPEC.md §2): its CLIK gains violate condition (48)
     /// (`0.6 < 7.5^2 / (2 * 7.5) = 3.75`) and its attitude loop (`k_P = 2, k_V = 1`) is slower
     /// than the position loop it serves, so the cascade is unstable; the paper gives no
     /// null-space gain (we take the `default` preset's).
@@ -73,10 +73,10 @@ impl Gains {
         }
     }
 
-    /// Table 1 changed only where the checks of SPEC §4 require:
+    /// Table 1 changed only where the checks of docs/SPEC.md §4 require:
     /// - roll and pitch `k_P = 64` (Table 1: 2, 1; `k_V` below): the attitude loop must be
     ///   faster than the position loop (`sqrt(12)` = 3.5 rad/s) that commands it, or the
-    ///   linearised cascade is unstable (check 3): 8 rad/s. (SPEC's reference point, 100/14,
+    ///   linearised cascade is unstable (check 3): 8 rad/s. (the reference point of an independent simulation, 100/14,
     ///   tracks as well noise-free; with the case study's noise 8 rad/s transmits less of the
     ///   noise on the roll/pitch references into the vehicle's tilt: max `||e_o||` over seeds
     ///   1-8 fell from 0.024 to 0.022 with the level CLIK, PD law and `k_V = 11.2`.)
@@ -155,7 +155,7 @@ impl Gains {
     }
 }
 
-/// The two gain presets of SPEC §2.
+/// The two gain presets of docs/SPEC.md §2.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
@@ -176,7 +176,7 @@ pub enum AttitudeLaw {
     Pd,
 }
 
-/// Which roll/pitch the CLIK's kinematics use (SPEC §2).
+/// Which roll/pitch the CLIK's kinematics use (docs/SPEC.md §2).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "mode")]
 pub enum ClikTilt {
@@ -357,7 +357,7 @@ impl ControllerConfig {
     /// The configuration of a preset.
     ///
     /// `paper`: Table 1, attitude law (26)-(27), the CLIK fed the measured roll/pitch (14), no
-    /// filtering of the roll/pitch references. It diverges (SPEC §2).
+    /// filtering of the roll/pitch references. It diverges (docs/SPEC.md §2).
     ///
     /// `default`: [`Gains::default_preset`], and three choices the paper leaves open, measured
     /// on the noisy case study (seeds 1-8; figures in the crate README):

@@ -1,4 +1,4 @@
-//! The whole two-layer controller (paper §3, SPEC §2): measurement filters, the CLIK (top
+//! The whole two-layer controller (paper §3, docs/SPEC.md §2): measurement filters, the CLIK (top
 //! layer), the hierarchical motion control (16)-(32) (bottom layer), the adaptive term
 //! (33)-(37), and the rotor forces by inverting (12).
 
@@ -132,7 +132,7 @@ pub struct Diagnostics {
     pub theta_hat: [f64; aerial_arm_model::MASS_PARAMETERS],
     /// `V_o` of eq. (45), of the CLIK's errors (dimensionless + m^2 weighted).
     pub v_o: f64,
-    /// `V_i` of eq. (40) with the factor 1/2 (SPEC §2) at this sample, taking the true `chi` as
+    /// `V_i` of eq. (40) with the factor 1/2 (docs/SPEC.md §2) at this sample, taking the true `chi` as
     /// 0 (exact when the controller's model is the plant's and there is no noise).
     pub v_i: f64,
     /// `||chi_hat||` at this sample (before this step's update).
@@ -235,7 +235,7 @@ pub fn thrust_vector(f_z: f64, psi: f64, theta: f64, phi: f64) -> Vector3<f64> {
 
 /// Eqs. (23)-(25): total thrust `f_z = ||u_f||` (N) and the roll/pitch references that point the
 /// thrust along `u_f` at yaw `psi` (rad), with atan2 for (24) and the arcsin argument of (25)
-/// clamped to [-1, 1] (SPEC §2). Returns `(f_z, theta_r, phi_r)`; at `u_f = 0` the angles are 0
+/// clamped to [-1, 1] (docs/SPEC.md §2). Returns `(f_z, theta_r, phi_r)`; at `u_f = 0` the angles are 0
 /// and the caller must treat the vanishing thrust (Remark 1).
 pub fn thrust_and_tilt(u_f: &Vector3<f64>, psi: f64) -> (f64, f64, f64) {
     let scale = u_f.amax();
@@ -668,7 +668,7 @@ impl Controller {
         alpha[index::PHI] = alpha_sigma[1];
         alpha.fixed_rows_mut::<ARM_DOF>(6).copy_from(&alpha_q);
         let m_alpha = m_hat * alpha;
-        // Eq. (30) and eq. (32) with the corrected first term M_pq^T alpha_p (SPEC §2): the
+        // Eq. (30) and eq. (32) with the corrected first term M_pq^T alpha_p (docs/SPEC.md §2): the
         // rows of M alpha + C xi' + g + d_hat.
         let u = m_alpha + bias + d_hat;
         let u_mu = u.fixed_rows::<3>(3).into_owned();

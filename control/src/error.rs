@@ -42,7 +42,7 @@ pub enum ControlError {
     /// A measurement or reference holds NaN or an infinity.
     #[error("non-finite input {name}[{index}] = {value}")]
     NonFiniteInput {
-        /// Signal name as in SPEC §5 (`p_b`, `phi_b`, `dphi_b`, `q`, `p_ed`, ...).
+        /// Signal name as in docs/SPEC.md §5 (`p_b`, `phi_b`, `dphi_b`, `q`, `p_ed`, ...).
         name: &'static str,
         /// Element index (0-based).
         index: usize,

@@ -1,6 +1,6 @@
 //! The two-layer adaptive controller of Caccavale, Giglio, Muscio and Pierri, "Adaptive control
-//! for UAVs equipped with a robotic arm" (IFAC 2014), with the corrections of the project's SPEC
-//! §2, and the case-study reference of SPEC §3.
+//! for UAVs equipped with a robotic arm" (IFAC 2014), with the corrections of docs/SPEC.md
+//! §2.5, and the case-study reference of docs/SPEC.md §3.
 //!
 //! - Top layer ([`Clik`]): second-order CLIK (13)-(14) with the corrected quaternion error and
 //!   null-space damping.

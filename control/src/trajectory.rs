@@ -1,6 +1,6 @@
-//! The case-study reference of the end effector (paper §5, Fig. 3; SPEC §3).
+//! The case-study reference of the end effector (paper §5, Fig. 3; docs/SPEC.md §3).
 //!
-//! The paper gives the path only as a picture. This is SPEC §3's analytic proposal:
+//! The paper gives the path only as a picture. This is docs/SPEC.md §3's analytic proposal:
 //! a quintic timing law `s = 10 tau^3 - 15 tau^4 + 6 tau^5`, `tau = t / T_move` on
 //! `[0, T_move] = [0, 55] s`, then a hover with `s = 1`;
 //! position `p_d = p_e0 + [cos(4 pi s) - 1, 0.4 sin(4 pi s), 6 s]` (two turns of a helix,
@@ -17,7 +17,7 @@ use aerial_arm_model::{euler_rate_matrix, euler_rate_matrix_dot, rotation_zyx};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-/// The desired end-effector motion at one instant: the signals of the Trajectory FMU (SPEC §5).
+/// The desired end-effector motion at one instant: the signals of the Trajectory FMU (docs/SPEC.md §5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Reference {
     /// Desired position `p_e,d` (m).
@@ -52,7 +52,7 @@ impl Reference {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Shape {
-    /// SPEC §3's helix, `[A_x (cos(w s) - 1), A_y sin(w s), climb s]`, orientation
+    /// docs/SPEC.md §3's helix, `[A_x (cos(w s) - 1), A_y sin(w s), climb s]`, orientation
     /// `R_zyx(rotation s [1, 1, 1]) R_e0`: the case study.
     #[default]
     Helix,
@@ -62,7 +62,7 @@ pub enum Shape {
     Lemniscate,
 }
 
-/// Parameters of the case-study reference (SPEC §3). Defaults are the case study; the initial
+/// Parameters of the case-study reference (docs/SPEC.md §3). Defaults are the case study; the initial
 /// orientation `R_e0` defaults to the end effector's at `q0` on a level vehicle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -105,7 +105,7 @@ impl Default for CaseStudyParams {
 }
 
 /// The end-effector orientation at `q0` on a level vehicle with zero yaw, from the default
-/// model: `R_e0 = R_e^b(q0)` (SPEC §3 initial state).
+/// model: `R_e0 = R_e^b(q0)` (docs/SPEC.md §3 initial state).
 pub fn default_initial_orientation() -> UnitQuaternion<f64> {
     let model = aerial_arm_model::Model::new(aerial_arm_model::Params::default())
         .expect("the default parameters are valid");

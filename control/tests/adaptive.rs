@@ -1,5 +1,5 @@
 //! The adaptive term (33)-(37): the RBF regressor (36), the update law (37) with its projection,
-//! and the inner-loop Lyapunov function (40)-(42) with the identity of SPEC §2/§4.
+//! and the inner-loop Lyapunov function (40)-(42) with the identity of docs/SPEC.md §2/§4.
 
 mod common;
 
@@ -216,13 +216,13 @@ proptest! {
         prop_assert!((q * o + o.transpose() * q + pz).norm() <= 1e-12 * pz.norm());
     }
 
-    /// The identity of SPEC §2/§4 under the update law (37). Per channel
+    /// The identity of docs/SPEC.md §2/§4 under the update law (37). Per channel
     /// `z_i' = Omega_i z_i + [0; lambda . chi~_i]` (the corrected (38)-(39) with
     /// `delta~_i = lambda . chi~_i`), `chi~' = -chi_hat'` (true chi constant) with `chi_hat'` from
     /// `Adaptive::rate`. Then `V_i = sum_i (1/2 z_i^T Q_i z_i + beta_i/2 |chi~_i|^2)` has
     /// `V_i' = -1/2 sum z^T P_z z` exactly.
     ///
-    /// NOTE: SPEC §2 writes `V_i' = -z^T P_z z`; with `V = 1/2 z^T Q z` and
+    /// NOTE: docs/SPEC.md §2 writes `V_i' = -z^T P_z z`; with `V = 1/2 z^T Q z` and
     /// `Q Omega + Omega^T Q = -P_z`, `d/dt (1/2 z^T Q z) = 1/2 z^T (Q Omega + Omega^T Q) z + ... =
     /// -1/2 z^T P_z z + ...`: the correct identity carries the factor 1/2, tested here.
     ///

@@ -127,7 +127,7 @@ fn clik_tracks_case_study() {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
 
-    /// The sign of e_O (SPEC §2): with the desired orientation rotated by `delta` about a world
+    /// The sign of e_O (docs/SPEC.md §2): with the desired orientation rotated by `delta` about a world
     /// axis `a` from the actual, `e_O = sin(delta/2) a` (~ (delta/2) a): the vector part of
     /// `Q_d Q_e^-1`. The paper's (15) gives `-sin(delta/2) a`. The quaternion's sign does not
     /// matter (double cover), and e_P = 0.

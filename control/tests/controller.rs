@@ -54,7 +54,7 @@ fn level_config() -> ControllerConfig {
     }
 }
 
-/// The first step at the case study's initial state at rest (SPEC §3): the reference is at
+/// The first step at the case study's initial state at rest (docs/SPEC.md §3): the reference is at
 /// rest on the measured pose, so alpha = 0 and the thrust is the weight computed with the true
 /// parameters (2.3 kg * 9.81 m/s^2), vertical: the rotor forces sum to it (1e-6 relative) and
 /// the roll/pitch references are 0. Both presets.
@@ -232,7 +232,7 @@ fn non_finite_measurement_is_rejected() {
     }
 }
 
-/// The same for the reference signals (SPEC §5 names).
+/// The same for the reference signals (docs/SPEC.md §5 names).
 #[test]
 fn non_finite_reference_is_rejected() {
     let model = common::default_model();

@@ -1,4 +1,4 @@
-//! The gain presets against SPEC's Table 1, condition (48), and configuration validation.
+//! The gain presets against Table 1 (docs/SPEC.md §2.6), condition (48), and configuration validation.
 
 use aerial_arm_control::{AttitudeLaw, ClikTilt, Controller, ControllerConfig, Gains, Preset};
 use nalgebra::Matrix2;
@@ -42,7 +42,7 @@ fn fields(g: &Gains) -> Vec<(&'static str, Vec<f64>)> {
     ]
 }
 
-/// `Gains::paper()` is Table 1 verbatim (SPEC §2): K_p,P = 12 I3, K_p,V = 5 I3; k_psi 8, 3;
+/// `Gains::paper()` is Table 1 verbatim (docs/SPEC.md §2): K_p,P = 12 I3, K_p,V = 5 I3; k_psi 8, 3;
 /// k_theta and k_phi 2, 1; K_q 140 I5, 20 I5; CLIK Kp 7.5 I6, Kv 0.6 I6; beta 4. (The null-space
 /// gains are not in Table 1.)
 #[test]
@@ -62,7 +62,7 @@ fn paper_is_table_1() {
 }
 
 /// `default_preset()` differs from `paper()` in exactly position_p, position_v (the vertical
-/// channel), pitch_p, pitch_v, roll_p, roll_v, joint_p, joint_v, clik_v and null_space_posture; its CLIK K_v is SPEC's 5.5 and its
+/// channel), pitch_p, pitch_v, roll_p, roll_v, joint_p, joint_v, clik_v and null_space_posture; its CLIK K_v is 5.5 (condition (48)) and its
 /// null-space damping 2.
 #[test]
 fn default_differs_from_paper_only_where_documented() {
@@ -177,7 +177,7 @@ fn preset_channels() {
     }
 }
 
-/// The presets' structural choices (SPEC §2): `paper` keeps the paper's CLIK (measured tilt) and
+/// The presets' structural choices (docs/SPEC.md §2): `paper` keeps the paper's CLIK (measured tilt) and
 /// (26)-(27); `default` does not feed the measured tilt to the CLIK. Both validate and build.
 #[test]
 fn preset_structure() {

@@ -1,4 +1,4 @@
-//! The case-study reference (SPEC §3): exact derivatives against finite differences, the
+//! The case-study reference (docs/SPEC.md §3): exact derivatives against finite differences, the
 //! analytic path and timing law, and the boundary conditions.
 
 mod common;
@@ -35,7 +35,7 @@ fn angular_rate(traj: &CaseStudy, t: f64) -> impl Fn(f64) -> Vector3<f64> + '_ {
     }
 }
 
-/// SPEC §3's timing law.
+/// docs/SPEC.md §3's timing law.
 fn timing(t: f64) -> f64 {
     let tau = (t / 55.0).clamp(0.0, 1.0);
     10.0 * tau.powi(3) - 15.0 * tau.powi(4) + 6.0 * tau.powi(5)
@@ -96,7 +96,7 @@ proptest! {
         derivatives_match(&CaseStudy::default(), t, 1e-12)?;
     }
 
-    /// The path and orientation are SPEC §3's formulas: `p_d = p_e0 + [cos(4 pi s) - 1,
+    /// The path and orientation are docs/SPEC.md §3's formulas: `p_d = p_e0 + [cos(4 pi s) - 1,
     /// 0.4 sin(4 pi s), 6 s]`, `R_d R_e0^T = R_zyx((pi/5) s [1, 1, 1])` (world-frame increment),
     /// `s` the quintic of `t / 55`; the quaternion is unit.
     #[test]
@@ -232,7 +232,7 @@ fn boundary_conditions() {
 }
 
 /// The default `R_e0` is the end effector's orientation at `q0` on a level vehicle with zero
-/// yaw (SPEC §3's initial state), and the reference starts there.
+/// yaw (docs/SPEC.md §3's initial state), and the reference starts there.
 #[test]
 fn initial_orientation_is_the_model_pose() {
     let model = common::default_model();

@@ -19,7 +19,7 @@ pub struct Wrench {
 /// Eq. (12): `[f_z; mu_b^b] = Gamma f` for a "+" quadrotor with rotor arm `l` and drag/thrust
 /// ratio `c`: `f_z = f1+f2+f3+f4`, `mu_x = l (f2 - f4)`, `mu_y = l (f3 - f1)`,
 /// `mu_z = c (f1 - f2 + f3 - f4)`. (The paper labels the torques `[mu_psi mu_theta mu_phi]`, but
-/// the rows of Gamma are body x, y, z torques: SPEC §1.)
+/// the rows of Gamma are body x, y, z torques: docs/SPEC.md §1.)
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RotorAllocation {
     /// Rotor arm `l` (m).

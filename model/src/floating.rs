@@ -1,4 +1,4 @@
-//! The vehicle-arm system as a floating base (SPEC §1, "The plant is a simulator"): the same
+//! The vehicle-arm system as a floating base (docs/SPEC.md §1, "The plant is a simulator"): the same
 //! bodies as the 11-joint chain of [`Model`], with the vehicle attached to the world by a
 //! free-flyer joint instead of the paper's Euler chain, so that no attitude is singular.
 //!

@@ -1,6 +1,6 @@
 //! Rigid-body model of a quadrotor carrying a 5-DOF arm, after Caccavale, Giglio, Muscio and
 //! Pierri, "Adaptive control for UAVs equipped with a robotic arm", IFAC World Congress 2014,
-//! with the corrections and parameters of the project's SPEC §1.
+//! with the corrections and parameters of the project's docs/SPEC.md §1.
 //!
 //! Coordinates are the paper's `xi = [p_b, phi_b, q]` (eq. 10): vehicle position (m), ZYX
 //! yaw-pitch-roll `phi_b = [psi, theta, phi]` (rad, eq. 1), arm joints (rad). The dynamics

@@ -1,4 +1,4 @@
-//! The vehicle-arm system as a fixed-base chain of 11 one-DOF joints (SPEC §1):
+//! The vehicle-arm system as a fixed-base chain of 11 one-DOF joints (docs/SPEC.md §1):
 //! prismatic world x, y, z (`p_b`); revolute z (`psi`), y (`theta`), x (`phi`) with the vehicle's
 //! inertia on the last; then the 5 revolute DH joints of the arm. In these coordinates the
 //! generalised coordinates are exactly the paper's `xi = [p_b, phi_b, q]`, so CRBA gives

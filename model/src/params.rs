@@ -1,7 +1,7 @@
-//! Physical parameters of the quadrotor + 5-DOF arm (SPEC §1).
+//! Physical parameters of the quadrotor + 5-DOF arm (docs/SPEC.md §1).
 //!
 //! The paper takes its arm from Arleo et al. (2013), whose numbers are not published. The
-//! defaults here are the physically plausible proposal of SPEC §1: a 2 kg quadrotor with a light
+//! defaults here are the physically plausible proposal of docs/SPEC.md §1: a 2 kg quadrotor with a light
 //! (0.30 kg) arm hanging below it. Every field carries its unit; every one is an FMU parameter.
 
 use nalgebra::{Matrix3, Vector3};
@@ -42,7 +42,7 @@ pub struct LinkParams {
     pub inertia: [[f64; 3]; 3],
 }
 
-/// All physical parameters of the vehicle-arm system (SPEC §1).
+/// All physical parameters of the vehicle-arm system (docs/SPEC.md §1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
@@ -84,7 +84,7 @@ fn link(a: f64, alpha: f64, d: f64, mass: f64, com: [f64; 3], i: [f64; 3]) -> Li
 }
 
 impl Default for Params {
-    /// The SPEC §1 parameter set (a plausible proposal; the paper's arm data are unpublished).
+    /// The docs/SPEC.md §1 parameter set (a plausible proposal; the paper's arm data are unpublished).
     fn default() -> Self {
         use std::f64::consts::{FRAC_PI_2, PI};
         Params {
@@ -114,7 +114,7 @@ impl Default for Params {
 }
 
 /// Initial joint configuration of the case study, `q0 = (0, pi/4, -pi/2, -pi/4, 0)` (rad).
-/// It keeps `J_zeta` well conditioned (SPEC §1).
+/// It keeps `J_zeta` well conditioned (docs/SPEC.md §1).
 pub const Q0: [f64; ARM_DOF] = [
     0.0,
     std::f64::consts::FRAC_PI_4,
@@ -199,7 +199,7 @@ pub(crate) fn matrix3(a: &[[f64; 3]; 3]) -> Matrix3<f64> {
     )
 }
 
-/// A rigid payload held by the end effector (SPEC §1 "The plant is a simulator"): its mass, its
+/// A rigid payload held by the end effector (docs/SPEC.md §1 "The plant is a simulator"): its mass, its
 /// centre of mass in the end-effector frame (DH frame 5) and its inertia about that centre of
 /// mass in end-effector axes. The plant attaches it to link 5; the controller is not told.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -622,7 +622,7 @@ fn swing_of_a_perturbed_model_is_rejected() {
     }
 }
 
-/// `xi' = B nu` with `B = diag(R_b, T(phi_b)^-1 R_b, I5)` (SPEC eq. 8: `omega = T(phi) phi'`).
+/// `xi' = B nu` with `B = diag(R_b, T(phi_b)^-1 R_b, I5)` (eq. (8): `omega = T(phi) phi'`).
 fn euler_map(x: &FloatingState) -> (Vector11, Matrix11) {
     let xi = x.euler_coordinates();
     let phi_b = xi.fixed_rows::<3>(3).into_owned();

@@ -199,7 +199,7 @@ fn check(name: &str, tol: f64, measure: impl Fn(&Case) -> Option<f64>) {
 
 #[test]
 fn reference_parameters_are_the_defaults() {
-    // The script hard-codes the SPEC §1 defaults; they must be those of `Params::default()`,
+    // The script hard-codes the docs/SPEC.md §1 defaults; they must be those of `Params::default()`,
     // bit for bit, or the reference describes another system: regenerate it.
     assert_eq!(load().params, Params::default());
 }

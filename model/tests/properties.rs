@@ -1,5 +1,5 @@
 //! Property tests of the rigid-body model: the structural identities of Lagrangian mechanics
-//! (SPEC §1) that must hold at every configuration, for any physical parameter set.
+//! (docs/SPEC.md §1) that must hold at every configuration, for any physical parameter set.
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! The parameters of `AerialArmController` (SPEC §5): every gain, the preset, the attitude law,
+//! The parameters of `AerialArmController` (docs/SPEC.md §5): every gain, the preset, the attitude law,
 //! the CLIK's tilt, the adaptive switch, the nominal factor, the RBF set, and the physical
 //! parameters of the controller's internal model, over [`ControllerConfig`].
 
@@ -226,7 +226,7 @@ pub fn parameters() -> Parameters<ControllerConfig> {
 }
 
 /// The gains and settings of [`ControllerConfig`] that a preset sets. The gains that make sense
-/// to change while the controller runs are [tunable](Table::tunable) (SPEC §5, "Sampled-data
+/// to change while the controller runs are [tunable](Table::tunable) (docs/SPEC.md §5, "Sampled-data
 /// semantics"): the PD gains of every channel, eqs. (17)-(19), (26)-(29), the CLIK's `K_p`, `K_v`
 /// of eq. (14), its null-space gains `k_N`, `k_NP`, and `beta` of the update law (37). The
 /// period, the filters, the RBF layout and the choices are fixed: they shape the controller's

@@ -1,4 +1,4 @@
-//! The parameters of the three FMUs of aerial-arm (SPEC §5) and what they mean: for each model a
+//! The parameters of the three FMUs of aerial-arm (docs/SPEC.md §5) and what they mean: for each model a
 //! [`Table`] over the configuration it sets ([`CaseStudyParams`], [`ControllerConfig`],
 //! [`PlantConfig`]), whose entries name each parameter, its unit, range and description, where
 //! its start value comes from, and which field of the configuration it sets.
@@ -115,7 +115,7 @@ mod tests {
         assert_eq!(controller_config(&values), Ok(paper));
     }
 
-    /// Exactly the gains SPEC §5 names are tunable: the PD gains of every channel, the CLIK
+    /// Exactly the gains docs/SPEC.md §5 names are tunable: the PD gains of every channel, the CLIK
     /// gains, k_N, k_NP, beta; nothing of the plant or the trajectory.
     #[test]
     fn the_tunable_parameters_are_the_gains() {

@@ -1,4 +1,4 @@
-//! The physical parameters of SPEC §1 ([`Params`]) as a table: the plant's, and the controller's
+//! The physical parameters of docs/SPEC.md §1 ([`Params`]) as a table: the plant's, and the controller's
 //! internal model (prefixed `model.`).
 
 use aerial_arm_model::{ARM_DOF, LinkParams, Params};
@@ -92,7 +92,7 @@ fn link(prefix: &str, n: usize) -> Table<LinkParams> {
     f
 }
 
-/// The physical parameters of SPEC §1, names prefixed with `prefix`.
+/// The physical parameters of docs/SPEC.md §1, names prefixed with `prefix`.
 pub fn physical(prefix: &str) -> Table<Params> {
     let p = |n: &str| format!("{prefix}{n}");
     let mut f: Table<Params> = Table::default();

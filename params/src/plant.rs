@@ -1,4 +1,4 @@
-//! The parameters of `AerialArmPlant` (SPEC §1, §3, §5): the physical parameters, the initial
+//! The parameters of `AerialArmPlant` (docs/SPEC.md §1, §3, §5): the physical parameters, the initial
 //! state, the measurement noise and its sensor grid, the integrator, drag, wind, thrust and
 //! joint torque limits, the rotor lag and the payload, over [`PlantConfig`].
 

@@ -1,4 +1,4 @@
-//! The parameters of `AerialArmTrajectory` (SPEC §3): the case study's reference, over
+//! The parameters of `AerialArmTrajectory` (docs/SPEC.md §3): the case study's reference, over
 //! [`CaseStudyParams`].
 
 use aerial_arm_control::{CaseStudyParams, Shape};
@@ -10,7 +10,7 @@ static SHAPE: Enumeration = Enumeration {
     name: "Shape",
     description: "Path of the reference",
     items: &[
-        ("helix", "The case study's helix (SPEC 3)"),
+        ("helix", "The case study's helix (docs/SPEC.md §3)"),
         (
             "lemniscate",
             "A figure eight A_x sin(w s), A_y sin(2 w s), climb s, orientation swept back and forth",

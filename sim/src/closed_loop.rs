@@ -91,7 +91,7 @@ pub struct Sample {
     pub inner: InnerSample,
 }
 
-/// The inner loop at one controller sample, as the Lyapunov decision needs it (SPEC §4.4): the
+/// The inner loop at one controller sample, as the Lyapunov decision needs it (docs/SPEC.md §4.4): the
 /// motion errors on the TRUE state (not the filtered, noisy measurement the controller sees),
 /// the estimate the controller applied, and its weights and regressor.
 #[derive(Debug, Clone, PartialEq)]

@@ -4,7 +4,7 @@
 //! ([`ErrorStats`]).
 //!
 //! Errors are measured on the true (noise-free) state: `e_p = p_e,d - p_e`, `e_o` the vector
-//! part of the quaternion error (SPEC §2), vehicle position `||p_r - p_b||`, orientation
+//! part of the quaternion error (docs/SPEC.md §2), vehicle position `||p_r - p_b||`, orientation
 //! `||phi_r - phi_b||` (yaw difference wrapped to `(-pi, pi]`) and joints `||q_r - q||` against
 //! the controller's references.
 
@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use aerial_arm_control::wrap_angle;
 use aerial_arm_model::{Vector11, index};
 
-/// `e_O` between desired and actual orientation (SPEC §2), sign-aligned.
+/// `e_O` between desired and actual orientation (docs/SPEC.md §2), sign-aligned.
 pub fn orientation_error(qd: &UnitQuaternion<f64>, qe: &UnitQuaternion<f64>) -> Vector3<f64> {
     aerial_arm_control::orientation_error(qd, qe).0
 }
@@ -24,7 +24,7 @@ pub fn orientation_error(qd: &UnitQuaternion<f64>, qe: &UnitQuaternion<f64>) -> 
 pub struct ErrorNorms {
     /// `||e_p|| = ||p_e,d - p_e||` (m), Fig. 4(a).
     pub e_p: f64,
-    /// `||e_o||`, the quaternion error's vector part (SPEC §2, ~ rad / 2), Fig. 4(b).
+    /// `||e_o||`, the quaternion error's vector part (docs/SPEC.md §2, ~ rad / 2), Fig. 4(b).
     pub e_o: f64,
     /// `||p_r - p_b||` (m), Fig. 5(a).
     pub vehicle_position: f64,

@@ -1,8 +1,8 @@
-//! The plant (SPEC §1, "The plant is a simulator, not the controller's model"): the same bodies
+//! The plant (docs/SPEC.md §1, "The plant is a simulator, not the controller's model"): the same bodies
 //! as the controller's model, integrated as a floating base (unit-quaternion attitude, so any
 //! attitude is simulated: tumbles, flips, pitch +-90 deg) by an error-controlled Dormand-Prince
 //! 5(4) integrator that honours the master's tolerance, with
-//! - the case study's seeded Gaussian measurement noise (paper §5, SPEC §3) drawn on the plant's
+//! - the case study's seeded Gaussian measurement noise (paper §5, docs/SPEC.md §3) drawn on the plant's
 //!   own sensor grid (`sensor_period`), held between sensor instants, so the master's step does
 //!   not change the noise sequence;
 //! - a payload picked up and released by the end effector at given times (the controller is
@@ -82,7 +82,7 @@ impl Default for NoiseConfig {
     }
 }
 
-/// The payload of SPEC §5: a rigid body the end effector holds from `pick_time` to
+/// The payload of docs/SPEC.md §5: a rigid body the end effector holds from `pick_time` to
 /// `release_time`. Mass 0 means no payload.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -126,7 +126,7 @@ impl PayloadConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantConfig {
-    /// Physical parameters (SPEC §1).
+    /// Physical parameters (docs/SPEC.md §1).
     pub params: Params,
     /// Initial coordinates `xi(0)` (m, rad); any attitude.
     pub initial_xi: [f64; 11],

@@ -22,7 +22,7 @@ fn completed(r: &Run) {
     assert!(r.samples.iter().all(|s| s.xi.iter().all(|x| x.is_finite())));
 }
 
-/// SPEC §3 / issue 3 bounds: after 2 s, ||e_p|| <= 0.015 m and ||e_o|| <= 0.025 on every seed;
+/// docs/SPEC.md §3 / issue 3 bounds: after 2 s, ||e_p|| <= 0.015 m and ||e_o|| <= 0.025 on every seed;
 /// vehicle and joint errors bounded as in Fig. 5 (vehicle position ~0.016 m, orientation
 /// ~0.1 rad, joints ~0.08 rad); the adaptive term lowers the RMS vehicle position error.
 #[test]
@@ -104,7 +104,7 @@ fn runs_are_reproducible_from_the_seed() {
     assert_ne!(a.samples, c.samples);
 }
 
-/// Table 1 verbatim with the paper's CLIK form diverges (SPEC §2); the run detects it, stops,
+/// Table 1 verbatim with the paper's CLIK form diverges (docs/SPEC.md §2); the run detects it, stops,
 /// and reports the time, with every recorded value finite.
 #[test]
 fn paper_preset_divergence_is_detected_and_reported() {

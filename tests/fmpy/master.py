@@ -10,7 +10,7 @@ plant's first measurement. Time advances as t += h.
 Why not fmpy.ssp.simulate_ssp: it starts every connection at 0.0 (the controller's first step would
 see a zero quaternion) and reads outputs after each doStep in a Jacobi sweep, ignoring feedthrough.
 
-Calling patterns (SPEC §5, "Sampled-data semantics"; the FMUs must not depend on them):
+Calling patterns (docs/SPEC.md §5, "Sampled-data semantics"; the FMUs must not depend on them):
 - feedthrough (default): at each communication point set the inputs, read the controller's
   outputs, then fmi2DoStep all three;
 - plain: a sequential master that, for each FMU in turn (controller, plant, trajectory), sets
@@ -183,7 +183,7 @@ def run(ssp_path, stop_time=60.0, step=0.004, parameters=None, record=None,
 
 
 def errors(names, rows, transient=2.0):
-    """Max and RMS of ||e_p|| (m) and ||e_o|| (the vector part of q_d q_e^-1, SPEC §2) after the
+    """Max and RMS of ||e_p|| (m) and ||e_o|| (the vector part of q_d q_e^-1, docs/SPEC.md §2) after the
     transient, from the default record."""
     col = {n: i for i, n in enumerate(names)}
     keep = rows[:, 0] >= transient - 1e-9

@@ -1,4 +1,4 @@
-"""fmpy's validation of the three FMUs and of the SSP, and the interface names of SPEC §5."""
+"""fmpy's validation of the three FMUs and of the SSP, and the interface names of docs/SPEC.md §5."""
 
 import fmpy
 from fmpy.ssp.ssd import read_ssd

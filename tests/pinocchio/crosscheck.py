@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Independent cross-check of the aerial-arm rigid-body model against Pinocchio.
 
-Builds the SPEC §1 system in Pinocchio as the same fixed-base chain of 11 one-DOF joints that
+Builds the docs/SPEC.md §1 system in Pinocchio as the same fixed-base chain of 11 one-DOF joints that
 `aerial-arm-model` uses (model/src/model.rs):
 
     PX, PY, PZ            world x, y, z                       xi[0..3] = p_b
@@ -24,7 +24,7 @@ Geometry (standard DH, A_i = Rz(q_i + offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i)):
     operational frame;
   * gravity (0, 0, -g0).
 
-Parameters: the SPEC §1 defaults (model/src/params.rs `Default for Params`) are hard-coded below
+Parameters: the docs/SPEC.md §1 defaults (model/src/params.rs `Default for Params`) are hard-coded below
 in the serde layout of the Rust `Params` struct and written into the JSON under "params". The Rust
 test deserialises them, asserts they equal `Params::default()` (so a change of the defaults
 without regenerating this file fails loudly) and builds its model from them. `--params FILE`
@@ -85,7 +85,7 @@ def _link(a, alpha, d, mass, com, i):
     }
 
 
-# SPEC §1 / model/src/params.rs `Default for Params`, in the Rust serde layout.
+# docs/SPEC.md §1 / model/src/params.rs `Default for Params`, in the Rust serde layout.
 DEFAULT_PARAMS = {
     "gravity": 9.81,
     "vehicle_mass": 2.0,

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Cross-check of the floating-base model (model/src/floating.rs) against Pinocchio.
 
-Builds the SPEC §1 system in Pinocchio with a `JointModelFreeFlyer` root joint carrying the
+Builds the docs/SPEC.md §1 system in Pinocchio with a `JointModelFreeFlyer` root joint carrying the
 vehicle inertia, followed by the 5 DH arm joints, and writes reference values to
 model/tests/data/pinocchio_freeflyer.json, which the Rust test model/tests/floating_pinocchio.rs
 compares against. CI does not have Pinocchio: the data file is committed.
@@ -31,7 +31,7 @@ convention), the end-effector placement and the centroidal momentum (linear; ang
 system's centre of mass; world axes).
 
 Part (b), "trajectory": the 1 s free arm swing. Start at rest at p_b = 0, level, q = q0; constant
-rotor forces [6.0, 5.5, 6.1, 5.7] N mapped by SPEC eq. (12) (l = 0.25 m, c = 0.025 m from the
+rotor forces [6.0, 5.5, 6.1, 5.7] N mapped by eq. (12) (l = 0.25 m, c = 0.025 m from the
 parameters) to the generalised force [0, 0, f_z, mu_x, mu_y, mu_z, 0, 0, 0, 0, 0], zero joint
 torques, gravity on. Integrated by the Runge-Kutta-Munthe-Kaas method with the classical RK4
 tableau on the Lie group SE(3) x R^5 (Iserles, Munthe-Kaas, Norsett, Zanna, "Lie-group methods",
@@ -208,7 +208,7 @@ def check_against_chain(model, ee, chain, chain_ee, q, v) -> None:
     psi = math.atan2(rotation[1, 0], rotation[0, 0])
     phi = math.atan2(rotation[2, 1], rotation[2, 2])
     assert np.allclose(rot_z(psi) @ rot_y(theta) @ rot_x(phi), rotation, atol=1e-12)
-    # omega_world = T(phi_b) phi_b', T's columns the Euler axes (SPEC eq. 8).
+    # omega_world = T(phi_b) phi_b', T's columns the Euler axes (eq. (8)).
     t = np.column_stack(
         [[0, 0, 1], [-math.sin(psi), math.cos(psi), 0],
          [math.cos(psi) * math.cos(theta), math.sin(psi) * math.cos(theta), -math.sin(theta)]]
@@ -229,7 +229,7 @@ def check_against_chain(model, ee, chain, chain_ee, q, v) -> None:
 
 
 def swing_input(p: dict) -> np.ndarray:
-    """SPEC eq. (12) for ROTOR_FORCES, as the free-flyer generalised force."""
+    """eq. (12) for ROTOR_FORCES, as the free-flyer generalised force."""
     f1, f2, f3, f4 = ROTOR_FORCES
     l, c = p["rotor_arm"], p["drag_thrust_ratio"]
     u = np.zeros(11)

@@ -1,6 +1,6 @@
 //! The verification harness of aerial-arm: a command-line FMI master (`aerial-arm`) that imports
 //! the three FMUs through the `fmi` crate, co-simulates the paper's case study, decides the
-//! conditions of SPEC §4 for the scenario's gains, and writes a results folder (CSV, JSON and
+//! conditions of docs/SPEC.md §4 for the scenario's gains, and writes a results folder (CSV, JSON and
 //! Markdown reports, PNG plots).
 
 use std::path::PathBuf;
@@ -208,7 +208,7 @@ pub enum HarnessError {
         /// What is wrong.
         problem: String,
     },
-    /// An FMU that cannot be loaded or does not have the interface of SPEC §5.
+    /// An FMU that cannot be loaded or does not have the interface of docs/SPEC.md §5.
     #[error("FMU {}: {problem}", path.display())]
     Fmu {
         /// The file.

@@ -1,5 +1,5 @@
 //! `aerial-arm`: the verification harness. Imports the three FMUs like any FMI master,
-//! co-simulates the scenario, decides the conditions of SPEC §4 for its gains, and writes a
+//! co-simulates the scenario, decides the conditions of docs/SPEC.md §4 for its gains, and writes a
 //! results folder. Exit status 0 only when every check the scenario requires passes.
 //!
 //! ```text

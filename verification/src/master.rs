@@ -1,5 +1,5 @@
 //! The co-simulation master: loads each `.fmu` through the `fmi` crate (unzip, parse
-//! `modelDescription.xml`, load the shared library), checks the interface of SPEC §5,
+//! `modelDescription.xml`, load the shared library), checks the interface of docs/SPEC.md §5,
 //! instantiates, connects trajectory -> controller, plant -> controller, controller -> plant, and
 //! steps at the controller period with the controller's outputs held over each step.
 //!
@@ -248,7 +248,7 @@ impl LoadedFmu {
     }
 }
 
-/// The three loaded FMUs, checked against SPEC §5.
+/// The three loaded FMUs, checked against docs/SPEC.md §5.
 pub struct Fmus {
     /// AerialArmTrajectory.
     pub trajectory: LoadedFmu,
@@ -258,7 +258,7 @@ pub struct Fmus {
     pub plant: LoadedFmu,
 }
 
-/// The signals of SPEC §5 with their units.
+/// The signals of docs/SPEC.md §5 with their units.
 const REFERENCE: [(&str, usize, &str); 6] = [
     ("p_ed", 3, "m"),
     ("v_ed", 3, "m/s"),
@@ -513,7 +513,7 @@ impl Loop {
             });
         }
         // Connections: every controller input from the same-named output of the trajectory
-        // or the plant; every plant input from the controller (SPEC §5).
+        // or the plant; every plant input from the controller (docs/SPEC.md §5).
         for (to, sources) in [
             (CONTROLLER, &[TRAJECTORY, PLANT][..]),
             (PLANT, &[CONTROLLER][..]),

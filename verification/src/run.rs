@@ -116,7 +116,7 @@ pub struct RunRecord {
     pub outcome: Outcome,
     /// Wall time of the stepping loop (s).
     pub wall_time: f64,
-    /// Fraction of steps with a commanded rotor force below zero (SPEC §2: would hit a limit).
+    /// Fraction of steps with a commanded rotor force below zero (docs/SPEC.md §2: would hit a limit).
     pub negative_thrust_fraction: f64,
     /// Fraction of samples at which an actuator limit cut the controller's command (its
     /// `saturated` output).
@@ -320,7 +320,7 @@ pub fn run(
         .map_err(|e| config_error(&fmus.controller, e))?;
     let plant =
         aerial_arm_params::plant_config(&named[2]).map_err(|e| config_error(&fmus.plant, e))?;
-    // The Controller FMU accepts any communication step (SPEC §5), but the harness's checks read
+    // The Controller FMU accepts any communication step (docs/SPEC.md §5), but the harness's checks read
     // one row per controller sample (V_o, V_i along the run, the error series): it steps at the
     // controller's period. A harness choice, not an FMU restriction.
     if (controller.period - e.step).abs() > 1e-9 * e.step {

@@ -1,4 +1,4 @@
-//! The stability checks of SPEC §4 on the presets and on deliberately bad gain sets.
+//! The stability checks of docs/SPEC.md §4 on the presets and on deliberately bad gain sets.
 
 use aerial_arm_control::{ControllerConfig, Preset};
 use aerial_arm_sim::PlantConfig;

@@ -1,4 +1,4 @@
-//! The inner Lyapunov decision (SPEC §4.4, `checks::inner_decision`) on in-process runs of the
+//! The inner Lyapunov decision (docs/SPEC.md §4.4, `checks::inner_decision`) on in-process runs of the
 //! case study: the default controller passes it with noise and without; the update law with its
 //! sign reversed (a test-only configuration) fails it, also where the run still tracks within
 //! every limit of the harness; a run without adaptation is decided on its residual alone.

@@ -132,7 +132,7 @@ pub fn zeta_regular() -> impl Strategy<Value = SVector<f64, NZETA>> {
     })
 }
 
-/// The default model (SPEC §1 parameters).
+/// The default model (docs/SPEC.md §1 parameters).
 pub fn default_model() -> Model {
     Model::new(Params::default()).expect("default parameters are valid")
 }
@@ -149,7 +149,7 @@ pub fn default_clik_gains() -> ClikGains {
     }
 }
 
-/// The case study's initial configuration (SPEC §3): level, zero yaw, `q = q0`, the vehicle placed
+/// The case study's initial configuration (docs/SPEC.md §3): level, zero yaw, `q = q0`, the vehicle placed
 /// so that the end effector is at `p_e0 = (1, 0, 0)` m: `p_b = p_e0 + vehicle_offset`.
 pub fn initial_xi(model: &Model) -> Vector11 {
     let p_b = Vector3::new(1.0, 0.0, 0.0) + aerial_arm_control::vehicle_offset(model);

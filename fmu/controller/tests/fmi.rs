@@ -320,7 +320,7 @@ fn closed_loop_matches_in_process_simulation() {
         let fmus = closed_loop(&t, &c, &p, steps, |_, ctrl, _| {
             assert_eq!(ctrl.set_integer("preset", preset), Status::Ok);
         });
-        // The paper preset diverges (SPEC): compare its first 0.4 s without the divergence
+        // The paper preset diverges (docs/SPEC.md §2.5): compare its first 0.4 s without the divergence
         // stop of the in-process run.
         let mut scenario = Scenario {
             stop_time: seconds,

@@ -58,7 +58,7 @@ pub struct Declaring {
 
 impl Declaring {
     /// The declaration of the FMU `name` (its model name and identifier), with the case study's
-    /// default experiment (SPEC §3): 0 to 60 s, step 4 ms.
+    /// default experiment (docs/SPEC.md §3): 0 to 60 s, step 4 ms.
     pub fn new(name: &str, description: &str) -> Self {
         let mut b = Builder::new(name, name, description);
         b.default_experiment(0.0, 60.0, 0.004);

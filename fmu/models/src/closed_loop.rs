@@ -5,7 +5,7 @@
 //! driven in-process through the same FMI instance layer as their `.fmu` files
 //! ([`Embedded`]: calling sequence, value checks, the controller's sampled-data semantics),
 //! wired by the connections of `AerialArm.ssp` ([`connections`]) and stepped the way a
-//! feedthrough-aware master steps them (SPEC §5): at each point set the controller's inputs
+//! feedthrough-aware master steps them (docs/SPEC.md §5): at each point set the controller's inputs
 //! from the trajectory's and the plant's outputs, read the controller's outputs, set the
 //! plant's inputs, then step all three. Internal points are the controller's sample instants
 //! and the master's communication points, so any communication step gives the loop of the
@@ -208,7 +208,7 @@ fn declare() -> Model<Vars> {
         3,
         "1",
         false,
-        "End-effector orientation error, vector part of the quaternion error (SPEC §2; Fig. 4(b))",
+        "End-effector orientation error, vector part of the quaternion error (docs/SPEC.md §2; Fig. 4(b))",
     );
     let e_p_norm = b.output("e_p_norm", "m", false, "||e_p|| (m)");
     let e_o_norm = b.output("e_o_norm", "1", false, "||e_o||");

@@ -1,7 +1,7 @@
-//! `AerialArmController`: the two-layer adaptive controller (SPEC §2, §5), wrapping
+//! `AerialArmController`: the two-layer adaptive controller (docs/SPEC.md §2, §5), wrapping
 //! [`aerial_arm_control::Controller`] unchanged.
 //!
-//! A sampled controller (SPEC §5, "Sampled-data semantics"): it samples its inputs at
+//! A sampled controller (docs/SPEC.md §5, "Sampled-data semantics"): it samples its inputs at
 //! `t_k = start + k period` and holds each output until the next sample (zero-order hold).
 //! - A get evaluates sample `k` ([`Controller::evaluate`]) only when the inputs were set since
 //!   the last committed sample and the FMU's time is `t_k`; otherwise it returns the held
@@ -13,7 +13,7 @@
 //!   [`MAX_SAMPLES_PER_STEP`] samples per step.
 //! - The first sample initialises the controller ([`Controller::start`]) from the inputs it
 //!   sees then, whether or not the master exchanged values in Initialization Mode.
-//! - The gains that make sense to change mid-run are tunable (SPEC §5; which ones:
+//! - The gains that make sense to change mid-run are tunable (docs/SPEC.md §5; which ones:
 //!   `aerial_arm_params`): the master may set them between steps, and a change applies at the
 //!   next sample the controller takes, not before (set at `t_k` before the step, it applies at
 //!   sample `k`, as new inputs would). That sample runs on the controller rebuilt with the new
@@ -50,7 +50,7 @@ struct Vars {
     outputs: Bound<Output>,
 }
 
-/// The outputs: the commands, then the diagnostics (SPEC §5).
+/// The outputs: the commands, then the diagnostics (docs/SPEC.md §5).
 fn outputs() -> Table<Output> {
     let mut f: Table<Output> = Table::default();
     f.array_out(
@@ -119,7 +119,7 @@ fn outputs() -> Table<Output> {
         "Smallest singular value of J_zeta",
         |o| o.diagnostics.clik.sigma_min,
     )
-    // What the Lyapunov decision of the harness needs (SPEC 4.4): the reference rates, the
+    // What the Lyapunov decision of the harness needs (docs/SPEC.md §4.4): the reference rates, the
     // filtered velocities the bottom layer used, and the adaptive estimate applied.
     .array_out(
         "p_r_dot",
@@ -222,7 +222,7 @@ fn outputs() -> Table<Output> {
 fn declare() -> Model<Vars> {
     let mut d = Declaring::new(
         "AerialArmController",
-        "Two-layer adaptive controller of a quadrotor with a 5-DOF arm (Caccavale et al., IFAC 2014): second-order CLIK, hierarchical motion control, RBF adaptive term; SPEC corrections.",
+        "Two-layer adaptive controller of a quadrotor with a 5-DOF arm (Caccavale et al., IFAC 2014): second-order CLIK, hierarchical motion control, RBF adaptive term; the paper's defects corrected as docs/SPEC.md §2.5 lists.",
     );
     d.b.variable_step(true);
     // Input start values: the case study's reference held at its start, the plant's initial

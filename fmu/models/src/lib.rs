@@ -1,4 +1,4 @@
-//! The three FMUs of the project as safe [`aerial_arm_fmi2::Slave`] implementations (SPEC §5):
+//! The three FMUs of the project as safe [`aerial_arm_fmi2::Slave`] implementations (docs/SPEC.md §5):
 //! [`Trajectory`] (`AerialArmTrajectory`), [`Controller`] (`AerialArmController`) and
 //! [`Plant`] (`AerialArmPlant`). Each declares its variables once, as tables of entries that
 //! are declaration, read and write in one (`bound.rs`): the parameters from `aerial-arm-params`,

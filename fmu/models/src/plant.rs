@@ -1,5 +1,5 @@
 //! `AerialArmPlant`: the quadrotor + arm dynamics with the case study's measurement noise
-//! (SPEC §1, §3, §5), wrapping [`aerial_arm_sim::Plant`] unchanged.
+//! (docs/SPEC.md §1, §3, §5), wrapping [`aerial_arm_sim::Plant`] unchanged.
 
 use aerial_arm_control::{Command, Measurement};
 use aerial_arm_fmi2::{Described, Slave, SlaveError, Values};

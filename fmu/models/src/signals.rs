@@ -22,7 +22,7 @@ pub fn wxyz(q: &UnitQuaternion<f64>) -> [f64; 4] {
     [q.w, q.i, q.j, q.k]
 }
 
-/// The desired end-effector motion `p_ed`, `v_ed`, `a_ed`, `q_ed`, `w_ed`, `dw_ed` (SPEC §5);
+/// The desired end-effector motion `p_ed`, `v_ed`, `a_ed`, `q_ed`, `w_ed`, `dw_ed` (docs/SPEC.md §5);
 /// `position` describes `p_ed`. `q_ed` is written into the reference as given (not
 /// normalised): whoever reads it checks it.
 pub fn reference(position: &str) -> Table<Reference> {
@@ -64,7 +64,7 @@ pub fn reference(position: &str) -> Table<Reference> {
     f
 }
 
-/// The measured signals `p_b`, `phi_b`, `dphi_b`, `q` of the case study (SPEC §3, §5).
+/// The measured signals `p_b`, `phi_b`, `dphi_b`, `q` of the case study (docs/SPEC.md §3, §5).
 pub fn measurement() -> Table<Measurement> {
     let mut f: Table<Measurement> = Table::default();
     f.array_field("p_b", "m", "Measured vehicle position", field!(p_b))

@@ -1,4 +1,4 @@
-//! `AerialArmTrajectory`: the case-study reference of the end effector (SPEC §3, §5).
+//! `AerialArmTrajectory`: the case-study reference of the end effector (docs/SPEC.md §3, §5).
 
 use aerial_arm_control::{CaseStudy, CaseStudyParams, Reference};
 use aerial_arm_fmi2::{Described, Slave, SlaveError, Values};

@@ -1,4 +1,4 @@
-//! Packaging of the three FMUs and of their closed loop as an SSP (SPEC §5).
+//! Packaging of the three FMUs and of their closed loop as an SSP (docs/SPEC.md §5).
 //!
 //! An `.fmu` is a zip with `modelDescription.xml` (generated from the FMU's declaration),
 //! `binaries/<platform>/<modelIdentifier>.<ext>` and `documentation/index.html`. The SSP

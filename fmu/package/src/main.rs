@@ -1,5 +1,5 @@
 //! `aerial-arm-package`: writes `AerialArmTrajectory.fmu`, `AerialArmController.fmu`,
-//! `AerialArmPlant.fmu`, `AerialArm.ssp` (SPEC §5) and `AerialArmClosedLoop.fmu` (the three in
+//! `AerialArmPlant.fmu`, `AerialArm.ssp` (docs/SPEC.md §5) and `AerialArmClosedLoop.fmu` (the three in
 //! one) from the built shared libraries.
 //!
 //! ```text

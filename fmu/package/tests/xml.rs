@@ -348,7 +348,7 @@ fn feedthrough_flags() {
     }
 }
 
-/// The three GUIDs differ and the names SPEC §5 promises exist, with their types and defaults.
+/// The three GUIDs differ and the names docs/SPEC.md §5 promises exist, with their types and defaults.
 #[test]
 fn guids_and_spec_names() {
     let ps = packages();
@@ -393,7 +393,7 @@ fn guids_and_spec_names() {
     }
 }
 
-/// In the generated XML exactly the controller's gains are `tunable` (SPEC §5): the PD gains
+/// In the generated XML exactly the controller's gains are `tunable` (docs/SPEC.md §5): the PD gains
 /// of every channel, the CLIK gains K_p, K_v, k_N, k_NP and beta, each a Real parameter with
 /// initial exact; every other parameter of the three FMUs (period, the RBF layout, preset, ...)
 /// is fixed.

@@ -1,4 +1,4 @@
-//! The Plant FMU as a simulator (SPEC §1 "The plant is a simulator"; issue "The plant FMU as a
+//! The Plant FMU as a simulator (docs/SPEC.md §1 "The plant is a simulator"; issue "The plant FMU as a
 //! real simulator"), through its exported C functions: the open-loop cases that the Euler-angle
 //! plant refused or returned non-finite values for now complete with finite outputs; the
 //! master's tolerance is honoured (the 1 s free arm swing against Pinocchio's converged ABA

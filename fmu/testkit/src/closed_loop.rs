@@ -44,7 +44,7 @@ fn strs(v: &[String]) -> Vec<&str> {
     v.iter().map(String::as_str).collect()
 }
 
-/// How a master calls the three FMUs (SPEC §5, "Sampled-data semantics").
+/// How a master calls the three FMUs (docs/SPEC.md §5, "Sampled-data semantics").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pattern {
     /// Reads the controller's outputs after its `fmi2DoStep` (a plain sequential master)

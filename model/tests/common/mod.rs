@@ -30,7 +30,7 @@ pub fn vec11(bound: f64) -> impl Strategy<Value = Vector11> {
     prop::array::uniform11(-bound..bound).prop_map(|a| Vector11::from_column_slice(&a))
 }
 
-/// A physical parameter set: the SPEC §1 defaults with every mass, inertia and length scaled by
+/// A physical parameter set: the docs/SPEC.md §1 defaults with every mass, inertia and length scaled by
 /// an independent factor, so the identities are tested for more than one system.
 pub fn params() -> impl Strategy<Value = Params> {
     (

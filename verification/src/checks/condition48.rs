@@ -1,4 +1,4 @@
-//! Check 2 of SPEC §4: the paper's condition (48) on the CLIK orientation gains,
+//! Check 2 of docs/SPEC.md §4: the paper's condition (48) on the CLIK orientation gains,
 //! `lambda_min(K_v,O) > lambda_max(K_p,O)^2 / (2 lambda_min(K_p,O))`.
 //!
 //! `K_p,O`, `K_v,O` are the orientation blocks of the CLIK gains (14): the last three diagonal
@@ -15,7 +15,7 @@ use aerial_arm_control::ControllerConfig;
 use super::format::g4;
 use super::{Check, CheckResult};
 
-/// Check 2 of SPEC §4 (id `condition48`): both sides of (48) and the verdict. Fails, with a note,
+/// Check 2 of docs/SPEC.md §4 (id `condition48`): both sides of (48) and the verdict. Fails, with a note,
 /// when `K_p,O` is not positive definite (the right-hand side is then undefined).
 pub fn condition_48(cfg: &ControllerConfig) -> CheckResult {
     let kp: Vec<f64> = cfg.gains.clik_p[3..6].to_vec();

@@ -1,7 +1,7 @@
-//! Check 1 of SPEC §4: the inner-loop error dynamics of every channel and the CLIK error
+//! Check 1 of docs/SPEC.md §4: the inner-loop error dynamics of every channel and the CLIK error
 //! dynamics are Hurwitz.
 //!
-//! **Inner loop.** Per channel (SPEC §2, the corrected (38)-(39)):
+//! **Inner loop.** Per channel (docs/SPEC.md §2, the corrected (38)-(39)):
 //! `xi~'' = -k_V xi~' - k_P xi~ + delta~`, i.e. `z' = Omega z + B delta~` with
 //! `Omega = [[0, 1], [-k_P, -k_V]]` ([`aerial_arm_control::ChannelGains::omega`]); 11 channels in
 //! `xi` order `p_x, p_y, p_z, psi, theta, phi, q1..q5`.
@@ -133,7 +133,7 @@ fn worst<'a>(it: impl Iterator<Item = &'a ChannelEigen>) -> Option<&'a ChannelEi
     })
 }
 
-/// Check 1 of SPEC §4 (id `hurwitz`): every inner-loop channel's `Omega = [[0, 1], [-k_P,
+/// Check 1 of docs/SPEC.md §4 (id `hurwitz`): every inner-loop channel's `Omega = [[0, 1], [-k_P,
 /// -k_V]]` and the CLIK error dynamics (per position axis `s^2 + K_v s + K_p`, per orientation
 /// axis `s^2 + K_v s + K_p/2`) have all eigenvalues in the open left half-plane. Reports the
 /// largest real part overall and per group with the channel that attains it.
@@ -206,7 +206,7 @@ pub fn hurwitz(cfg: &ControllerConfig) -> CheckResult {
         passed,
         summary,
         notes: vec![
-            "Inner loop per channel (SPEC §2, corrected (38)-(39)): Omega = [[0, 1], [-k_P, -k_V]], \
+            "Inner loop per channel (docs/SPEC.md §2, corrected (38)-(39)): Omega = [[0, 1], [-k_P, -k_V]], \
              11 channels p_x, p_y, p_z, psi, theta, phi, q1..q5."
                 .to_owned(),
             "CLIK position per axis: e_P'' + Kv e_P' + Kp e_P = 0 (J_zeta J+ = I, the null-space \

@@ -1,14 +1,14 @@
-//! Check 4 of SPEC §4: the Lyapunov functions of the two layers.
+//! Check 4 of docs/SPEC.md §4: the Lyapunov functions of the two layers.
 //!
 //! **Matrices.** The inner-loop Lyapunov function `V_i = 1/2 z^T Q z + beta/2 chi~^T chi~` (40,
-//! with the factor 1/2 of SPEC §2) has `Q = blockdiag(Q_1..Q_11)`, `Q_i = [[k_P + b k_V, b], [b,
+//! with the factor 1/2 of docs/SPEC.md §2) has `Q = blockdiag(Q_1..Q_11)`, `Q_i = [[k_P + b k_V, b], [b,
 //! 1]]`, and `P_z = -(Q Omega + Omega^T Q) = blockdiag(diag(2 b k_P, 2 (k_V - b)))`
 //! ([`aerial_arm_control::ChannelGains::q`], [`aerial_arm_control::ChannelGains::p_z`], `b =
 //! lyapunov_b_ratio * k_V`). Both must be positive definite: decided by a Cholesky factorisation
 //! of the 22x22 block-diagonal matrices; the smallest eigenvalues are reported.
 //!
-//! The identity under the update law (37) is `V_i' = -1/2 z^T P_z z` (SPEC writes
-//! `-z^T P_z z`; the factor 1/2 follows from `V_i = 1/2 z^T Q z + ...` and `Q Omega + Omega^T Q =
+//! The identity under the update law (37) is `V_i' = -1/2 z^T P_z z` (the paper's (42)
+//! writes `-z^T P_z z`; the factor 1/2 follows from `V_i = 1/2 z^T Q z + ...` and `Q Omega + Omega^T Q =
 //! -P_z`). It is established by the control crate's property test
 //! `control/tests/adaptive.rs::lyapunov_identity` over random `z`, `Lambda`, `chi~`.
 //!
@@ -399,7 +399,7 @@ fn series_rows(s: &SignalAnalysis, exact: bool, rows: &mut Vec<(String, String)>
     ));
 }
 
-/// Check 4 of SPEC §4 (id `lyapunov`): passes when `Q` and `P_z` are positive definite and, if
+/// Check 4 of docs/SPEC.md §4 (id `lyapunov`): passes when `Q` and `P_z` are positive definite and, if
 /// `series` is given (from [`lyapunov_series`]), both series are finite and bounded. The decrease
 /// fractions are reported; with the exact model and no noise they are the test of the theory.
 pub fn lyapunov(cfg: &ControllerConfig, series: Option<&LyapunovSeries>) -> CheckResult {
@@ -433,7 +433,7 @@ pub fn lyapunov(cfg: &ControllerConfig, series: Option<&LyapunovSeries>) -> Chec
              blockdiag(diag(2 b k_P, 2 (k_V - b))) over the 11 channels, b = {} k_V.",
             g4(cfg.lyapunov_b_ratio)
         ),
-        "SPEC's V_i' = -z^T P_z z holds as V_i' = -1/2 z^T P_z z (V_i = 1/2 z^T Q z + beta/2 \
+        "The paper's V_i' = -z^T P_z z (42) holds as V_i' = -1/2 z^T P_z z (V_i = 1/2 z^T Q z + beta/2 \
          |chi~|^2 and Q Omega + Omega^T Q = -P_z: the factor 1/2), established under the update \
          law (37) by the control crate's property test (control/tests/adaptive.rs, \
          lyapunov_identity)."

@@ -1,4 +1,4 @@
-//! The conditions of SPEC §4, each decided for a gain set with its numbers, one file each, and
+//! The conditions of docs/SPEC.md §4, each decided for a gain set with its numbers, one file each, and
 //! their registry [`Check`].
 //!
 //! Pure functions of configurations and run figures, on the model and controller libraries
@@ -45,7 +45,7 @@ pub use ultimate_bound::{
 /// whether it is decided on a simulated run's figures.
 macro_rules! checks {
     ($($(#[$doc:meta])* $check:ident($id:literal, $title:literal, run: $run:literal);)*) => {
-        /// The checks of SPEC §4, in report order.
+        /// The checks of docs/SPEC.md §4, in report order.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
         pub enum Check {
             $($(#[$doc])* $check),*

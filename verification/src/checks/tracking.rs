@@ -1,4 +1,4 @@
-//! Check 5 of SPEC §4: the case study with and without the adaptive term, max and RMS of every
+//! Check 5 of docs/SPEC.md §4: the case study with and without the adaptive term, max and RMS of every
 //! error norm of Figs. 4-5, after and including the transient, against the scenario's limits.
 
 use crate::checks::{Check, CheckResult};
@@ -104,7 +104,7 @@ pub fn tracking(
         format!("{}", a.samples),
     ));
     let mut notes = vec![
-        "Errors on the true (noise-free) plant state: e_p = p_e,d − p_e, e_o the vector part of the quaternion error (SPEC §2); vehicle and joint errors against the controller's references.".to_owned(),
+        "Errors on the true (noise-free) plant state: e_p = p_e,d − p_e, e_o the vector part of the quaternion error (docs/SPEC.md §2); vehicle and joint errors against the controller's references.".to_owned(),
     ];
     if let Some(off) = off {
         let (r_on, r_off) = (

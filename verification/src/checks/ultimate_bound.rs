@@ -1,4 +1,4 @@
-//! The Lyapunov decision of SPEC §4.4 for the inner loop: `V_i` on a FIXED ideal weight, the
+//! The Lyapunov decision of docs/SPEC.md §4.4 for the inner loop: `V_i` on a FIXED ideal weight, the
 //! residual it leaves, the ultimate bound that residual implies, and whether the run keeps the
 //! theory's promise outside it. Decided per channel `i` of `xi` (each channel has its own
 //! weights, `Q_i` and `P_i`, so `V_i` is a sum of channel functions).
@@ -18,7 +18,7 @@
 //!   over the window (the best any fixed weight does along this run; minimum norm, because basis
 //!   functions far from the path are numerically zero along it);
 //! - the residual `eps = delta - Lambda chi*` (what no weight can represent), `chi~ = chi* -
-//!   chi_hat`, and `V_i = 1/2 z^T Q z + beta/2 |chi~|^2` (40, with SPEC's factor 1/2) with its
+//!   chi_hat`, and `V_i = 1/2 z^T Q z + beta/2 |chi~|^2` (40, with the factor 1/2 of docs/SPEC.md §2.5) with its
 //!   difference quotient `V_i'`.
 //!
 //! **Theory.** Over an interval, exactly (algebra of the quadratic forms and of the forward-Euler
@@ -499,7 +499,7 @@ impl InnerDecision {
 }
 
 /// The report's note on the decision.
-pub const DECISION_NOTE: &str = "Inner-loop decision (SPEC 4.4): per channel, V_i = 1/2 z^T Q z + beta/2 |chi* - chi_hat|^2 on the TRUE errors z, with chi* the fixed weight that fits the measured uncertainty delta (the error dynamics (38) solved for it, plus the estimate applied) best over the window, and the residual eps = delta - Lambda chi*. Over each controller period, exactly, V_i' = -1/2 z^T P z + s eps + the terms of sampling and measuring (the law's z is the controller's filtered one; the roll/pitch reference rates are filtered; forward Euler). Where 1/2 z^T P z exceeds twice those terms the theory promises V_i' <= -1/4 z^T P z: there V_i' must be negative. The error must enter its ultimate bound r(max eps) and stay within sqrt(cond Q) of it. The weights are those of the update law (37) integrated from the controller's errors; the estimate the Controller FMU applied must equal them (else the adaptation is not the theory's law). The bound is only as small as the residual: with measurement noise, eps carries the noise the roll/pitch references pass on, and the bound lies far above the tracking limits: the theory then does not promise the tracking, the tracking check decides it.";
+pub const DECISION_NOTE: &str = "Inner-loop decision (docs/SPEC.md §4.4): per channel, V_i = 1/2 z^T Q z + beta/2 |chi* - chi_hat|^2 on the TRUE errors z, with chi* the fixed weight that fits the measured uncertainty delta (the error dynamics (38) solved for it, plus the estimate applied) best over the window, and the residual eps = delta - Lambda chi*. Over each controller period, exactly, V_i' = -1/2 z^T P z + s eps + the terms of sampling and measuring (the law's z is the controller's filtered one; the roll/pitch reference rates are filtered; forward Euler). Where 1/2 z^T P z exceeds twice those terms the theory promises V_i' <= -1/4 z^T P z: there V_i' must be negative. The error must enter its ultimate bound r(max eps) and stay within sqrt(cond Q) of it. The weights are those of the update law (37) integrated from the controller's errors; the estimate the Controller FMU applied must equal them (else the adaptation is not the theory's law). The bound is only as small as the residual: with measurement noise, eps carries the noise the roll/pitch references pass on, and the bound lies far above the tracking limits: the theory then does not promise the tracking, the tracking check decides it.";
 
 /// `chi*_i`: the least-squares fit `argmin sum_k (delta_k - Lambda_k chi)^2` over the window,
 /// minimum norm (eigenvalues of the Gram matrix `G` below `RCOND` of the largest left out),

@@ -138,7 +138,7 @@ pub(super) fn largest_residual(r: &DVector<f64>, labels: &[String]) -> (f64, Str
     (rmax, labels[imax].clone())
 }
 
-/// Configurations along the reference to linearise about (SPEC 4.3, "several points along the
+/// Configurations along the reference to linearise about (docs/SPEC.md §4.3, "several points along the
 /// reference"): the CLIK of `cfg` run on its own (level tilt, the controller's model) along the
 /// case-study reference `trajectory` from the plant's initial configuration, and its `zeta_r` at
 /// each time of `times` (s) turned into a hover configuration (the vehicle level: roll and

@@ -1,4 +1,4 @@
-//! Check 3 of SPEC §4: the closed loop linearised about hover at the plant's initial
+//! Check 3 of docs/SPEC.md §4: the closed loop linearised about hover at the plant's initial
 //! configuration.
 //!
 //! **The map.** `F` advances the closed loop by one controller period `h`: from a state `x`
@@ -37,7 +37,7 @@
 //! columns of the Jacobian differ by orders of magnitude).
 //!
 //! **Marginal by structure.** A mode with `|lambda - 1| <= marginal_tolerance` may belong to a
-//! set of equilibria (SPEC §4): with the paper preset (no posture term) every configuration of
+//! set of equilibria (docs/SPEC.md §4): with the paper preset (no posture term) every configuration of
 //! the redundancy's null space that places the end effector on the reference is an equilibrium,
 //! a continuum of dimension `n + 4 - 6 = 3`. For a cluster of `m` such eigenvalues, the `m`
 //! right singular vectors of `J - I` with the smallest singular values span the candidate

@@ -37,7 +37,7 @@ fn describe_mode(m: &Mode) -> String {
     )
 }
 
-/// Check 3 of SPEC §4 (id `linearization`) with the default [`LinearizationOptions`].
+/// Check 3 of docs/SPEC.md §4 (id `linearization`) with the default [`LinearizationOptions`].
 pub fn linearization(
     cfg: &ControllerConfig,
     plant: &PlantConfig,
@@ -46,7 +46,7 @@ pub fn linearization(
     linearization_with(cfg, plant, reference, &LinearizationOptions::default())
 }
 
-/// Check 3 of SPEC §4 (id `linearization`): see the module docs. Passes when the spectral
+/// Check 3 of docs/SPEC.md §4 (id `linearization`): see the module docs. Passes when the spectral
 /// radius of the one-period map, without the modes marginal by structure, is below 1.
 pub fn linearization_with(
     cfg: &ControllerConfig,
