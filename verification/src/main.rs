@@ -212,7 +212,8 @@ fn cmd_run(
         files.push("signals_no_adaptive.csv".into());
     }
     let decision = aerial_arm_verification::inner_decision_of(&s, &on);
-    let plot_files = plots::write_plots(&dir, &on, off.as_ref(), decision.as_ref())?;
+    let marks = plots::Mark::of_run(&on, transient_end);
+    let plot_files = plots::write_plots(&dir, &on, off.as_ref(), decision.as_ref(), &marks)?;
     files.extend(plot_files.iter().cloned());
     let mut runs = vec![sum_on];
     runs.extend(sum_off);

@@ -65,6 +65,7 @@ pub fn write_plots(
     on: &RunRecord,
     off: Option<&RunRecord>,
     decision: Option<&InnerDecision>,
+    marks: &[Mark],
 ) -> Result<Vec<String>, HarnessError> {
     std::fs::create_dir_all(dir).map_err(|e| HarnessError::Output {
         path: dir.to_path_buf(),
@@ -94,14 +95,58 @@ pub fn write_plots(
     if let Some(paths) = EndEffectorPaths::from_record(on) {
         write(FIG3, &|p| draw_path(p, &paths, &run_label(on)))?;
     }
-    write(FIG4, &|p| draw_end_effector_errors(p, &runs))?;
-    write(FIG5, &|p| draw_motion_errors(p, &runs))?;
-    write(LYAPUNOV, &|p| draw_lyapunov(p, on))?;
+    write(FIG4, &|p| draw_end_effector_errors(p, &runs, marks))?;
+    write(FIG5, &|p| draw_motion_errors(p, &runs, marks))?;
+    write(LYAPUNOV, &|p| draw_lyapunov(p, &runs, marks))?;
     if let Some(d) = decision {
-        write(DECISION, &|p| draw_decision(p, on, d))?;
+        write(DECISION, &|p| draw_decision(p, on, d, marks))?;
     }
     Ok(written)
 }
+
+/// An event marked on every time axis by a vertical line: the end of the transient, a
+/// payload's pick-up or release.
+#[derive(Debug, Clone)]
+pub struct Mark {
+    /// When (s).
+    pub time: f64,
+    /// What (drawn beside the line).
+    pub label: String,
+}
+
+impl Mark {
+    /// The marks of a run of a scenario whose transient ends at `transient_end` (s): that end,
+    /// and the windows the tracking figures leave out after a payload's pick-up or release.
+    pub fn of_run(r: &RunRecord, transient_end: f64) -> Vec<Mark> {
+        Mark::events(transient_end, &r.plant.payload)
+    }
+
+    /// The marks of a transient that ends at `transient_end` (s) and of the payload `p`.
+    pub fn events(transient_end: f64, p: &aerial_arm_sim::PayloadConfig) -> Vec<Mark> {
+        let mut marks = vec![Mark {
+            time: transient_end,
+            label: "transient ends".into(),
+        }];
+        if p.mass > 0.0 {
+            for (t, what) in [
+                (p.pick_time, "payload picked up"),
+                (p.release_time, "released"),
+            ] {
+                if t >= 0.0 {
+                    marks.push(Mark {
+                        time: t,
+                        label: what.into(),
+                    });
+                }
+            }
+        }
+        marks
+    }
+}
+
+/// How much of a run's colour a 2D line gets: two runs that overlap show both (their blend),
+/// neither hides the other.
+const LINE_ALPHA: f64 = 0.6;
 
 /// The legend label of a run: whether the adaptive term was on, and when it stopped early.
 fn run_label(r: &RunRecord) -> String {
@@ -297,6 +342,7 @@ fn draw_panel<DB, Y>(
     y_desc: &str,
     (y_range, y_ticks): (Y, &dyn Fn(&f64) -> String),
     lines: &[Line],
+    marks: &[Mark],
 ) -> DrawResult
 where
     DB: DrawingBackend,
@@ -328,12 +374,38 @@ where
         .light_line_style(BLACK.mix(0.06))
         .bold_line_style(BLACK.mix(0.18))
         .draw()?;
-    // The first line (the `on` run) is drawn last, on top. Width 1: plotters draws wider lines as
-    // polygons with unlimited miters, which shoot far out of the chart at sharp peaks.
+    // The first line (the `on` run) is drawn last, on top, each partly transparent so that an
+    // overlapped line still shows. Width 1: plotters draws wider lines as polygons with
+    // unlimited miters, which shoot far out of the chart at sharp peaks.
     for line in lines.iter().rev() {
         for seg in &line.segments {
-            chart.draw_series(LineSeries::new(seg.iter().copied(), line.color))?;
+            chart.draw_series(LineSeries::new(
+                seg.iter().copied(),
+                line.color.mix(LINE_ALPHA),
+            ))?;
         }
+    }
+    // The events, as vertical dashed lines across the panel with their label at the top.
+    let (y_lo, y_hi) = {
+        let r = chart.y_range();
+        (r.start, r.end)
+    };
+    for m in marks.iter().filter(|m| m.time > t0 && m.time < t1) {
+        let style = BLACK.mix(0.55).stroke_width(1);
+        chart.draw_series(DashedLineSeries::new(
+            [(m.time, y_lo), (m.time, y_hi)],
+            6,
+            4,
+            style,
+        ))?;
+        let anchor = Pos::new(HPos::Left, VPos::Top);
+        chart.draw_series(std::iter::once(Text::new(
+            format!(" {}", m.label),
+            (m.time, y_hi),
+            TextStyle::from((FONT, 14))
+                .color(&BLACK.mix(0.7))
+                .pos(anchor),
+        )))?;
     }
     Ok(())
 }
@@ -385,6 +457,7 @@ fn draw_stacked(
     title: &str,
     runs: &[(&RunRecord, RGBColor)],
     panels: &[(&str, &str, Select)],
+    marks: &[Mark],
 ) -> DrawResult {
     let entries: Vec<(String, RGBColor)> = runs
         .iter()
@@ -398,12 +471,26 @@ fn draw_stacked(
             .map(|(r, color)| Line::new(*color, &r.errors.time, select(r)))
             .collect();
         let (lo, hi) = value_range(&lines);
+        // Each run's maximum in the title: the lines may lie on each other.
+        let maxima: Vec<String> = runs
+            .iter()
+            .map(|(r, _)| {
+                let m = select(r)
+                    .iter()
+                    .copied()
+                    .filter(|x| x.is_finite())
+                    .fold(f64::NAN, f64::max);
+                format!("{} max {m:.4}", if r.adaptive { "on" } else { "off" })
+            })
+            .collect();
+        let title = format!("{panel_title} ({}, whole run)", maxima.join(", "));
         draw_panel(
             area,
-            panel_title,
+            &title,
             y_desc,
             (lo..hi, &linear_ticks(hi - lo)),
             &lines,
+            marks,
         )?;
     }
     root.present()?;
@@ -411,7 +498,11 @@ fn draw_stacked(
 }
 
 /// Fig. 4: the norms of the end-effector position and orientation errors.
-fn draw_end_effector_errors(path: &Path, runs: &[(&RunRecord, RGBColor)]) -> DrawResult {
+fn draw_end_effector_errors(
+    path: &Path,
+    runs: &[(&RunRecord, RGBColor)],
+    marks: &[Mark],
+) -> DrawResult {
     draw_stacked(
         path,
         "End-effector errors (Fig. 4)",
@@ -420,15 +511,18 @@ fn draw_end_effector_errors(path: &Path, runs: &[(&RunRecord, RGBColor)]) -> Dra
             ("end-effector position error", "||e_p|| [m]", |r| {
                 &r.errors.e_p
             }),
-            ("end-effector orientation error", "||e_o||", |r| {
-                &r.errors.e_o
-            }),
+            (
+                "end-effector orientation error",
+                "||e_o|| [1] (~ angle/2 in rad)",
+                |r| &r.errors.e_o,
+            ),
         ],
+        marks,
     )
 }
 
 /// Fig. 5: the norms of the vehicle position, vehicle orientation and joint errors.
-fn draw_motion_errors(path: &Path, runs: &[(&RunRecord, RGBColor)]) -> DrawResult {
+fn draw_motion_errors(path: &Path, runs: &[(&RunRecord, RGBColor)], marks: &[Mark]) -> DrawResult {
     draw_stacked(
         path,
         "Vehicle and joint errors (Fig. 5)",
@@ -442,32 +536,51 @@ fn draw_motion_errors(path: &Path, runs: &[(&RunRecord, RGBColor)]) -> DrawResul
             }),
             ("joint error", "||q_r - q|| [rad]", |r| &r.errors.joints),
         ],
+        marks,
     )
 }
 
-/// The Lyapunov functions `V_o`, `V_i` of a run, on a logarithmic axis when some value is
-/// positive (non-positive and tiny values are drawn at a floor [`LOG_FLOOR`] times the maximum),
-/// on a linear one otherwise.
-fn draw_lyapunov(path: &Path, r: &RunRecord) -> DrawResult {
-    let e = &r.errors;
-    let series: [(&str, &[f64], RGBColor); 2] = [
-        ("V_o", &e.v_o, ON_COLOR),
-        ("V_i", &e.v_i, RGBColor(0, 150, 60)),
-    ];
-    let title = format!("Lyapunov functions: {}", run_label(r));
-    let max = bounds(series.iter().flat_map(|s| s.1.iter().copied())).map(|b| b.1);
-    let entries: Vec<(String, RGBColor)> = series
-        .iter()
-        .map(|(l, _, c)| ((*l).to_owned(), *c))
-        .collect();
-    let (root, body) = figure(path, &title, &entries)?;
+/// The Lyapunov functions `V_o`, `V_i` of the runs (adaptive on, and off when compared), on a
+/// logarithmic axis when some value is positive (non-positive and tiny values are drawn at a
+/// floor [`LOG_FLOOR`] times the maximum), on a linear one otherwise.
+fn draw_lyapunov(path: &Path, runs: &[(&RunRecord, RGBColor)], marks: &[Mark]) -> DrawResult {
+    let mut series: Vec<(String, &[f64], &[f64], RGBColor)> = Vec::new();
+    for (r, _) in runs {
+        let (c_o, c_i) = if r.adaptive {
+            (ON_COLOR, RGBColor(0, 150, 60))
+        } else {
+            (OFF_COLOR, RGBColor(230, 140, 0))
+        };
+        let label = run_label(r);
+        series.push((format!("V_o, {label}"), &r.errors.time, &r.errors.v_o, c_o));
+        series.push((format!("V_i, {label}"), &r.errors.time, &r.errors.v_i, c_i));
+    }
+    // V_o is the CLIK's: the adaptive term acts below it, so the runs' V_o may coincide and
+    // the one drawn on top hides the other; say so.
+    let coincide = runs.len() == 2 && {
+        let (a, b) = (&runs[0].0.errors.v_o, &runs[1].0.errors.v_o);
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| (x - y).abs() <= 1e-9 * x.abs().max(y.abs()))
+    };
+    let title = if coincide {
+        "Lyapunov functions V_o (45) and V_i (40); V_o is the same with and without the adaptive term"
+    } else {
+        "Lyapunov functions V_o (45) and V_i (40)"
+    };
+    let max = bounds(series.iter().flat_map(|s| s.2.iter().copied())).map(|b| b.1);
+    let entries: Vec<(String, RGBColor)> =
+        series.iter().map(|(l, _, _, c)| (l.clone(), *c)).collect();
+    let (root, body) = figure(path, title, &entries)?;
+    let y_desc = "V [1] (weighted squared errors)";
     match max {
         Some(max) if max > 0.0 => {
             let floor = (max * LOG_FLOOR).max(f64::MIN_POSITIVE);
             let mut clamped = false;
             let lines: Vec<Line> = series
                 .iter()
-                .map(|(_, v, color)| {
+                .map(|(_, t, v, color)| {
                     let v: Vec<f64> = v
                         .iter()
                         .map(|&x| {
@@ -479,7 +592,7 @@ fn draw_lyapunov(path: &Path, r: &RunRecord) -> DrawResult {
                             }
                         })
                         .collect();
-                    Line::new(*color, &e.time, &v)
+                    Line::new(*color, t, &v)
                 })
                 .collect();
             let lo =
@@ -497,15 +610,16 @@ fn draw_lyapunov(path: &Path, r: &RunRecord) -> DrawResult {
             draw_panel(
                 &body,
                 &subtitle,
-                "V",
+                y_desc,
                 ((lo..hi).log_scale(), &log_ticks),
                 &lines,
+                marks,
             )?;
         }
         _ => {
             let lines: Vec<Line> = series
                 .iter()
-                .map(|(_, v, color)| Line::new(*color, &e.time, v))
+                .map(|(_, t, v, color)| Line::new(*color, t, v))
                 .collect();
             let (lo, hi) = match bounds(lines.iter().flat_map(Line::points).map(|p| p.1)) {
                 Some((lo, hi)) if hi > lo => (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)),
@@ -516,9 +630,10 @@ fn draw_lyapunov(path: &Path, r: &RunRecord) -> DrawResult {
             draw_panel(
                 &body,
                 "V_o and V_i versus time (linear scale)",
-                "V",
+                y_desc,
                 (lo..hi, &ticks),
                 &lines,
+                marks,
             )?;
         }
     }
@@ -529,7 +644,7 @@ fn draw_lyapunov(path: &Path, r: &RunRecord) -> DrawResult {
 /// The inner-loop decision of a run: per group of channels (vehicle position; yaw, pitch, roll;
 /// joints), the largest `|z_i| / r_i` (error over its channel's ultimate bound) against time on
 /// a logarithmic axis, with the bound at 1.
-fn draw_decision(path: &Path, r: &RunRecord, d: &InnerDecision) -> DrawResult {
+fn draw_decision(path: &Path, r: &RunRecord, d: &InnerDecision, marks: &[Mark]) -> DrawResult {
     let groups: [(&str, std::ops::Range<usize>, RGBColor); 3] = [
         ("vehicle position channels", 0..3, ON_COLOR),
         ("yaw, pitch, roll channels", 3..6, RGBColor(0, 150, 60)),
@@ -583,6 +698,7 @@ fn draw_decision(path: &Path, r: &RunRecord, d: &InnerDecision) -> DrawResult {
         "|z| / r [1]",
         ((lo..hi).log_scale(), &log_ticks),
         &lines,
+        marks,
     )?;
     root.present()?;
     Ok(())
@@ -692,19 +808,30 @@ fn draw_path(path: &Path, paths: &EndEffectorPaths, run: &str) -> DrawResult {
         Text::new("y [m]", at([x1 + dx, 0.5 * (y0 + y1), z0]), desc.clone()),
         Text::new("z [m]", at([x1, y0, z1 + dz]), desc.clone()),
     ])?;
-    let curves = [
-        ("desired p_e,d", &paths.desired, DESIRED_COLOR),
-        ("actual p_e", &paths.actual, ON_COLOR),
-    ];
-    for (label, segments, color) in curves {
-        let legend = color.stroke_width(2);
-        for (k, seg) in segments.iter().enumerate() {
-            let drawn = chart.draw_series(LineSeries::new(seg.iter().map(|&p| at(p)), color))?;
-            if k == 0 {
-                drawn
-                    .label(label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], legend));
-            }
+    // The actual path first, the desired one dashed on top: they lie within a centimetre of
+    // each other (Fig. 4), less than a pixel here, and a solid desired path under the actual one
+    // was invisible.
+    let legend = ON_COLOR.stroke_width(2);
+    for (k, seg) in paths.actual.iter().enumerate() {
+        let drawn = chart.draw_series(LineSeries::new(seg.iter().map(|&p| at(p)), ON_COLOR))?;
+        if k == 0 {
+            drawn
+                .label("actual p_e")
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], legend));
+        }
+    }
+    let desired = DESIRED_COLOR.stroke_width(2);
+    for (k, seg) in paths.desired.iter().enumerate() {
+        let drawn = chart.draw_series(DashedLineSeries::new(
+            seg.iter().map(|&p| at(p)),
+            10,
+            8,
+            desired,
+        ))?;
+        if k == 0 {
+            drawn
+                .label("desired p_e,d (dashed)")
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 10, y)], desired));
         }
     }
     // The start of the actual path.
@@ -728,6 +855,118 @@ fn draw_path(path: &Path, paths: &EndEffectorPaths, run: &str) -> DrawResult {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The pixels of a PNG as RGB triples.
+    fn pixels(path: &Path) -> Vec<[u8; 3]> {
+        image::open(path)
+            .expect("a PNG")
+            .to_rgb8()
+            .pixels()
+            .map(|p| p.0)
+            .collect()
+    }
+
+    fn near(p: [u8; 3], c: RGBColor, tol: i32) -> bool {
+        let d = |a: u8, b: u8| (i32::from(a) - i32::from(b)).abs() <= tol;
+        d(p[0], c.0) && d(p[1], c.1) && d(p[2], c.2)
+    }
+
+    fn tmp(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("aerial-arm-plots-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(name)
+    }
+
+    #[test]
+    fn the_desired_path_is_visible_over_the_actual_one() {
+        // Actual and desired paths equal (a perfect run): drawing the desired path must change
+        // the picture of the actual one alone (outside the legend), i.e. it is not hidden.
+        let helix: Vec<[f64; 3]> = (0..2000)
+            .map(|k| {
+                let s = k as f64 / 2000.0;
+                let a = 4.0 * std::f64::consts::PI * s;
+                [a.cos() - 1.0, 0.4 * a.sin(), 6.0 * s]
+            })
+            .collect();
+        let both = tmp("fig3-both.png");
+        let alone = tmp("fig3-actual.png");
+        let paths = |desired: Vec<Vec<[f64; 3]>>| EndEffectorPaths {
+            desired,
+            actual: vec![helix.clone()],
+        };
+        draw_path(&both, &paths(vec![helix.clone()]), "test").unwrap();
+        draw_path(&alone, &paths(Vec::new()), "test").unwrap();
+        let (a, b) = (
+            image::open(&both).unwrap().to_rgb8(),
+            image::open(&alone).unwrap().to_rgb8(),
+        );
+        let differ = a
+            .enumerate_pixels()
+            .filter(|(x, y, _)| !(*x > 900 && *y < 160))
+            .filter(|(x, y, p)| {
+                let q = b.get_pixel(*x, *y);
+                (0..3).any(|c| (i32::from(p.0[c]) - i32::from(q.0[c])).abs() > 60)
+            })
+            .count();
+        assert!(differ > 2000, "pixels the desired path changes: {differ}");
+    }
+
+    #[test]
+    fn two_equal_runs_show_both_colours() {
+        // The runs with and without adaptation on each other: the one below must show through.
+        let t: Vec<f64> = (0..3000).map(|k| k as f64 * 0.01).collect();
+        let y: Vec<f64> = t.iter().map(|t| (3.0 * t).sin().abs()).collect();
+        let lines = [Line::new(ON_COLOR, &t, &y), Line::new(OFF_COLOR, &t, &y)];
+        let path = tmp("panel.png");
+        {
+            let root = BitMapBackend::new(&path, SIZE).into_drawing_area();
+            root.fill(&WHITE).unwrap();
+            let marks = [Mark {
+                time: 2.0,
+                label: "transient ends".into(),
+            }];
+            draw_panel(
+                &root,
+                "test",
+                "y [m]",
+                (0.0..1.0, &linear_ticks(1.0)),
+                &lines,
+                &marks,
+            )
+            .unwrap();
+            root.present().unwrap();
+        }
+        let px = pixels(&path);
+        // Blue at 0.6 over red at 0.6 over white.
+        let blend = |c: RGBColor, under: RGBColor| {
+            let f = |a: u8, b: u8| {
+                let under = LINE_ALPHA * f64::from(b) + (1.0 - LINE_ALPHA) * 255.0;
+                (LINE_ALPHA * f64::from(a) + (1.0 - LINE_ALPHA) * under) as u8
+            };
+            RGBColor(f(c.0, under.0), f(c.1, under.1), f(c.2, under.2))
+        };
+        let both = blend(ON_COLOR, OFF_COLOR);
+        assert!(
+            !near([both.0, both.1, both.2], ON_COLOR, 40),
+            "the blend is not the on colour"
+        );
+        let n = px.iter().filter(|p| near(**p, both, 25)).count();
+        assert!(n > 500, "pixels where both runs show: {n}");
+    }
+
+    #[test]
+    fn marks_are_the_transient_and_the_payload_events() {
+        let mut p = aerial_arm_sim::PayloadConfig::default();
+        assert_eq!(Mark::events(2.0, &p).len(), 1);
+        p.mass = 0.05;
+        p.pick_time = 20.0;
+        p.release_time = 40.0;
+        let m = Mark::events(2.0, &p);
+        let times: Vec<f64> = m.iter().map(|m| m.time).collect();
+        assert_eq!(times, [2.0, 20.0, 40.0]);
+        p.release_time = -1.0;
+        assert_eq!(Mark::events(2.0, &p).len(), 2);
+    }
 
     #[test]
     fn min_max_decimation_keeps_the_peak_and_the_ends() {
