@@ -15,10 +15,11 @@ pub enum ModelError {
         /// Why it was rejected.
         reason: String,
     },
-    /// An input vector holds NaN or an infinity.
-    #[error("non-finite input: {quantity}[{index}] = {value}")]
+    /// A vector holds NaN or an infinity: an argument (`xi`, `u`, ...) or a state the plant
+    /// integrates or restores (the message names which; it is not always an input).
+    #[error("non-finite value: {quantity}[{index}] = {value}")]
     NonFinite {
-        /// Which input (`xi`, `xi_dot`, `u`, ...).
+        /// Which vector (`xi`, `xi_dot`, `u`, `floating state`, ...).
         quantity: &'static str,
         /// Index of the first offending element.
         index: usize,

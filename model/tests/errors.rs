@@ -194,3 +194,16 @@ fn allocation_of_pure_thrust_is_even() {
     let w = a.wrench(&Vector4::new(5.0, 6.0, 5.0, 4.0));
     assert_relative_eq!(w.torque, Vector3::new(0.5, 0.0, 0.0), epsilon = 1e-15);
 }
+
+/// A non-finite state the plant integrates or restores is named as what it is, not as an
+/// input (the Plant FMU passes this message to the importer).
+#[test]
+fn a_non_finite_state_is_not_called_an_input() {
+    let mut x = aerial_arm_model::FloatingVector::zeros();
+    x[3] = 1.0;
+    x[9] = f64::NAN;
+    let e = aerial_arm_model::FloatingState::from_vector(&x).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("floating state[9] = NaN"), "{msg}");
+    assert!(!msg.contains("input"), "{msg}");
+}

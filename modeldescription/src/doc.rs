@@ -1,6 +1,6 @@
 //! `documentation/index.html`: the variables and parameters of an FMU, from its declaration.
 
-use crate::declaration::{Causality, Declaration, Start};
+use crate::declaration::{Causality, Declaration, SimpleType, Start};
 use crate::xml::variability;
 
 fn esc(s: &str) -> String {
@@ -10,7 +10,18 @@ fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
-fn start_text(s: &Start) -> String {
+/// The items `(name, description)` of the enumeration type `name`, values 1..=n.
+fn items<'a>(d: &'a Declaration, name: &str) -> &'a [(String, String)] {
+    d.types
+        .iter()
+        .find_map(|t| match t {
+            SimpleType::Enumeration { name: n, items, .. } if n == name => Some(items.as_slice()),
+            _ => None,
+        })
+        .unwrap_or(&[])
+}
+
+fn start_text(d: &Declaration, s: &Start) -> String {
     match s {
         Start::Real(Some(x)) => format!("{x:?}"),
         Start::Integer(Some(x)) => x.to_string(),
@@ -18,8 +29,45 @@ fn start_text(s: &Start) -> String {
         Start::Enumeration {
             start: Some(x),
             declared_type,
-        } => format!("{x} ({declared_type})"),
+        } => {
+            let item = usize::try_from(*x)
+                .ok()
+                .and_then(|k| items(d, declared_type).get(k.wrapping_sub(1)));
+            match item {
+                Some((name, _)) => format!("{x} = {name}"),
+                None => x.to_string(),
+            }
+        }
         _ => String::new(),
+    }
+}
+
+/// The type column: the base type, and for an enumeration its type name.
+fn type_text(v: &crate::declaration::Variable) -> String {
+    match &v.start {
+        Start::Enumeration { declared_type, .. } => format!("Enumeration {declared_type}"),
+        _ => format!("{:?}", v.base_type()),
+    }
+}
+
+/// The range column: `[min, max]`, or for an enumeration each item with its value (what a
+/// master sets through fmi2SetInteger) and description.
+fn range_text(d: &Declaration, v: &crate::declaration::Variable) -> String {
+    if let Start::Enumeration { declared_type, .. } = &v.start {
+        return items(d, declared_type)
+            .iter()
+            .enumerate()
+            .map(|(k, (name, desc))| format!("{} = {name}: {desc}", k + 1))
+            .collect::<Vec<_>>()
+            .join("; ");
+    }
+    match (v.min, v.max) {
+        (None, None) => String::new(),
+        (a, b) => format!(
+            "[{}, {}]",
+            a.map(|x| format!("{x}")).unwrap_or_default(),
+            b.map(|x| format!("{x}")).unwrap_or_default()
+        ),
     }
 }
 
@@ -76,15 +124,8 @@ pub fn documentation(d: &Declaration, overview_html: &str) -> String {
         };
         h.push_str(&format!("<h2>{title} ({})</h2>\n<table><tr><th>name</th><th>type</th><th>unit</th><th>start</th><th>range</th>{variability_header}<th>description</th></tr>\n", vars.len()));
         for v in vars {
-            let ty = format!("{:?}", v.base_type());
-            let range = match (v.min, v.max) {
-                (None, None) => String::new(),
-                (a, b) => format!(
-                    "[{}, {}]",
-                    a.map(|x| format!("{x}")).unwrap_or_default(),
-                    b.map(|x| format!("{x}")).unwrap_or_default()
-                ),
-            };
+            let ty = type_text(v);
+            let range = range_text(d, v);
             let variability = if parameters {
                 format!("<td>{}</td>", variability(v.variability))
             } else {
@@ -95,7 +136,7 @@ pub fn documentation(d: &Declaration, overview_html: &str) -> String {
                 esc(&v.name),
                 ty,
                 esc(v.unit.as_deref().unwrap_or("")),
-                esc(&start_text(&v.start)),
+                esc(&start_text(d, &v.start)),
                 esc(&range),
                 esc(&v.description)
             ));

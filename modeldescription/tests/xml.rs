@@ -370,3 +370,21 @@ fn documentation_marks_tunable_parameters() {
     assert!(html[parameters..].contains("<th>variability</th>"));
     assert!(!html[..parameters].contains("<th>variability</th>"));
 }
+
+/// An enumeration parameter's row names its type, its start item and every item with the value
+/// a master sets and the item's description (it showed `Integer` and `[1, 2]`).
+#[test]
+fn documentation_names_enumeration_items() {
+    let html = aerial_arm_modeldescription::documentation(&declaration(), "");
+    let row = html
+        .lines()
+        .find(|l| l.starts_with("<tr><td><code>mode</code>"))
+        .expect("a row for `mode`");
+    assert!(row.contains("<td>Enumeration Mode</td>"), "{row}");
+    assert!(row.contains("<td>2 = b</td>"), "{row}");
+    assert!(
+        row.contains("1 = a: first; 2 = b: second &amp; last"),
+        "{row}"
+    );
+    assert!(!row.contains("[1, 2]"), "{row}");
+}

@@ -847,3 +847,22 @@ fn a_replay_is_the_campaigns_run() {
 fn campaign_required() -> Vec<String> {
     scenario("case-study").campaign.required
 }
+
+/// The CLIK's internal error and the end effector's tracking error do not share a name: the
+/// Controller FMU's diagnostic is `clik_e_p`, and the report's `e_p` is p_e,d - p_e.
+#[test]
+fn the_clik_error_is_not_called_e_p() {
+    let mut s = scenario("case-study");
+    s.experiment.stop_time = 0.1;
+    // Recording every signal, as signals.csv does.
+    let rec = run(&s, &fmus(&s), None, &[], true, "", &|_| {}).unwrap();
+    assert!(rec.names.iter().any(|n| n == "controller.clik_e_p[1]"));
+    assert!(rec.names.iter().any(|n| n == "controller.clik_e_o[3]"));
+    assert!(
+        !rec.names
+            .iter()
+            .any(|n| n.starts_with("controller.e_p") || n.starts_with("controller.e_o")),
+        "{:?}",
+        rec.names
+    );
+}

@@ -63,15 +63,17 @@ fn outputs() -> Table<Output> {
         array(&o.command.joint_torque)
     })
     .array_out(
-        "e_p",
+        "clik_e_p",
         "m",
-        "CLIK position error e_P = p_e,d - p_e (its kinematics)",
+        "The CLIK's own position error e_P = p_e,d - p_e(zeta_r) (13): its kinematics at its \
+         references, not the end effector's tracking error (that is p_e,d - the plant's p_e)",
         |o| array(&o.diagnostics.clik.e_p),
     )
     .array_out(
-        "e_o",
+        "clik_e_o",
         "1",
-        "CLIK orientation error e_O (quaternion vector part)",
+        "The CLIK's own orientation error e_O (15) (quaternion vector part), at its references, \
+         not the end effector's tracking error",
         |o| array(&o.diagnostics.clik.e_o),
     )
     .array_out(
