@@ -103,6 +103,16 @@ pub fn run(fmus: &[u8], input: Input) {
             b
         }
     };
+    // For a failing input's post-mortem: the bytes given to the deserialiser, and the valid
+    // blob they were mutated from.
+    if let Some(path) = std::env::var_os("AERIAL_ARM_FUZZ_DUMP") {
+        let _ = std::fs::write(&path, &bytes);
+        if let Some(valid) = valid_blob(fmu, steps) {
+            let mut p = path;
+            p.push(".valid");
+            let _ = std::fs::write(p, valid);
+        }
+    }
     // Into a fresh instance (fmi_calls deserialises into instances in every state).
     let mut target = Fuzzed::new(fmu, false);
     if target.deserialize_and_set(&bytes) {
