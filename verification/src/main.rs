@@ -135,9 +135,14 @@ fn cmd_run(
                 return Err(HarnessError::Scenario {
                     path: path.to_owned(),
                     problem: format!(
-                        "--campaign-run {k}: the campaign has runs 0 to {} (`[campaign] runs` = \
-                         {n}; pass --runs N for a campaign run with another --runs)",
-                        n.saturating_sub(1)
+                        "--campaign-run {k}: the campaign has runs 0 to {} ({n} runs, {}; pass \
+                         --runs N for a campaign run with another --runs)",
+                        n.saturating_sub(1),
+                        if runs.is_some() {
+                            "from --runs"
+                        } else {
+                            "the scenario's `[campaign] runs`"
+                        }
                     ),
                 });
             }
