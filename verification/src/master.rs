@@ -142,7 +142,9 @@ impl LoadedFmu {
         if !path.exists() {
             return Err(fmu_error(
                 path,
-                "no such file (build the FMUs with scripts/build-fmus)",
+                "no such file (a relative path in [fmus] is resolved against the scenario \
+                 file's folder, which gives the path shown; the shipped FMUs are written to \
+                 target/fmu/ by scripts/build-fmus)",
             ));
         }
         let import: Fmi2Import = fmi::import::from_path(path)

@@ -252,6 +252,12 @@ fn exit_status_and_messages() {
         msg.contains("missing.fmu") && msg.contains("no such file"),
         "{msg}"
     );
+    // The path shown is the one resolved against the scenario's folder, and the message says so.
+    assert!(
+        msg.contains(&dir.join("missing.fmu").display().to_string())
+            && msg.contains("resolved against the scenario file's folder"),
+        "{msg}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
