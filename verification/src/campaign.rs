@@ -88,6 +88,15 @@ pub struct CampaignRun {
     pub checks: Vec<(String, bool)>,
 }
 
+impl CampaignRun {
+    /// Whether the run completed: it ran, and did not stop as diverged or on an FMI error.
+    pub fn completed(&self) -> bool {
+        self.summary
+            .as_ref()
+            .is_some_and(|s| s.outcome == Outcome::Completed)
+    }
+}
+
 /// Percentiles of one figure over the runs.
 #[derive(Debug, Clone, Serialize)]
 pub struct Percentiles {
@@ -131,7 +140,7 @@ pub fn run_outcome(r: &CampaignRun) -> String {
 /// stopped or failed (its error is unbounded, or unknown: it counts as the worst).
 fn run_figure(r: &CampaignRun, f: impl Fn(&RunSummary) -> f64) -> f64 {
     match &r.summary {
-        Some(s) if s.outcome == Outcome::Completed => f(s),
+        Some(s) if r.completed() => f(s),
         _ => f64::INFINITY,
     }
 }
@@ -207,7 +216,6 @@ pub struct BaselineCampaign {
 impl BaselineCampaign {
     /// The row of a campaign that decided the `tracking` check in every run.
     pub fn of(name: &str, description: &str, c: &CampaignSummary) -> Self {
-        let done: Vec<&RunSummary> = c.all.iter().filter_map(|r| r.summary.as_ref()).collect();
         // The campaign's own percentiles: the maxima and the payload's recovery time.
         let percentiles = c
             .percentiles
@@ -219,10 +227,7 @@ impl BaselineCampaign {
             name: name.into(),
             description: description.into(),
             runs: c.all.len(),
-            completed: done
-                .iter()
-                .filter(|s| s.outcome == Outcome::Completed)
-                .count(),
+            completed: c.all.iter().filter(|r| r.completed()).count(),
             tracking_passed: c
                 .all
                 .iter()
@@ -421,15 +426,7 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
     for (id, p, n) in &c.pass_rates {
         md.push_str(&format!("| {id} | {p} | {n} |\n"));
     }
-    let stopped = c
-        .all
-        .iter()
-        .filter(|r| {
-            r.summary
-                .as_ref()
-                .is_none_or(|s| s.outcome != Outcome::Completed)
-        })
-        .count();
+    let stopped = c.all.iter().filter(|r| !r.completed()).count();
     md.push_str(&format!(
         "\n## Tracking after the transient\n\n{}| figure | p50 | p90 | p99 | max |\n|---|---|---|---|---|\n",
         if stopped > 0 {
@@ -568,8 +565,8 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
         for r in &b.all {
             let tracking = r.checks.iter().any(|(id, p)| id == "tracking" && *p);
             let (done, f, recovery) = match &r.summary {
-                Some(s) if s.outcome == Outcome::Completed => (
-                    s.outcome == Outcome::Completed,
+                Some(s) if r.completed() => (
+                    true,
                     [
                         s.after_transient.e_p.max,
                         s.after_transient.e_o.max,

@@ -241,11 +241,7 @@ fn cmd_run(
                 r.campaign_run,
                 r.seed,
                 s.checks.required.join(", "),
-                r.perturbation
-                    .iter()
-                    .map(|(k, v)| format!("{k} = {v:.4}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                r.plant_text(4)
             );
         }
         print_checks(&checks);
@@ -437,15 +433,7 @@ fn campaign_in(
             };
             println!("  {id:<14} {p}/{total}{req}");
         }
-        let stopped: Vec<&aerial_arm_verification::campaign::CampaignRun> = summary
-            .all
-            .iter()
-            .filter(|r| {
-                r.summary
-                    .as_ref()
-                    .is_none_or(|s| s.outcome != Outcome::Completed)
-            })
-            .collect();
+        let stopped: Vec<_> = summary.all.iter().filter(|r| !r.completed()).collect();
         if let Some(first) = stopped.first() {
             println!(
                 "  {} of {} runs stopped, their errors counted as ∞ (run {}: {})",

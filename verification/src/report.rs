@@ -111,11 +111,9 @@ impl PayloadRecovery {
                 peak.vehicle_orientation = peak.vehicle_orientation.max(n.vehicle_orientation);
                 peak.joints = peak.joints.max(n.joints);
             }
-            let within = n.e_p <= limits.e_p_max
-                && n.e_o <= limits.e_o_max
-                && n.vehicle_position <= limits.vehicle_position_max
-                && n.vehicle_orientation <= limits.vehicle_orientation_max
-                && n.joints <= limits.joint_max;
+            let within = crate::checks::limit_figures(limits, &n)
+                .iter()
+                .all(|f| f.within);
             match (within, recovered) {
                 (true, None) => recovered = Some(t - p.pick_time),
                 (false, Some(_)) => recovered = None,
@@ -164,6 +162,17 @@ pub struct Replay {
     pub seed: u64,
     /// Its plant perturbation: the plant parameters set, by FMU variable name (SI units).
     pub perturbation: Vec<(String, f64)>,
+}
+
+impl Replay {
+    /// The perturbation in words, `name = value, ...`, values to `decimals` places.
+    pub fn plant_text(&self, decimals: usize) -> String {
+        self.perturbation
+            .iter()
+            .map(|(k, v)| format!("{k} = {v:.decimals$}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
 }
 
 /// Where a report's figures come from: the scenario as resolved (every default filled in), the
@@ -358,11 +367,7 @@ pub fn markdown(
             r.campaign_run,
             r.seed,
             s.checks.required.join(", "),
-            r.perturbation
-                .iter()
-                .map(|(k, v)| format!("{k} = {v:.6}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            r.plant_text(6)
         ));
     }
     md.push_str(&format!(

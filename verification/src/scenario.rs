@@ -380,61 +380,51 @@ impl Scenario {
         // One place for each setting: a parameter the harness sets from a section's own key
         // is refused in `parameters`, where it would silently win over that key (and, for
         // `adaptive_enabled`, over the comparison run without adaptation).
-        let owned: [(&str, &str, &BTreeMap<String, toml::Value>); 9] = [
-            ("preset", "[controller] preset", &self.controller.parameters),
+        // `key`: a variable name, or, ending in `[`, the prefix of an array's elements.
+        let (controller, plant) = (&self.controller.parameters, &self.plant.parameters);
+        let owned: [(&str, &BTreeMap<String, toml::Value>, &str, &str); 11] = [
+            ("controller", controller, "preset", "[controller] preset"),
             (
+                "controller",
+                controller,
                 "adaptive_enabled",
                 "[controller] adaptive (and [checks] compare_adaptive)",
-                &self.controller.parameters,
             ),
             (
+                "controller",
+                controller,
                 "nominal_factor",
                 "[controller] nominal_factor",
-                &self.controller.parameters,
             ),
-            ("noise_enabled", "[plant] noise", &self.plant.parameters),
+            ("plant", plant, "noise_enabled", "[plant] noise"),
             (
+                "plant",
+                plant,
                 "noise_seed",
                 "[plant] seed (a campaign sets it per run)",
-                &self.plant.parameters,
             ),
+            ("plant", plant, "payload_mass", "[plant] payload_mass"),
             (
-                "payload_mass",
-                "[plant] payload_mass",
-                &self.plant.parameters,
-            ),
-            (
+                "plant",
+                plant,
                 "payload_pick_time",
                 "[plant] payload_pick_time",
-                &self.plant.parameters,
             ),
             (
+                "plant",
+                plant,
                 "payload_release_time",
                 "[plant] payload_release_time",
-                &self.plant.parameters,
             ),
-            (
-                "initial_",
-                "[plant.initial] p_b, phi_b, q",
-                &self.plant.parameters,
-            ),
+            ("plant", plant, "initial_p_b[", "[plant.initial] p_b"),
+            ("plant", plant, "initial_phi_b[", "[plant.initial] phi_b"),
+            ("plant", plant, "initial_q[", "[plant.initial] q"),
         ];
-        for (key, instead, table) in owned {
-            let clash = table.keys().find(|k| {
-                if key == "initial_" {
-                    k.starts_with("initial_p_b")
-                        || k.starts_with("initial_phi_b")
-                        || k.starts_with("initial_q")
-                } else {
-                    *k == key
-                }
-            });
+        for (section, table, key, instead) in owned {
+            let clash = table
+                .keys()
+                .find(|k| *k == key || (key.ends_with('[') && k.starts_with(key)));
             if let Some(k) = clash {
-                let section = if std::ptr::eq(table, &self.controller.parameters) {
-                    "controller"
-                } else {
-                    "plant"
-                };
                 return Err(format!(
                     "{section}.parameters: `{k}` is set through {instead}; set it there, once"
                 ));

@@ -35,7 +35,7 @@ pub use lyapunov::{
     GROWTH_FACTOR, LyapunovMatrices, LyapunovSeries, SignalAnalysis, lyapunov, lyapunov_matrices,
     lyapunov_matrix_figures, lyapunov_series, v_o_level,
 };
-pub use tracking::{TrackingFigure, tracking, tracking_figures};
+pub use tracking::{TrackingFigure, limit_figures, tracking, tracking_figures};
 pub use ultimate_bound::{
     ChannelDecision, DECISION_NOTE, ESTIMATE_TOLERANCE, InnerDecision, MARGIN, Verdict, Violation,
     inner_decision,

@@ -3,7 +3,7 @@
 
 use crate::checks::{Check, CheckResult};
 use crate::report::RunSummary;
-use crate::run::{ErrorStats, Outcome};
+use crate::run::{ErrorNorms, ErrorStats, Outcome};
 use crate::scenario::ChecksSection;
 
 /// One figure of the tracking check against its limit (the JSON report's `figures`).
@@ -43,9 +43,22 @@ impl TrackingFigure {
     }
 }
 
-/// The figures of a run after the transient against the scenario's limits.
+/// The figures of a run after the transient (their maxima) against the scenario's limits.
 pub fn tracking_figures(limits: &ChecksSection, on: &RunSummary) -> Vec<TrackingFigure> {
     let a = &on.after_transient;
+    let maxima = ErrorNorms {
+        e_p: a.e_p.max,
+        e_o: a.e_o.max,
+        vehicle_position: a.vehicle_position.max,
+        vehicle_orientation: a.vehicle_orientation.max,
+        joints: a.joints.max,
+    };
+    limit_figures(limits, &maxima).to_vec()
+}
+
+/// Each error norm of `n` against its tracking limit: the one mapping of the errors to the
+/// limits, for a run's maxima ([`tracking_figures`]) and for one sample (a payload's recovery).
+pub fn limit_figures(limits: &ChecksSection, n: &ErrorNorms) -> [TrackingFigure; 5] {
     let f = |name, limit_key, unit, value: f64, limit: f64| TrackingFigure {
         name,
         limit_key,
@@ -54,28 +67,28 @@ pub fn tracking_figures(limits: &ChecksSection, on: &RunSummary) -> Vec<Tracking
         limit,
         within: value <= limit,
     };
-    vec![
-        f("max ‖e_p‖", "e_p_max", "m", a.e_p.max, limits.e_p_max),
-        f("max ‖e_o‖", "e_o_max", "", a.e_o.max, limits.e_o_max),
+    [
+        f("max ‖e_p‖", "e_p_max", "m", n.e_p, limits.e_p_max),
+        f("max ‖e_o‖", "e_o_max", "", n.e_o, limits.e_o_max),
         f(
             "max vehicle position error",
             "vehicle_position_max",
             "m",
-            a.vehicle_position.max,
+            n.vehicle_position,
             limits.vehicle_position_max,
         ),
         f(
             "max vehicle orientation error",
             "vehicle_orientation_max",
             "rad",
-            a.vehicle_orientation.max,
+            n.vehicle_orientation,
             limits.vehicle_orientation_max,
         ),
         f(
             "max joint error",
             "joint_max",
             "rad",
-            a.joints.max,
+            n.joints,
             limits.joint_max,
         ),
     ]
