@@ -15,7 +15,7 @@ pub mod report;
 pub mod run;
 pub mod scenario;
 
-use checks::{Check, CheckResult};
+use checks::{Check, CheckResult, Criterion, Relation};
 use report::RunSummary;
 use run::RunRecord;
 use scenario::Scenario;
@@ -118,6 +118,7 @@ fn lyapunov_along_the_run(s: &Scenario, rec: &RunRecord) -> CheckResult {
                 );
             }
             lyap.passed &= d.passed();
+            lyap.criteria.extend(d.criteria());
             lyap.summary = format!("{} {}.", lyap.summary, capitalise(&d.sentence()));
             lyap.rows.extend(d.rows());
             lyap.notes.push(checks::DECISION_NOTE.to_owned());
@@ -129,6 +130,10 @@ fn lyapunov_along_the_run(s: &Scenario, rec: &RunRecord) -> CheckResult {
                 );
             }
             lyap.passed = false;
+            lyap.criteria.push(Criterion::flag(
+                "inner decision: at least 4 samples after the transient",
+                false,
+            ));
             lyap.summary = format!(
                 "{} The inner-loop decision is NOT EVALUATED: fewer than 4 samples after the \
                  transient.",
@@ -144,6 +149,16 @@ fn lyapunov_along_the_run(s: &Scenario, rec: &RunRecord) -> CheckResult {
     }
     if let Some(min) = s.checks.lyapunov_min_decrease_fraction {
         let frac = series.v_i.decrease_fraction;
+        lyap.criteria.push(
+            Criterion::new(
+                "V_i: fraction of steps not increasing",
+                frac,
+                Relation::Ge,
+                min,
+                "",
+            )
+            .named("lyapunov_min_decrease_fraction"),
+        );
         lyap.rows.push((
             "required decrease fraction of V_i".into(),
             format!("{min} (measured {frac:.3})"),

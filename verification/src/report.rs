@@ -407,6 +407,32 @@ pub fn markdown(
     }
     for c in checks {
         md.push_str(&format!("\n## {}\n\n{}\n", c.title, c.summary));
+        if let Some(why) = c
+            .not_evaluated
+            .as_ref()
+            .filter(|_| !c.summary.contains("NOT EVALUATED: "))
+        {
+            md.push_str(&format!("\n**NOT EVALUATED**: {why}.\n"));
+        }
+        if !c.criteria.is_empty() {
+            md.push_str(&format!(
+                "\nThe verdict ({}) rests on these comparisons{}:\n\n| criterion | comparison | holds |\n|---|---|---|\n",
+                c.verdict(),
+                if c.not_evaluated.is_some() {
+                    ", as far as they could be made"
+                } else {
+                    ""
+                }
+            ));
+            for k in &c.criteria {
+                md.push_str(&format!(
+                    "| {} | {} | {} |\n",
+                    k.quantity.replace('|', "\\|"),
+                    k.comparison().replace('|', "\\|"),
+                    if k.holds { "yes" } else { "**no**" }
+                ));
+            }
+        }
         for n in &c.notes {
             md.push_str(&format!("\n- {n}"));
         }

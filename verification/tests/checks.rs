@@ -37,11 +37,41 @@ fn check_lin(cfg: &ControllerConfig) -> CheckResult {
     checks::linearization(cfg, &plant, &r)
 }
 
+/// Prints the result, and asserts its criteria are the verdict: a decided check has at least
+/// one, and passes exactly when every one holds (so every test of a gain set that passes or
+/// fails also tests that the report's numbers say why).
 fn show(r: &CheckResult) {
     println!("[{}] passed = {}: {}", r.id, r.passed, r.summary);
     for (k, v) in &r.rows {
         println!("    {k}: {v}");
     }
+    for c in &r.criteria {
+        println!(
+            "    criterion {}: {} ({})",
+            c.quantity,
+            c.comparison(),
+            c.holds
+        );
+    }
+    assert!(!r.criteria.is_empty(), "{}: no criteria", r.id);
+    if r.not_evaluated.is_none() {
+        assert_eq!(
+            r.passed,
+            r.criteria.iter().all(|c| c.holds),
+            "{}: the verdict is not its criteria's: {:?}",
+            r.id,
+            r.criteria
+        );
+    }
+}
+
+/// The criteria of `r` that do not hold, by quantity.
+fn failing(r: &CheckResult) -> Vec<&str> {
+    r.criteria
+        .iter()
+        .filter(|c| !c.holds)
+        .map(|c| c.quantity.as_str())
+        .collect()
 }
 
 #[test]
@@ -71,6 +101,16 @@ fn table1_fails_condition_48() {
     let r = checks::condition_48(&paper_cfg());
     show(&r);
     assert!(!r.passed);
+    assert_eq!(
+        failing(&r),
+        ["lambda_min(K_v,O) (left side of (48))"],
+        "{:?}",
+        r.criteria
+    );
+    assert_eq!(
+        r.criteria[1].comparison(),
+        "0.6 <= 3.75 (lambda_max(K_p,O)^2 / (2 lambda_min(K_p,O)))"
+    );
     assert_eq!(r.details["lhs"].as_f64().unwrap(), 0.6);
     assert!((r.details["rhs"].as_f64().unwrap() - 3.75).abs() < 1e-12);
     assert!(
@@ -89,13 +129,20 @@ fn negative_gain_fails_hurwitz() {
     let r = checks::hurwitz(&cfg);
     show(&r);
     assert!(!r.passed);
+    assert_eq!(
+        failing(&r),
+        ["max Re(lambda), vehicle position (p_x, p_y, p_z) (p_y)"]
+    );
     assert_eq!(r.details["max_re_channel"], "p_y");
     assert_eq!(r.details["max_re_group"], "position");
     // s^2 + 5 s - 1: the positive root.
     let expected = 0.5 * (-5.0 + (25.0f64 + 4.0).sqrt());
     assert!((r.details["max_re"].as_f64().unwrap() - expected).abs() < 1e-12);
-    // ... and Q is then indefinite.
-    assert!(!checks::lyapunov_matrices(&cfg).passed);
+    // ... and P_z = blockdiag(diag(2 b k_P, 2 (k_V - b))) is then indefinite.
+    let l = checks::lyapunov_matrices(&cfg);
+    show(&l);
+    assert!(!l.passed);
+    assert_eq!(failing(&l), ["lambda_min(P_z) (Cholesky; channel p_y)"]);
 }
 
 #[test]
@@ -257,9 +304,50 @@ fn reports_serialise_to_json() {
         check_lin(&cfg),
         checks::lyapunov_matrices(&cfg),
     ] {
-        let s = serde_json::to_string(&r).expect("serialises");
-        assert!(s.contains(r.id));
+        show(&r);
+        let v = serde_json::to_value(&r).expect("serialises");
+        assert_eq!(v["id"], r.id);
+        // The verdict and the comparisons are fields, not only words.
+        assert_eq!(v["verdict"], r.verdict());
+        let criteria = v["criteria"].as_array().expect("criteria");
+        assert_eq!(criteria.len(), r.criteria.len());
+        for (c, k) in criteria.iter().zip(&r.criteria) {
+            assert!(["<", "<=", ">", ">=", "="].contains(&c["relation"].as_str().unwrap()));
+            assert_eq!(c["holds"], k.holds);
+            assert!(c["value"].is_number() || k.value.is_nan(), "{c}");
+            assert!(c["bound"].is_number(), "{c}");
+        }
     }
+}
+
+#[test]
+fn a_lyapunov_series_too_short_for_its_window_is_not_evaluated() {
+    // 5 samples after a 1 s transient: too few to split into thirds, so the boundedness is
+    // not decided (the whole run's figures are kept only for information).
+    let time: Vec<f64> = (0..=104).map(|k| k as f64 * 0.01).collect();
+    let v: Vec<f64> = time.iter().map(|t| (-t).exp()).collect();
+    let s = checks::lyapunov_series(&time, &v, &v, false, 1.0, None);
+    assert!(!s.decided() && !s.v_o.decided && s.v_o.samples_after_transient == 5);
+    assert!(!s.v_o.bounded && !s.passed());
+    let r = checks::lyapunov(&default_cfg(), Some(&s));
+    assert_eq!(r.verdict(), "NOT EVALUATED", "{}", r.summary);
+    let why = r.not_evaluated.as_deref().unwrap();
+    assert!(
+        why.contains("after the 1 s transient (5 of the run's 105)"),
+        "{why}"
+    );
+    assert!(!r.summary.contains(" bounded"), "{}", r.summary);
+    // With the matrices failing too, the check is decided: it fails on them.
+    let mut bad = default_cfg();
+    bad.gains.position_p[1] = -1.0;
+    let r = checks::lyapunov(&bad, Some(&s));
+    assert_eq!(r.verdict(), "FAIL");
+    show(&r);
+    // One more sample decides.
+    let time: Vec<f64> = (0..=105).map(|k| k as f64 * 0.01).collect();
+    let v: Vec<f64> = time.iter().map(|t| (-t).exp()).collect();
+    let s = checks::lyapunov_series(&time, &v, &v, false, 1.0, None);
+    assert!(s.decided() && s.passed());
 }
 
 #[test]
@@ -292,6 +380,12 @@ fn lyapunov_series_growth_is_not_bounded() {
     let r = checks::lyapunov(&default_cfg(), Some(&s));
     show(&r);
     assert!(!r.passed);
+    assert_eq!(
+        failing(&r),
+        ["V_i: max over the last third of the window"],
+        "{:?}",
+        r.criteria
+    );
     // A non-finite sample is not bounded either.
     let mut nan = decaying.clone();
     nan[500] = f64::NAN;
@@ -322,9 +416,18 @@ fn lyapunov_series_growth_below_the_limit_level_is_bounded() {
     let below = checks::lyapunov_series(&time, &rising, &flat, false, 2.0, Some(2.0 * top));
     assert!(below.v_o.growing, "the test series must grow");
     assert!(below.v_o.within_level && below.v_o.bounded && below.passed());
+    // The criterion that decides is the level, and it is named.
+    let level = below.v_o.criteria();
+    assert_eq!(level[1].bound_name.as_deref(), Some("its limit level c_o"));
+    assert!(level.iter().all(|c| c.holds));
     let above = checks::lyapunov_series(&time, &rising, &flat, false, 2.0, Some(0.5 * top));
     assert!(above.v_o.growing && !above.v_o.within_level);
     assert!(!above.v_o.bounded && !above.passed());
+    let growth = above.v_o.criteria();
+    assert!(
+        !growth[1].holds && growth[1].quantity.contains("last third"),
+        "{growth:?}"
+    );
     // Without a level the growth decides.
     assert!(!checks::lyapunov_series(&time, &rising, &flat, false, 2.0, None).passed());
     // A non-finite sample is not bounded, whatever the level.

@@ -59,6 +59,7 @@ fn default_scenario_passes_every_check() {
     ));
     for c in &checks {
         assert!(c.passed, "{}: {}", c.id, c.summary);
+        verdict_is_its_criteria(c);
     }
     let ids: Vec<&str> = checks.iter().map(|c| c.id).collect();
     assert_eq!(
@@ -91,6 +92,17 @@ fn negative_gain_fails_hurwitz() {
     let checks = decide_static(&s, &rec);
     let h = checks.iter().find(|c| c.id == "hurwitz").unwrap();
     assert!(!h.passed, "{}", h.summary);
+    checks.iter().for_each(verdict_is_its_criteria);
+    let bad: Vec<&str> = h
+        .criteria
+        .iter()
+        .filter(|c| !c.holds)
+        .map(|c| c.quantity.as_str())
+        .collect();
+    assert_eq!(
+        bad,
+        ["max Re(lambda), vehicle position (p_x, p_y, p_z) (p_x)"]
+    );
     let c48 = checks.iter().find(|c| c.id == "condition48").unwrap();
     assert!(c48.passed);
 }
@@ -120,6 +132,14 @@ fn slow_attitude_loop_fails_the_linearisation() {
         "{}",
         get("linearization").summary
     );
+    checks.iter().for_each(verdict_is_its_criteria);
+    let lin = get("linearization");
+    let unstable = lin
+        .criteria
+        .iter()
+        .find(|c| c.quantity == "spectral radius of the one-period map, at hover")
+        .unwrap();
+    assert!(!unstable.holds && unstable.value > 1.0, "{unstable:?}");
 }
 
 /// The paper preset diverges: the run stops cleanly with the time and reason, values finite.
@@ -528,6 +548,20 @@ fn campaign_baselines_use_the_campaigns_runs() {
 
 /// A scenario file next to the test's results: `edit` applied to the case study's text, the
 /// FMU paths made absolute.
+/// A decided check passes exactly when each of its criteria holds, and has at least one.
+fn verdict_is_its_criteria(c: &checks::CheckResult) {
+    assert!(!c.criteria.is_empty(), "{}: no criteria", c.id);
+    if c.not_evaluated.is_none() {
+        assert_eq!(
+            c.passed,
+            c.criteria.iter().all(|k| k.holds),
+            "{}: {:?}",
+            c.id,
+            c.criteria
+        );
+    }
+}
+
 fn scenario_file(dir: &Path, name: &str, edit: impl Fn(String) -> String) -> PathBuf {
     std::fs::create_dir_all(dir).unwrap();
     let text = std::fs::read_to_string(root().join("scenarios/case-study.toml")).unwrap();
@@ -560,8 +594,16 @@ fn the_verdicts_do_not_depend_on_where_the_run_stops() {
     ));
     for c in &all {
         assert!(c.passed, "{}: {}", c.id, c.summary);
+        verdict_is_its_criteria(c);
     }
     let lyap = all.iter().find(|c| c.id == "lyapunov").unwrap();
+    // V_o's criterion is its limit level, not the growth it shows at this cut.
+    let v_o_level = lyap
+        .criteria
+        .iter()
+        .find(|c| c.quantity == "V_o: max over the window")
+        .expect("the level decides V_o");
+    assert!(v_o_level.holds && v_o_level.value > 0.0);
     let v_o = &lyap.details["series"]["v_o"];
     assert_eq!(v_o["growing"], true, "the cut is where V_o grows: {v_o}");
     assert_eq!(v_o["within_level"], true, "{v_o}");
@@ -604,6 +646,24 @@ fn a_run_that_cannot_decide_tracking_does_not_exit_0() {
         assert_eq!(tracking["passed"], false);
         let why = tracking["not_evaluated"].as_str().expect("a reason");
         assert!(why.contains("no sample after the"), "{name}: {why}");
+        // The Lyapunov series have no window after the transient either: not evaluated, and
+        // never called bounded on the samples of the transient.
+        let lyapunov = report["checks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["id"] == "lyapunov")
+            .unwrap();
+        assert_eq!(lyapunov["verdict"], "NOT EVALUATED", "{name}: {lyapunov}");
+        assert!(
+            !lyapunov["summary"]
+                .as_str()
+                .unwrap()
+                .contains("V_o bounded"),
+            "{name}: {}",
+            lyapunov["summary"]
+        );
+        every_verdict_is_its_criteria(&report);
         let md = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
         assert!(md.contains("**NOT EVALUATED**"), "{name}");
     }
@@ -709,8 +769,26 @@ fn the_template_runs_and_passes() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert_eq!(report_json(&dir)["passed"], true);
+    let report = report_json(&dir);
+    assert_eq!(report["passed"], true);
+    every_verdict_is_its_criteria(&report);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Each check of a report.json carries its verdict and its criteria as fields, and a decided
+/// check's verdict is every criterion holding.
+fn every_verdict_is_its_criteria(report: &serde_json::Value) {
+    for c in report["checks"].as_array().unwrap() {
+        let criteria = c["criteria"].as_array().unwrap();
+        assert!(!criteria.is_empty(), "{}: no criteria", c["id"]);
+        let all = criteria.iter().all(|k| k["holds"] == true);
+        match c["verdict"].as_str().unwrap() {
+            "pass" => assert!(all && c["passed"] == true, "{c}"),
+            "FAIL" => assert!(!all && c["passed"] == false, "{c}"),
+            "NOT EVALUATED" => assert!(c["not_evaluated"].is_string(), "{c}"),
+            v => panic!("verdict {v}"),
+        }
+    }
 }
 
 /// The README's example scenario runs as written (its FMU paths resolved from a scenario

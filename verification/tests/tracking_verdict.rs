@@ -72,6 +72,11 @@ fn a_stopped_run_fails_and_is_decided() {
     assert!(!r.passed && r.not_evaluated.is_none());
     assert_eq!(r.verdict(), "FAIL");
     assert!(r.summary.contains("stopped at 0.196 s"), "{}", r.summary);
+    // The criteria say why: the run did not complete.
+    assert_eq!(
+        failing(&r)[0],
+        "run completed (not stopped by the divergence limits)"
+    );
 }
 
 #[test]
@@ -92,6 +97,20 @@ fn within_every_limit_passes_and_says_so_with_numbers() {
     assert_eq!(figures[4]["limit_key"], "joint_max");
     assert_eq!(figures[4]["limit"], 0.08);
     assert_eq!(r.details["samples_after_transient"], 100);
+    assert!(
+        failing(&r).is_empty() && r.criteria.len() == 7,
+        "{:?}",
+        r.criteria
+    );
+}
+
+/// The quantities of the criteria of `r` that do not hold.
+fn failing(r: &checks::CheckResult) -> Vec<&str> {
+    r.criteria
+        .iter()
+        .filter(|c| !c.holds)
+        .map(|c| c.quantity.as_str())
+        .collect()
 }
 
 #[test]
@@ -117,6 +136,15 @@ fn every_exceeded_limit_is_named_with_its_number() {
         "{s}"
     );
     assert!(!s.contains("e_p_max"), "{s}");
+    // The same as numbers: exactly the two exceeded limits fail, each with its bound's name.
+    assert_eq!(failing(&r), ["max ‖e_o‖", "max joint error"]);
+    let e_o = r
+        .criteria
+        .iter()
+        .find(|c| c.quantity == "max ‖e_o‖")
+        .unwrap();
+    assert_eq!((e_o.value, e_o.bound), (0.0349, 0.025));
+    assert_eq!(e_o.comparison(), "0.0349 > 0.025 (e_o_max)");
     // A limit the README's first example does not show (vehicle orientation) is named too.
     let limits = ChecksSection {
         vehicle_orientation_max: 0.01,

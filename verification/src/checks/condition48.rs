@@ -13,7 +13,7 @@ use serde_json::json;
 use aerial_arm_control::ControllerConfig;
 
 use super::format::g4;
-use super::{Check, CheckResult};
+use super::{Check, CheckResult, Criterion, Relation};
 
 /// Check 2 of docs/SPEC.md §4 (id `condition48`): both sides of (48) and the verdict. Fails, with a note,
 /// when `K_p,O` is not positive definite (the right-hand side is then undefined).
@@ -71,6 +71,17 @@ pub fn condition_48(cfg: &ControllerConfig) -> CheckResult {
         passed,
         summary,
         notes,
+        criteria: vec![
+            Criterion::new("lambda_min(K_p,O)", kp_min, Relation::Gt, 0.0, "1/s^2"),
+            Criterion::new(
+                "lambda_min(K_v,O) (left side of (48))",
+                lhs,
+                Relation::Gt,
+                rhs,
+                "",
+            )
+            .named("lambda_max(K_p,O)^2 / (2 lambda_min(K_p,O))"),
+        ],
         rows: vec![
             ("lambda_min(K_v,O) (left side)".to_owned(), g4(lhs)),
             (

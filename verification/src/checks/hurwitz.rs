@@ -29,7 +29,7 @@ use serde_json::json;
 use aerial_arm_control::ControllerConfig;
 
 use super::format::g4;
-use super::{Check, CheckResult};
+use super::{Check, CheckResult, Criterion, Relation};
 
 /// Names of the inner-loop channels in `xi` order.
 pub(crate) const CHANNEL_NAMES: [&str; 11] = [
@@ -147,9 +147,17 @@ pub fn hurwitz(cfg: &ControllerConfig) -> CheckResult {
         ("clik_orientation", "CLIK orientation (s^2 + Kv s + Kp/2)"),
     ];
     let mut rows = Vec::new();
+    let mut criteria = Vec::new();
     let mut per_group = serde_json::Map::new();
     for (id, label) in groups {
         if let Some(w) = worst(all.iter().filter(|c| c.group == id)) {
+            criteria.push(Criterion::new(
+                format!("max Re(lambda), {label} ({})", w.channel),
+                w.max_re,
+                Relation::Lt,
+                0.0,
+                "1/s",
+            ));
             rows.push((
                 format!("max Re(lambda), {label}"),
                 format!(
@@ -224,6 +232,7 @@ pub fn hurwitz(cfg: &ControllerConfig) -> CheckResult {
              check."
                 .to_owned(),
         ],
+        criteria,
         rows,
         details: json!({
             "max_re": overall.max_re,

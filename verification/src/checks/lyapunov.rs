@@ -56,7 +56,7 @@ use aerial_arm_sim::after_transient;
 
 use super::format::g4;
 use super::hurwitz::CHANNEL_NAMES;
-use super::{Check, CheckResult};
+use super::{Check, CheckResult, Criterion, Relation};
 
 /// Boundedness: the last third's maximum may exceed the first two thirds' by at most this
 /// factor.
@@ -136,8 +136,15 @@ pub struct SignalAnalysis {
     /// Samples in the run.
     pub samples: usize,
     /// First time of the analysed window (s): the first sample after the transient
-    /// ([`after_transient`]; the whole run if that leaves fewer than 6 samples).
+    /// ([`after_transient`]; the whole run if that leaves fewer than 6 samples, and then the
+    /// series is not [`SignalAnalysis::decided`]).
     pub window_start: f64,
+    /// At least 6 samples after the transient: the boundedness verdict is decided on them.
+    /// Otherwise the figures are the whole run's, for information, and the check is not
+    /// evaluated.
+    pub decided: bool,
+    /// Samples after the transient.
+    pub samples_after_transient: usize,
     /// Steps in the window.
     pub steps: usize,
     /// Every sample finite.
@@ -171,8 +178,48 @@ pub struct SignalAnalysis {
     /// The last third's maximum above [`GROWTH_FACTOR`] times the first two thirds' (plus the
     /// floor).
     pub growing: bool,
-    /// Finite, and not growing or within its level (module docs).
+    /// Decided, finite, and not growing or within its level (module docs).
     pub bounded: bool,
+}
+
+impl SignalAnalysis {
+    /// The comparisons [`SignalAnalysis::bounded`] rests on, when decided: every sample finite,
+    /// and the one that decides boundedness (the window's maximum against the limit level when
+    /// it is within it, else the last third's maximum against the growth bound).
+    pub fn criteria(&self) -> Vec<Criterion> {
+        let n = self.name;
+        let mut c = vec![Criterion::flag(
+            format!("{n}: every sample finite"),
+            self.finite,
+        )];
+        match self.level {
+            Some(level) if self.within_level => c.push(
+                Criterion::new(
+                    format!("{n}: max over the window"),
+                    self.max_window,
+                    Relation::Le,
+                    level,
+                    "",
+                )
+                .named("its limit level c_o"),
+            ),
+            _ => {
+                let mut g = Criterion::new(
+                    format!("{n}: max over the last third of the window"),
+                    self.max_late,
+                    Relation::Le,
+                    GROWTH_FACTOR * self.max_early + self.floor,
+                    "",
+                )
+                .named(format!(
+                    "{GROWTH_FACTOR} x the first two thirds' max, plus the floor"
+                ));
+                g.holds = !self.growing;
+                c.push(g);
+            }
+        }
+        c
+    }
 }
 
 fn analyse(
@@ -189,7 +236,9 @@ fn analyse(
         .iter()
         .position(|&t| after_transient(t, transient))
         .unwrap_or(n);
-    if n - start < MIN_SAMPLES {
+    let samples_after_transient = n - start;
+    let decided = samples_after_transient >= MIN_SAMPLES;
+    if !decided {
         start = 0;
     }
     let w = &v[start..];
@@ -240,11 +289,13 @@ fn analyse(
         (max_window, max_window, false)
     };
     let within_level = level.is_some_and(|l| max_window <= l);
-    let bounded = finite && (!growing || within_level);
+    let bounded = decided && finite && (!growing || within_level);
     SignalAnalysis {
         name,
         samples: n,
         window_start: tw.first().copied().unwrap_or(f64::NAN),
+        decided,
+        samples_after_transient,
         steps,
         finite,
         decrease_fraction: frac(down),
@@ -281,9 +332,14 @@ pub struct LyapunovSeries {
 }
 
 impl LyapunovSeries {
-    /// Both series finite and bounded (the check's verdict on the series).
+    /// Both series decided, finite and bounded (the check's verdict on the series).
     pub fn passed(&self) -> bool {
         self.v_o.bounded && self.v_i.bounded
+    }
+
+    /// Both series have enough samples after the transient to decide.
+    pub fn decided(&self) -> bool {
+        self.v_o.decided && self.v_i.decided
     }
 }
 
@@ -407,6 +463,25 @@ pub fn lyapunov(cfg: &ControllerConfig, series: Option<&LyapunovSeries>) -> Chec
     let matrices = m.q_positive_definite && m.p_z_positive_definite;
     let series_ok = series.is_none_or(|s| s.passed());
     let passed = matrices && series_ok;
+    let positive = |quantity: &str, (value, channel): (f64, &str), holds: bool| Criterion {
+        holds,
+        ..Criterion::new(
+            format!("{quantity} (Cholesky; channel {channel})"),
+            value,
+            Relation::Gt,
+            0.0,
+            "",
+        )
+    };
+    let mut criteria = vec![
+        positive("lambda_min(Q)", m.q_min_eigenvalue, m.q_positive_definite),
+        positive(
+            "lambda_min(P_z)",
+            m.p_z_min_eigenvalue,
+            m.p_z_positive_definite,
+        ),
+    ];
+    let mut not_evaluated = None;
     let mut rows = vec![
         (
             "Q positive definite (Cholesky)".to_owned(),
@@ -452,7 +527,24 @@ pub fn lyapunov(cfg: &ControllerConfig, series: Option<&LyapunovSeries>) -> Chec
             g4(m.p_z_min_eigenvalue.0)
         )
     };
-    if let Some(s) = series {
+    if let Some(s) = series.filter(|s| !s.decided()) {
+        let why = format!(
+            "fewer than {MIN_SAMPLES} samples of V_o and V_i after the {} s transient ({} of \
+             the run's {})",
+            g4(s.transient),
+            s.v_o
+                .samples_after_transient
+                .min(s.v_i.samples_after_transient),
+            s.v_o.samples.min(s.v_i.samples)
+        );
+        summary.push_str(&format!("; V_o and V_i NOT EVALUATED along the run: {why}"));
+        if matrices {
+            not_evaluated = Some(why);
+        }
+    }
+    if let Some(s) = series.filter(|s| s.decided()) {
+        criteria.extend(s.v_o.criteria());
+        criteria.extend(s.v_i.criteria());
         series_rows(&s.v_o, s.exact_and_noise_free, &mut rows);
         series_rows(&s.v_i, s.exact_and_noise_free, &mut rows);
         summary.push_str(&format!(
@@ -509,8 +601,10 @@ pub fn lyapunov(cfg: &ControllerConfig, series: Option<&LyapunovSeries>) -> Chec
     summary.push('.');
     CheckResult {
         passed,
+        not_evaluated,
         summary,
         notes,
+        criteria,
         rows,
         details: json!({
             "matrices": m,

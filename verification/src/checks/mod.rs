@@ -107,8 +107,136 @@ impl Check {
     }
 }
 
+/// How a [`Criterion`]'s value compares with its bound (serialised as the symbol: `<`, `<=`,
+/// `>`, `>=`, `=`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Relation {
+    /// `value < bound`.
+    #[serde(rename = "<")]
+    Lt,
+    /// `value <= bound`.
+    #[serde(rename = "<=")]
+    Le,
+    /// `value > bound`.
+    #[serde(rename = ">")]
+    Gt,
+    /// `value >= bound`.
+    #[serde(rename = ">=")]
+    Ge,
+    /// `value == bound` (flags: 1 yes, 0 no).
+    #[serde(rename = "=")]
+    Eq,
+}
+
+impl Relation {
+    /// Whether `value` relates to `bound` so (false when either is NaN).
+    pub fn holds(self, value: f64, bound: f64) -> bool {
+        match self {
+            Relation::Lt => value < bound,
+            Relation::Le => value <= bound,
+            Relation::Gt => value > bound,
+            Relation::Ge => value >= bound,
+            Relation::Eq => value == bound,
+        }
+    }
+
+    /// The symbol, and the one printed when the relation fails.
+    pub fn symbols(self) -> (&'static str, &'static str) {
+        match self {
+            Relation::Lt => ("<", ">="),
+            Relation::Le => ("<=", ">"),
+            Relation::Gt => (">", "<="),
+            Relation::Ge => (">=", "<"),
+            Relation::Eq => ("=", "!="),
+        }
+    }
+}
+
+/// One comparison a check's verdict rests on, as numbers (the JSON report's `criteria`, the
+/// Markdown report's criteria table). A check that was evaluated passes exactly when every one
+/// of its criteria holds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Criterion {
+    /// What is compared (`max Re(lambda), joints`, `spectral radius`, ...).
+    pub quantity: String,
+    /// The measured value (NaN when it could not be computed: the criterion fails).
+    pub value: f64,
+    /// How it must relate to `bound`.
+    pub relation: Relation,
+    /// The bound.
+    pub bound: f64,
+    /// What the bound is, when it has a name (`e_p_max`, `c_o`, ...).
+    pub bound_name: Option<String>,
+    /// The unit of `value` and `bound` (empty: dimensionless or a count).
+    pub unit: &'static str,
+    /// `value relation bound`.
+    pub holds: bool,
+}
+
+impl Criterion {
+    /// `quantity`: `value relation bound` in `unit`, decided.
+    pub fn new(
+        quantity: impl Into<String>,
+        value: f64,
+        relation: Relation,
+        bound: f64,
+        unit: &'static str,
+    ) -> Self {
+        Criterion {
+            quantity: quantity.into(),
+            value,
+            relation,
+            bound,
+            bound_name: None,
+            unit,
+            holds: relation.holds(value, bound),
+        }
+    }
+
+    /// A yes/no criterion: `value` 1 for yes, 0 for no, required to be 1.
+    pub fn flag(quantity: impl Into<String>, yes: bool) -> Self {
+        Criterion::new(quantity, if yes { 1.0 } else { 0.0 }, Relation::Eq, 1.0, "")
+    }
+
+    /// The same with the bound's name.
+    pub fn named(mut self, bound_name: impl Into<String>) -> Self {
+        self.bound_name = Some(bound_name.into());
+        self
+    }
+
+    /// `0.0349 > 0.025 (e_o_max)`, as the reports print it (`yes` or `no` for a
+    /// [`Criterion::flag`]).
+    pub fn comparison(&self) -> String {
+        if self.relation == Relation::Eq && self.bound == 1.0 && self.unit.is_empty() {
+            return if self.holds { "yes" } else { "no" }.to_owned();
+        }
+        let u = if self.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", self.unit)
+        };
+        let (ok, bad) = self.relation.symbols();
+        let named = self
+            .bound_name
+            .as_deref()
+            .map_or_else(String::new, |n| format!(" ({n})"));
+        if self.value.is_nan() {
+            return format!(
+                "not measured (must be {ok} {}{u}{named})",
+                format::g4(self.bound)
+            );
+        }
+        format!(
+            "{}{u} {} {}{u}{named}",
+            format::g4(self.value),
+            if self.holds { ok } else { bad },
+            format::g4(self.bound),
+        )
+    }
+}
+
 /// The verdict of one check, with its figures.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone)]
 pub struct CheckResult {
     /// The check's [`Check::id`].
     pub id: &'static str,
@@ -125,10 +253,46 @@ pub struct CheckResult {
     pub summary: String,
     /// Notes for the report (what was linearised, "sufficient, not necessary", ...).
     pub notes: Vec<String>,
+    /// The comparisons the verdict rests on: when evaluated, `passed` is every one holding.
+    pub criteria: Vec<Criterion>,
     /// Table rows `(quantity, value)` for the Markdown report.
     pub rows: Vec<(String, String)>,
     /// Machine-readable figures for the JSON report.
     pub details: serde_json::Value,
+}
+
+impl Serialize for CheckResult {
+    /// The fields, with the [`CheckResult::verdict`] as a field of its own.
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct Fields<'a> {
+            id: &'a str,
+            title: &'a str,
+            verdict: &'a str,
+            passed: bool,
+            not_evaluated: &'a Option<String>,
+            required: bool,
+            summary: &'a str,
+            criteria: &'a [Criterion],
+            notes: &'a [String],
+            rows: &'a [(String, String)],
+            details: &'a serde_json::Value,
+        }
+        Fields {
+            id: self.id,
+            title: &self.title,
+            verdict: self.verdict(),
+            passed: self.passed,
+            not_evaluated: &self.not_evaluated,
+            required: self.required,
+            summary: &self.summary,
+            criteria: &self.criteria,
+            notes: &self.notes,
+            rows: &self.rows,
+            details: &self.details,
+        }
+        .serialize(serializer)
+    }
 }
 
 impl CheckResult {
@@ -143,6 +307,7 @@ impl CheckResult {
             required: false,
             summary: String::new(),
             notes: Vec::new(),
+            criteria: Vec::new(),
             rows: Vec::new(),
             details: serde_json::Value::Null,
         }

@@ -1,7 +1,7 @@
 //! Check 5 of docs/SPEC.md §4: the case study with and without the adaptive term, max and RMS of every
 //! error norm of Figs. 4-5, after and including the transient, against the scenario's limits.
 
-use crate::checks::{Check, CheckResult};
+use crate::checks::{Check, CheckResult, Criterion, Relation};
 use crate::report::RunSummary;
 use crate::run::{ErrorNorms, ErrorStats, Outcome};
 use crate::scenario::ChecksSection;
@@ -176,11 +176,28 @@ pub fn tracking(
             exceeded.join("; ")
         )
     };
+    let mut criteria = vec![
+        Criterion::flag(
+            "run completed (not stopped by the divergence limits)",
+            completed,
+        ),
+        Criterion::new(
+            format!("samples after the {transient} s transient"),
+            a.samples as f64,
+            Relation::Gt,
+            0.0,
+            "",
+        ),
+    ];
+    criteria.extend(figures.iter().map(|f| {
+        Criterion::new(f.name, f.value, Relation::Le, f.limit, f.unit).named(f.limit_key)
+    }));
     CheckResult {
         passed,
         not_evaluated,
         summary,
         notes,
+        criteria,
         rows,
         details: serde_json::json!({
             "figures": figures,

@@ -56,6 +56,7 @@ use aerial_arm_sim::{InnerSample, after_transient};
 
 use super::format::g4;
 use super::hurwitz::CHANNEL_NAMES;
+use super::{Criterion, Relation};
 
 /// An interval is tested where the theory promises at least half the nominal decrease: `1/2 z^T
 /// P z > MARGIN (|s eps| + M)`, so that `V_i' <= -1/2 (1/2 z^T P z)`; a violation is `V_i' > 0`
@@ -97,8 +98,12 @@ pub struct ChannelDecision {
     pub bound: f64,
     /// Time `|z_i|` first is inside the bound (s).
     pub entered: Option<f64>,
-    /// Time it first leaves it after entering (s).
+    /// Time it first leaves it after entering (s): `|z_i|` above [`ChannelDecision::exit_bound`].
     pub left: Option<f64>,
+    /// The bound an error that has entered must stay within: `kappa * bound`, `kappa =
+    /// sqrt(lambda_max(Q_i) / lambda_min(Q_i))` (the smallest ball containing the sublevel set of
+    /// `1/2 z^T Q_i z` that contains the bound's ball).
+    pub exit_bound: f64,
     /// Largest `|z_i|` after entering.
     pub max_z_after_entry: f64,
     /// Largest `|z_i|` over the window.
@@ -384,6 +389,7 @@ fn channel(
         bound,
         entered,
         left,
+        exit_bound: kappa * bound,
         max_z_after_entry: max_after,
         max_z,
         tested,
@@ -413,6 +419,57 @@ impl InnerDecision {
     /// Passed: the verdict passed and the estimate is the law's.
     pub fn passed(&self) -> bool {
         self.verdict == Verdict::Passed && self.estimate_is_the_laws()
+    }
+
+    /// The comparisons [`InnerDecision::passed`] rests on: the estimate is the law's, and per
+    /// channel no interval with `V_i' > 0` where the theory promises a decrease, the error
+    /// entered its ultimate bound, and stayed within the exit bound after it.
+    pub fn criteria(&self) -> Vec<Criterion> {
+        let mut c = vec![
+            Criterion::new(
+                "inner decision: max |delta_hat - Lambda chi_hat|",
+                self.estimate_mismatch,
+                Relation::Le,
+                ESTIMATE_TOLERANCE * (1.0 + self.estimate_scale),
+                "",
+            )
+            .named("ESTIMATE_TOLERANCE x (1 + max |delta_hat|)"),
+        ];
+        for d in &self.channels {
+            let n = d.name;
+            c.push(
+                Criterion::new(
+                    format!(
+                        "inner decision, {n}: intervals with V_i' > 0 where a decrease is promised"
+                    ),
+                    d.violations as f64,
+                    Relation::Le,
+                    0.0,
+                    "",
+                )
+                .named(format!("of {} tested", d.tested)),
+            );
+            c.push(Criterion::flag(
+                format!(
+                    "inner decision, {n}: |z| entered its ultimate bound {}",
+                    g4(d.bound)
+                ),
+                d.entered.is_some(),
+            ));
+            if d.entered.is_some() {
+                c.push(
+                    Criterion::new(
+                        format!("inner decision, {n}: max |z| after entering the bound"),
+                        d.max_z_after_entry,
+                        Relation::Le,
+                        d.exit_bound,
+                        "",
+                    )
+                    .named("kappa x the ultimate bound"),
+                );
+            }
+        }
+        c
     }
 
     /// One sentence for the check's summary.

@@ -8,7 +8,7 @@ use aerial_arm_sim::PlantConfig;
 
 use super::{Linearization, LinearizationOptions, Mode, linearize};
 use crate::checks::format::g4;
-use crate::checks::{Check, CheckResult};
+use crate::checks::{Check, CheckResult, Criterion, Relation};
 
 fn describe_mode(m: &Mode) -> String {
     let dom: Vec<String> = m
@@ -59,6 +59,7 @@ pub fn linearization_with(
         Err(e) => {
             return CheckResult {
                 summary: format!("The linearisation could not be computed: {e}."),
+                criteria: vec![Criterion::flag("linearisation computed at hover", false)],
                 details: json!({ "error": e }),
                 ..CheckResult::new(Check::Linearization)
             };
@@ -67,12 +68,36 @@ pub fn linearization_with(
     let remaining: Vec<&Mode> = lin.modes.iter().filter(|m| !m.structural).collect();
     CheckResult {
         passed: lin.stable(),
+        criteria: criteria(&lin, "at hover").to_vec(),
         summary: summary(&lin, remaining.len()),
         notes: notes(&lin),
         rows: rows(&lin, &remaining, options.slowest),
         details: details(&lin, &remaining, options.slowest),
         ..CheckResult::new(Check::Linearization)
     }
+}
+
+/// The linearisation's two criteria, `at` naming the point (hover, or a time along the
+/// reference): the equilibrium residual within the tolerance, and the spectral radius without
+/// the structural modes below 1 ([`Linearization::stable`]).
+fn criteria(lin: &Linearization, at: &str) -> [Criterion; 2] {
+    [
+        Criterion::new(
+            format!("equilibrium residual ||F(x*) - x*||_inf, {at}"),
+            lin.equilibrium_residual_max.0,
+            Relation::Le,
+            lin.options.equilibrium_tolerance,
+            "",
+        )
+        .named("equilibrium_tolerance"),
+        Criterion::new(
+            format!("spectral radius of the one-period map, {at}"),
+            lin.spectral_radius,
+            Relation::Lt,
+            1.0,
+            "",
+        ),
+    ]
 }
 
 /// The one-sentence verdict; `remaining` modes count in it.
@@ -287,6 +312,7 @@ pub fn linearization_along(
         Err(e) => {
             return CheckResult {
                 summary: format!("The hover reference could not be computed: {e}."),
+                criteria: vec![Criterion::flag("hover reference computed", false)],
                 ..CheckResult::new(Check::Linearization)
             };
         }
@@ -296,6 +322,10 @@ pub fn linearization_along(
         Ok(p) => p,
         Err(e) => {
             result.passed = false;
+            result.criteria.push(Criterion::flag(
+                "points along the reference computed",
+                false,
+            ));
             result.summary = format!(
                 "{} The points along the reference could not be computed: {e}.",
                 result.summary
@@ -315,6 +345,10 @@ pub fn linearization_along(
             Ok(l) => {
                 let ok = l.stable() && l.is_equilibrium();
                 result.passed &= ok;
+                result.criteria.extend(criteria(
+                    &l,
+                    &format!("along the reference, t = {} s", g4(t)),
+                ));
                 if worst.is_none_or(|(rho, _)| l.spectral_radius > rho) {
                     worst = Some((l.spectral_radius, t));
                 }
@@ -338,6 +372,13 @@ pub fn linearization_along(
             }
             Err(e) => {
                 result.passed = false;
+                result.criteria.push(Criterion::flag(
+                    format!(
+                        "linearisation computed along the reference, t = {} s",
+                        g4(t)
+                    ),
+                    false,
+                ));
                 result.rows.push((
                     format!("along the reference, t = {} s", g4(t)),
                     format!("not computed: {e}"),
