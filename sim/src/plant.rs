@@ -293,9 +293,31 @@ pub struct Plant {
     limited: bool,
 }
 
-/// The largest number of internal steps in one communication step: beyond it the step is
-/// refused with a message (a tolerance the integrator cannot meet, a state blowing up).
+/// The largest number of internal steps in one communication step, however long: beyond it the
+/// step is refused with a message (a tolerance the integrator cannot meet, a state blowing up).
 pub const MAX_STEPS_PER_CALL: usize = 200_000;
+
+/// The smallest mean internal step a communication step may need (s): a call of `h` seconds
+/// may take at most `h / MIN_MEAN_STEP` internal steps ([`steps_allowed`]). Measured: along
+/// a tumble the worst 4 ms call takes 4 steps at the default tolerance 1e-6, 36 at 1e-12 and
+/// 81 at 1e-14 (a mean step of 49 us), so 1 us leaves a factor 50 beyond the tightest
+/// tolerance. A parameter set that makes the dynamics stiffer than that (a 300 m link with a
+/// light body, found by the fuzzer, needed 2e-8 s steps and took 7 s of CPU for one 4 ms call)
+/// is refused in that call's time, not after 200 000 steps.
+pub const MIN_MEAN_STEP: f64 = 1e-6;
+
+/// Steps allowed in one call of `interval` seconds: `interval / MIN_MEAN_STEP`, at least
+/// 1 000 (a short call keeps room for the restart after a discontinuity), at most
+/// [`MAX_STEPS_PER_CALL`].
+pub fn steps_allowed(interval: f64) -> usize {
+    // Less a millionth of a step, so that 0.004 s / 1 us is 4 000 and not 4 001 by round-off.
+    let n = (interval / MIN_MEAN_STEP - 1e-6).ceil();
+    if n.is_finite() {
+        (n as usize).clamp(1_000, MAX_STEPS_PER_CALL)
+    } else {
+        MAX_STEPS_PER_CALL
+    }
+}
 
 /// The body-rate noise stream's seed offset from `noise.seed`.
 const GYRO_STREAM: u64 = 0x9E37_79B9_7F4A_7C15;
@@ -705,6 +727,7 @@ impl Plant {
             })?;
         } else {
             let tol = floating_tolerance(self.tolerance);
+            self.integrator.max_steps = steps_allowed(t1 - t0);
             model
                 .free_flyer_integrate(&mut self.integrator, t0, t1, &mut self.state, &tol, forces)
                 .map_err(|e| integration_error(t0, e))?;

@@ -399,3 +399,42 @@ fn sensor_instants_survive_a_minute_of_repeated_addition() {
         );
     }
 }
+
+/// Inputs that make the dynamics too fast to follow (the fuzzer's: a closed-loop state whose
+/// controller model had a 300 m first link, so the joint torques it commanded were huge) are
+/// refused within the call's step allowance, 1 us of mean step (4 000 internal steps for a
+/// 4 ms call), with the time and the reason; such a call used to run to 200 000 steps (7 s of
+/// CPU). Counted in steps, not timed. Sane inputs at a tolerance near round-off stay far inside
+/// the allowance.
+#[test]
+fn a_call_too_stiff_to_integrate_is_refused_within_its_step_allowance() {
+    let mut cfg = PlantConfig::default();
+    cfg.noise.enabled = false;
+    let allowed = aerial_arm_sim::steps_allowed(0.004);
+    assert_eq!(allowed, 4_000);
+    let mut p = Plant::new(cfg.clone()).unwrap();
+    let (f, _) = hover_inputs(&p);
+    let tau = SVector::<f64, 5>::new(1e9, -1e9, 1e9, -1e9, 1e9);
+    // A refused step leaves the plant as it was (its counters too): the message says where the
+    // integration stopped and which allowance it ran out of.
+    let why = p.step(&f, &tau, 0.004).expect_err("refused").to_string();
+    eprintln!("{why}");
+    assert!(
+        why.contains("more than 4000 steps needed between t = 0 s and 0.004 s"),
+        "{why}"
+    );
+    assert_eq!(p.time(), 0.0);
+    // A sane model at a tolerance near round-off needs a few dozen steps per call.
+    cfg.tolerance = 1e-13;
+    let mut p = Plant::new(cfg).unwrap();
+    let (f, tau) = hover_inputs(&p);
+    for k in 0..250 {
+        let wobble = 0.5 * (k as f64 * 0.1).sin();
+        let fk = f + Vector4::new(wobble, -wobble, 0.3 * wobble, 0.0);
+        let before = p.integration_stats();
+        p.step(&fk, &tau, 0.004).unwrap();
+        let after = p.integration_stats();
+        let steps = (after.accepted + after.rejected) - (before.accepted + before.rejected);
+        assert!(steps < allowed / 20, "call {k}: {steps} internal steps");
+    }
+}
