@@ -3,12 +3,13 @@
 //! FMUs and creates its own instances. Run `k` uses seed `base_seed + k` for both the noise and
 //! the perturbation, so any run can be replayed alone (`aerial-arm run SCENARIO --campaign-run k`).
 
+use std::ops::Range;
 use std::path::Path;
 
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::HarnessError;
 use crate::master::Fmus;
@@ -72,7 +73,7 @@ pub fn perturbation(s: &Scenario, k: usize) -> (u64, Vec<(String, f64)>) {
 }
 
 /// One run of a campaign.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CampaignRun {
     /// Index.
     pub index: usize,
@@ -246,6 +247,38 @@ pub fn baseline_campaigns(
     runs: usize,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<BaselineCampaign>, HarnessError> {
+    let t0 = std::time::Instant::now();
+    Ok(baseline_runs(s, 0..runs, tick)?
+        .into_iter()
+        .map(|b| b.summarise(s, runs, t0.elapsed().as_secs_f64()))
+        .collect())
+}
+
+/// The runs of one baseline over some of a campaign's indices.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct BaselineRuns {
+    /// The variant ([`crate::baselines`]).
+    pub name: String,
+    /// What it is.
+    pub description: String,
+    /// Its runs, by index.
+    pub runs: Vec<CampaignRun>,
+}
+
+impl BaselineRuns {
+    /// Its row of the baselines table, for a campaign of `runs` runs of `s`.
+    pub fn summarise(self, s: &Scenario, runs: usize, wall_time: f64) -> BaselineCampaign {
+        let c = summarise(s, runs, self.runs, wall_time, rayon::current_num_threads());
+        BaselineCampaign::of(&self.name, &self.description, &c)
+    }
+}
+
+/// The runs `indices` of every baseline of the scenario (see [`baseline_campaigns`]).
+pub fn baseline_runs(
+    s: &Scenario,
+    indices: Range<usize>,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Vec<BaselineRuns>, HarnessError> {
     let list = s
         .baselines
         .resolve()
@@ -259,8 +292,11 @@ pub fn baseline_campaigns(
         let checks = |_: &crate::run::RunRecord, sum: &RunSummary| {
             vec![("tracking".to_owned(), crate::tracking_passed(&sc, sum))]
         };
-        let c = campaign(&sc, runs, &checks, tick)?;
-        out.push(BaselineCampaign::of(&b.name, &b.description, &c));
+        out.push(BaselineRuns {
+            name: b.name.clone(),
+            description: b.description.clone(),
+            runs: campaign_runs(&sc, indices.clone(), &checks, tick)?,
+        });
     }
     Ok(out)
 }
@@ -277,14 +313,34 @@ pub fn campaign(
     checks: &RunChecks<'_>,
     tick: &(dyn Fn() + Sync),
 ) -> Result<CampaignSummary, HarnessError> {
+    let t0 = std::time::Instant::now();
+    let all = campaign_runs(s, 0..runs, checks, tick)?;
+    Ok(summarise(
+        s,
+        runs,
+        all,
+        t0.elapsed().as_secs_f64(),
+        rayon::current_num_threads(),
+    ))
+}
+
+/// The runs `indices` of the campaign of `s`, in parallel, sorted by index: each is
+/// determined by its index alone ([`perturbation`]), so any subset of a campaign (a shard) runs
+/// anywhere and gives the same runs. `checks` decides a run's checks; `tick` is called after
+/// each run.
+pub fn campaign_runs(
+    s: &Scenario,
+    indices: Range<usize>,
+    checks: &RunChecks<'_>,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Vec<CampaignRun>, HarnessError> {
     // Fail early, with the file's name, if the FMUs do not load.
     drop(Fmus::load(
         &s.fmus.trajectory,
         &s.fmus.controller,
         &s.fmus.plant,
     )?);
-    let t0 = std::time::Instant::now();
-    let mut all: Vec<CampaignRun> = (0..runs)
+    let mut all: Vec<CampaignRun> = indices
         .into_par_iter()
         .map_init(
             || Fmus::load(&s.fmus.trajectory, &s.fmus.controller, &s.fmus.plant),
@@ -326,6 +382,19 @@ pub fn campaign(
         )
         .collect();
     all.sort_by_key(|r| r.index);
+    Ok(all)
+}
+
+/// The summary of a campaign of `runs` runs of `s` from its runs `all` (every index once, in
+/// order): pass rates, percentiles, the worst run. `wall_time` (s) and `threads` are what it
+/// took.
+pub fn summarise(
+    s: &Scenario,
+    runs: usize,
+    all: Vec<CampaignRun>,
+    wall_time: f64,
+    threads: usize,
+) -> CampaignSummary {
     let mut ids: Vec<String> = Vec::new();
     for r in &all {
         for (id, _) in &r.checks {
@@ -394,17 +463,17 @@ pub fn campaign(
         .iter()
         .max_by(|a, b| badness(a).total_cmp(&badness(b)))
         .cloned();
-    Ok(CampaignSummary {
+    CampaignSummary {
         scenario: s.name.clone(),
         runs,
-        wall_time: t0.elapsed().as_secs_f64(),
-        threads: rayon::current_num_threads(),
+        wall_time,
+        threads,
         pass_rates,
         percentiles,
         worst,
         all,
         baselines: Vec::new(),
-    })
+    }
 }
 
 /// Writes `campaign.json`, `campaign.md` and `runs.csv`.

@@ -14,6 +14,7 @@ pub mod plots;
 pub mod report;
 pub mod run;
 pub mod scenario;
+pub mod shard;
 
 use checks::{Check, CheckResult, Criterion, Relation};
 use report::RunSummary;
@@ -252,6 +253,15 @@ pub enum HarnessError {
         name: String,
         /// Its value.
         value: f64,
+    },
+    /// The shards of a sharded campaign that cannot be merged (missing, of another campaign,
+    /// unreadable), with what to do.
+    #[error("campaign shards in {}: {problem}", dir.display())]
+    Shards {
+        /// The shards' folder.
+        dir: PathBuf,
+        /// What is wrong.
+        problem: String,
     },
     /// Writing results failed.
     #[error("cannot write {}: {problem}", path.display())]

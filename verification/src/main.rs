@@ -13,8 +13,8 @@ use std::process::ExitCode;
 
 use aerial_arm_verification::baselines::run_baselines;
 use aerial_arm_verification::campaign::{
-    BaselineCampaign, baseline_campaigns, campaign, figure, perturbation, run_outcome,
-    write as write_campaign,
+    BaselineCampaign, baseline_campaigns, baseline_runs, campaign, campaign_runs, figure,
+    perturbation, run_outcome, summarise, write as write_campaign,
 };
 use aerial_arm_verification::checks::CheckResult;
 use aerial_arm_verification::master::Fmus;
@@ -72,7 +72,27 @@ enum Command {
         /// Worker threads, at least 1 (default: all cores).
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         threads: Option<u64>,
+        /// Runs only shard I of K (0 <= I < K): the runs I N / K to (I + 1) N / K - 1, written
+        /// to OUT/shards/ for `--merge K`; a shard already there is not rerun. Exit 0 once the
+        /// shard is written, whatever its runs decided (the merge decides).
+        #[arg(long, value_name = "I/K", conflicts_with = "merge")]
+        shard: Option<aerial_arm_verification::shard::ShardSpec>,
+        /// Merges the K shards in OUT/shards/ into the campaign report (the same as the
+        /// single-process campaign of the same runs, timing apart); lists missing shards.
+        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+        merge: Option<u64>,
     },
+}
+
+/// What a `campaign` command does.
+#[derive(Debug, Clone, Copy)]
+enum CampaignMode {
+    /// Every run, in this process.
+    All,
+    /// One shard of the runs.
+    Shard(aerial_arm_verification::shard::ShardSpec),
+    /// Merges this many shards.
+    Merge(usize),
 }
 
 fn out_dir(cli: &Cli, s: &Scenario, suffix: &str) -> PathBuf {
@@ -349,6 +369,7 @@ fn cmd_campaign(
     path: &Path,
     runs: Option<usize>,
     threads: Option<usize>,
+    mode: CampaignMode,
 ) -> Result<bool, HarnessError> {
     let mut s = Scenario::load(path)?;
     s.checks.compare_adaptive = false;
@@ -364,9 +385,19 @@ fn cmd_campaign(
                 path: dir.clone(),
                 problem: e.to_string(),
             })?;
-        return pool.install(|| campaign_in(cli, &s, n, &dir, path));
+        return pool.install(|| campaign_in(cli, &s, n, &dir, path, mode));
     }
-    campaign_in(cli, &s, n, &dir, path)
+    campaign_in(cli, &s, n, &dir, path, mode)
+}
+
+/// The campaign command of the scenario at `path` with `n` runs and `dir` as its results folder
+/// (for a message that says what to run).
+fn campaign_command(path: &Path, n: usize, dir: &Path) -> String {
+    format!(
+        "aerial-arm --out {} campaign {} --runs {n}",
+        dir.display(),
+        path.display()
+    )
 }
 
 fn campaign_in(
@@ -375,16 +406,109 @@ fn campaign_in(
     n: usize,
     dir: &Path,
     path: &Path,
+    mode: CampaignMode,
 ) -> Result<bool, HarnessError> {
-    let bar = progress(cli.quiet, n as u64, "campaign runs");
+    use aerial_arm_verification::shard;
     let checks = |rec: &RunRecord, sum: &RunSummary| -> Vec<(String, bool)> {
         decide_per_run(s, rec, sum)
             .into_iter()
             .map(|c| (c.id.to_owned(), c.passed))
             .collect()
     };
+    let variants = if s.baselines.is_empty() {
+        0
+    } else {
+        s.baselines
+            .resolve()
+            .map_err(|problem| HarnessError::Scenario {
+                path: path.to_owned(),
+                problem,
+            })?
+            .len()
+    };
+    let summary = match mode {
+        CampaignMode::All => None,
+        CampaignMode::Shard(spec) => {
+            let identity = shard::identity(s, n)?;
+            let range = spec.range(n);
+            if let Some(done) = shard::finished(dir, spec, &identity)? {
+                if !cli.quiet {
+                    println!(
+                        "{} — shard {}/{} (runs {} to {}) is already done ({:.1} s on {}): not rerun",
+                        s.name,
+                        spec.index,
+                        spec.count,
+                        range.start,
+                        range.end.saturating_sub(1),
+                        done.wall_time,
+                        if done.host.is_empty() {
+                            "?"
+                        } else {
+                            &done.host
+                        }
+                    );
+                }
+                return Ok(true);
+            }
+            let bar = progress(
+                cli.quiet,
+                (range.len() * (1 + variants)) as u64,
+                "shard runs",
+            );
+            let tick = || bar.inc(1);
+            let t0 = std::time::Instant::now();
+            let main = campaign_runs(s, range.clone(), &checks, &tick)?;
+            let baselines = if variants > 0 {
+                baseline_runs(s, range.clone(), &tick)?
+            } else {
+                Vec::new()
+            };
+            bar.finish_and_clear();
+            let shard = shard::Shard {
+                format: shard::FORMAT,
+                identity,
+                scenario: s.name.clone(),
+                runs: n,
+                index: spec.index,
+                count: spec.count,
+                wall_time: t0.elapsed().as_secs_f64(),
+                threads: rayon::current_num_threads(),
+                host: std::env::var("HOSTNAME").unwrap_or_default(),
+                main,
+                baselines,
+            };
+            let file = shard::write(dir, &shard)?;
+            if !cli.quiet {
+                println!(
+                    "{} — shard {}/{}: runs {} to {} in {:.1} s on {} threads; {}",
+                    s.name,
+                    spec.index,
+                    spec.count,
+                    range.start,
+                    range.end.saturating_sub(1),
+                    shard.wall_time,
+                    shard.threads,
+                    file.display()
+                );
+            }
+            return Ok(true);
+        }
+        CampaignMode::Merge(count) => {
+            let identity = shard::identity(s, n)?;
+            let shards = shard::collect(dir, count, &identity, &campaign_command(path, n, dir))?;
+            Some(merge_shards(s, n, dir, shards)?)
+        }
+    };
+    let bar = progress(cli.quiet, n as u64, "campaign runs");
     let tick = || bar.inc(1);
-    let mut summary = campaign(s, n, &checks, &tick)?;
+    let mut summary = match summary {
+        Some(merged) => merged,
+        None => campaign(s, n, &checks, &tick)?,
+    };
+    if mode_is_merge(mode) {
+        bar.finish_and_clear();
+        return report_campaign(cli, s, n, dir, path, &summary);
+    }
     if !s.baselines.is_empty() {
         let list = s
             .baselines
@@ -404,8 +528,80 @@ fn campaign_in(
         summary.baselines = rows;
     }
     bar.finish_and_clear();
+    report_campaign(cli, s, n, dir, path, &summary)
+}
+
+fn mode_is_merge(mode: CampaignMode) -> bool {
+    matches!(mode, CampaignMode::Merge(_))
+}
+
+/// The summary of the campaign of `n` runs of `s` from its `shards` (in order): the runs
+/// concatenated, each baseline's too. Timing: the longest shard's wall time, the sum of their
+/// threads.
+fn merge_shards(
+    s: &Scenario,
+    n: usize,
+    dir: &Path,
+    shards: Vec<aerial_arm_verification::shard::Shard>,
+) -> Result<aerial_arm_verification::campaign::CampaignSummary, HarnessError> {
+    let wall = shards.iter().map(|x| x.wall_time).fold(0.0, f64::max);
+    let threads = shards.iter().map(|x| x.threads).sum();
+    let mut all = Vec::with_capacity(n);
+    let mut variants: Vec<aerial_arm_verification::campaign::BaselineRuns> = Vec::new();
+    for sh in shards {
+        all.extend(sh.main);
+        for (j, b) in sh.baselines.into_iter().enumerate() {
+            match variants.get_mut(j) {
+                Some(v) if v.name == b.name => v.runs.extend(b.runs),
+                Some(v) => {
+                    return Err(HarnessError::Shards {
+                        dir: aerial_arm_verification::shard::dir(dir),
+                        problem: format!(
+                            "shard {} has baseline {} where the others have {}",
+                            sh.index, b.name, v.name
+                        ),
+                    });
+                }
+                None => variants.push(b),
+            }
+        }
+    }
+    let indices: Vec<usize> = all.iter().map(|r| r.index).collect();
+    if indices != (0..n).collect::<Vec<_>>() {
+        return Err(HarnessError::Shards {
+            dir: aerial_arm_verification::shard::dir(dir),
+            problem: format!(
+                "the shards hold {} runs, not the campaign's runs 0 to {} once each",
+                indices.len(),
+                n.saturating_sub(1)
+            ),
+        });
+    }
+    let mut summary = summarise(s, n, all, wall, threads);
+    if !variants.is_empty() {
+        let mut rows = vec![BaselineCampaign::of(
+            "scenario",
+            "the scenario's own adaptive term",
+            &summary,
+        )];
+        rows.extend(variants.into_iter().map(|v| v.summarise(s, n, wall)));
+        summary.baselines = rows;
+    }
+    Ok(summary)
+}
+
+/// Writes the campaign's files and prints its tables; whether every required check passed in
+/// every run.
+fn report_campaign(
+    cli: &Cli,
+    s: &Scenario,
+    n: usize,
+    dir: &Path,
+    path: &Path,
+    summary: &aerial_arm_verification::campaign::CampaignSummary,
+) -> Result<bool, HarnessError> {
     let replay = format!("aerial-arm run {}", path.display());
-    write_campaign(dir, &summary, &replay)?;
+    write_campaign(dir, summary, &replay)?;
     let required_ok = summary
         .pass_rates
         .iter()
@@ -501,11 +697,18 @@ fn main() -> ExitCode {
             scenario,
             runs,
             threads,
+            shard,
+            merge,
         } => cmd_campaign(
             &cli,
             scenario,
             runs.map(|n| n as usize),
             threads.map(|n| n as usize),
+            match (shard, merge) {
+                (Some(s), _) => CampaignMode::Shard(*s),
+                (None, Some(k)) => CampaignMode::Merge(*k as usize),
+                (None, None) => CampaignMode::All,
+            },
         ),
     };
     match result {

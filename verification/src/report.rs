@@ -43,7 +43,7 @@ pub fn write_csv(r: &RunRecord, path: &Path) -> Result<(), HarnessError> {
 }
 
 /// The figures of one run for the reports.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct RunSummary {
     /// Adaptive term on.
     pub adaptive: bool,
@@ -70,7 +70,7 @@ pub struct RunSummary {
 
 /// What a payload's pick-up does to the tracking: the peak errors in the window the tracking
 /// figures leave out, and how long until every error is back within its limit for good.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct PayloadRecovery {
     /// Payload mass (kg).
     pub mass: f64,
