@@ -43,7 +43,7 @@ def launch(scenario, out, *extra, binary=BINARY):
 def untimed(out):
     def strip(v):
         if isinstance(v, dict):
-            return {k: (None if k in ("wall_time", "real_time_factor", "threads") else strip(x)) for k, x in v.items()}
+            return {k: (None if k in ("wall_time", "real_time_factor", "threads", "shards") else strip(x)) for k, x in v.items()}
         if isinstance(v, list):
             return [strip(x) for x in v]
         return v
@@ -74,6 +74,7 @@ def test_the_merged_report_is_the_single_process_one(scenario, single, tmp_path)
     assert "ETA" in p.stdout and "runs/s" in p.stdout, p.stdout
     assert "campaign of 12 runs" in p.stdout, p.stdout
     same(single, str(tmp_path))
+    assert "12 runs merged from 4 shards" in open(os.path.join(tmp_path, "campaign.md")).read()
 
 
 def test_an_interrupted_campaign_resumes_without_rerunning_finished_shards(scenario, single, tmp_path):

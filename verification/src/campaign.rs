@@ -188,6 +188,20 @@ pub struct CampaignSummary {
     /// The baselines of the adaptive term on the same runs, when the scenario asks for them
     /// ([`baseline_campaigns`]); the first row is the scenario's own adaptive term.
     pub baselines: Vec<BaselineCampaign>,
+    /// For a campaign merged from shards ([`crate::shard`]): how they ran (`wall_time` is then
+    /// the longest shard's, `threads` the sum of theirs).
+    pub shards: Option<ShardTiming>,
+}
+
+/// The timing of a campaign merged from shards.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShardTiming {
+    /// Number of shards.
+    pub count: usize,
+    /// Sum of the shards' wall times (s).
+    pub total_wall_time: f64,
+    /// The machines they ran on, as they reported them (`HOSTNAME`), each once.
+    pub hosts: Vec<String>,
 }
 
 /// The name of the payload's recovery-time percentiles.
@@ -473,6 +487,7 @@ pub fn summarise(
         worst,
         all,
         baselines: Vec::new(),
+        shards: None,
     }
 }
 
@@ -488,9 +503,29 @@ pub fn write(dir: &Path, c: &CampaignSummary, replay: &str) -> Result<(), Harnes
         serde_json::to_string_pretty(c).map_err(|e| err(&json, &e))?,
     )
     .map_err(|e| err(&json, &e))?;
+    let timing = match &c.shards {
+        None => format!(
+            "{} runs in {:.1} s of wall time on {} threads.",
+            c.runs, c.wall_time, c.threads
+        ),
+        Some(t) => format!(
+            "{} runs merged from {} shards: {:.1} s of wall time on the longest shard, {:.1} s \
+             summed over the shards, {} threads in all{}.",
+            c.runs,
+            t.count,
+            c.wall_time,
+            t.total_wall_time,
+            c.threads,
+            if t.hosts.is_empty() {
+                String::new()
+            } else {
+                format!(", on {}", t.hosts.join(", "))
+            }
+        ),
+    };
     let mut md = format!(
-        "# Campaign — {}\n\n{} runs in {:.1} s of wall time on {} threads.\n\n## Pass rates\n\n| check | passed | runs |\n|---|---|---|\n",
-        c.scenario, c.runs, c.wall_time, c.threads
+        "# Campaign — {}\n\n{timing}\n\n## Pass rates\n\n| check | passed | runs |\n|---|---|---|\n",
+        c.scenario
     );
     for (id, p, n) in &c.pass_rates {
         md.push_str(&format!("| {id} | {p} | {n} |\n"));

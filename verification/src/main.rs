@@ -546,6 +546,17 @@ fn merge_shards(
 ) -> Result<aerial_arm_verification::campaign::CampaignSummary, HarnessError> {
     let wall = shards.iter().map(|x| x.wall_time).fold(0.0, f64::max);
     let threads = shards.iter().map(|x| x.threads).sum();
+    let mut hosts: Vec<String> = Vec::new();
+    for h in shards.iter().map(|x| &x.host).filter(|h| !h.is_empty()) {
+        if !hosts.contains(h) {
+            hosts.push(h.clone());
+        }
+    }
+    let timing = aerial_arm_verification::campaign::ShardTiming {
+        count: shards.len(),
+        total_wall_time: shards.iter().map(|x| x.wall_time).sum(),
+        hosts,
+    };
     let mut all = Vec::with_capacity(n);
     let mut variants: Vec<aerial_arm_verification::campaign::BaselineRuns> = Vec::new();
     for sh in shards {
@@ -578,6 +589,7 @@ fn merge_shards(
         });
     }
     let mut summary = summarise(s, n, all, wall, threads);
+    summary.shards = Some(timing);
     if !variants.is_empty() {
         let mut rows = vec![BaselineCampaign::of(
             "scenario",
@@ -610,11 +622,19 @@ fn report_campaign(
         && summary.all.iter().all(|r| r.error.is_none());
     if !cli.quiet {
         println!(
-            "{} — campaign of {} runs in {:.1} s on {} threads: {}",
+            "{} — campaign of {} runs {}: {}",
             s.name,
             n,
-            summary.wall_time,
-            summary.threads,
+            match &summary.shards {
+                None => format!(
+                    "in {:.1} s on {} threads",
+                    summary.wall_time, summary.threads
+                ),
+                Some(t) => format!(
+                    "merged from {} shards (the longest {:.1} s, {:.1} s summed, {} threads)",
+                    t.count, summary.wall_time, t.total_wall_time, summary.threads
+                ),
+            },
             if required_ok {
                 "every required check passed in every run"
             } else {

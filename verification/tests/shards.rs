@@ -54,7 +54,7 @@ fn untimed(dir: &Path) -> serde_json::Value {
     fn strip(v: &mut serde_json::Value) {
         match v {
             serde_json::Value::Object(m) => {
-                for k in ["wall_time", "real_time_factor", "threads"] {
+                for k in ["wall_time", "real_time_factor", "threads", "shards"] {
                     if m.contains_key(k) {
                         m.insert(k.into(), serde_json::Value::Null);
                     }
@@ -67,6 +67,11 @@ fn untimed(dir: &Path) -> serde_json::Value {
     }
     strip(&mut v);
     v
+}
+
+/// campaign.json as written.
+fn campaign_json(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("campaign.json")).unwrap()).unwrap()
 }
 
 /// campaign.md without its timing line.
@@ -129,11 +134,19 @@ fn shards_merge_to_the_single_process_campaign() {
     let s = scenario(&dir, "case-study", "[baselines]\nvariants = [\"none\"]\n");
     let merged = same_as_single(&dir.join("case"), &s, 7, 3);
     assert!(
-        text(&merged).contains("campaign of 7 runs"),
+        text(&merged).contains("campaign of 7 runs merged from 3 shards"),
         "{}",
         text(&merged)
     );
     assert!(dir.join("case/sharded/baselines.csv").exists());
+    // The merged report says how its shards ran.
+    let md = std::fs::read_to_string(dir.join("case/sharded/campaign.md")).unwrap();
+    assert!(md.contains("7 runs merged from 3 shards"), "{md}");
+    assert_eq!(
+        campaign_json(&dir.join("case/sharded"))["shards"]["count"],
+        3
+    );
+    assert!(campaign_json(&dir.join("case/single"))["shards"].is_null());
     // More shards than runs: empty shards are shards too.
     same_as_single(&dir.join("sparse"), &s, 2, 3);
     // Runs that diverge: their stop time, reason, NaN figures and infinite percentiles survive
