@@ -39,11 +39,12 @@ fn decide_check(
     rec: &RunRecord,
     simulated: bool,
     figures: Option<Figures<'_>>,
+    points: &checks::PointsCache,
 ) -> Option<CheckResult> {
     Some(match check {
         Check::Hurwitz => checks::hurwitz(&rec.controller),
         Check::Condition48 => checks::condition_48(&rec.controller),
-        Check::Linearization => linearization_of(rec),
+        Check::Linearization => linearization_of(rec, points),
         Check::Lyapunov if simulated => lyapunov_along_the_run(s, rec),
         Check::Lyapunov => checks::lyapunov(&rec.controller, None),
         Check::Tracking => {
@@ -60,11 +61,12 @@ fn decide_all(
     rec: &RunRecord,
     simulated: bool,
     figures: Option<Figures<'_>>,
+    points: &checks::PointsCache,
 ) -> Vec<CheckResult> {
     Check::ALL
         .into_iter()
         .filter(|c| figures.is_some() || !c.needs_run())
-        .filter_map(|c| decide_check(c, s, rec, simulated, figures))
+        .filter_map(|c| decide_check(c, s, rec, simulated, figures, points))
         .map(|mut c| {
             c.required = s.requires(c.id);
             c
@@ -76,13 +78,14 @@ fn decide_all(
 /// quarters of its motion.
 pub const LINEARISATION_TIMES: [f64; 4] = [13.75, 27.5, 41.25, 55.0];
 
-fn linearization_of(rec: &RunRecord) -> CheckResult {
-    checks::linearization_along(
+fn linearization_of(rec: &RunRecord, points: &checks::PointsCache) -> CheckResult {
+    checks::linearization_along_cached(
         &rec.controller,
         &rec.plant,
         &rec.plant.params,
         &rec.trajectory,
         &LINEARISATION_TIMES,
+        points,
     )
 }
 
@@ -181,13 +184,13 @@ fn lyapunov_along_the_run(s: &Scenario, rec: &RunRecord) -> CheckResult {
 /// Hurwitz, condition (48), the linearisation about hover at the plant's initial state, and the
 /// Lyapunov matrices.
 pub fn decide_static(s: &Scenario, rec: &RunRecord) -> Vec<CheckResult> {
-    decide_all(s, rec, false, None)
+    decide_all(s, rec, false, None, &checks::PointsCache::default())
 }
 
 /// Every check but those on the run's figures (tracking) for a simulated run: the static ones,
 /// with the Lyapunov check analysing the run's `V_o(t)`, `V_i(t)`.
 pub fn decide(s: &Scenario, rec: &RunRecord) -> Vec<CheckResult> {
-    decide_all(s, rec, true, None)
+    decide_all(s, rec, true, None, &checks::PointsCache::default())
 }
 
 /// Every check for a simulated run with its figures `on` (adaptive term on) and, when the
@@ -198,13 +201,40 @@ pub fn decide_run(
     on: &RunSummary,
     off: Option<&RunSummary>,
 ) -> Vec<CheckResult> {
-    decide_all(s, rec, true, Some(Figures { on, off }))
+    decide_all(
+        s,
+        rec,
+        true,
+        Some(Figures { on, off }),
+        &checks::PointsCache::default(),
+    )
 }
 
 /// The checks of one campaign run (the plant is perturbed, so the linearisation is redone; no
 /// run without the adaptive term to compare with).
 pub fn decide_per_run(s: &Scenario, rec: &RunRecord, summary: &RunSummary) -> Vec<CheckResult> {
-    decide_run(s, rec, summary, None)
+    decide_per_run_cached(s, rec, summary, &checks::PointsCache::default())
+}
+
+/// [`decide_per_run`] with the linearisation's points along the reference from `points`: the
+/// runs of a campaign share them (the CLIK run along the reference that finds them is the same
+/// in every run, [`checks::PointsCache`]).
+pub fn decide_per_run_cached(
+    s: &Scenario,
+    rec: &RunRecord,
+    summary: &RunSummary,
+    points: &checks::PointsCache,
+) -> Vec<CheckResult> {
+    decide_all(
+        s,
+        rec,
+        true,
+        Some(Figures {
+            on: summary,
+            off: None,
+        }),
+        points,
+    )
 }
 
 /// The tracking verdict alone of a run's figures (a baseline's: no comparison run).

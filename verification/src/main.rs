@@ -21,7 +21,9 @@ use aerial_arm_verification::master::Fmus;
 use aerial_arm_verification::report::{Provenance, Replay, RunSummary, write_csv, write_reports};
 use aerial_arm_verification::run::{Outcome, RunRecord, run};
 use aerial_arm_verification::scenario::Scenario;
-use aerial_arm_verification::{HarnessError, decide_per_run, decide_run, decide_static, plots};
+use aerial_arm_verification::{
+    HarnessError, decide_per_run_cached, decide_run, decide_static, plots,
+};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -409,8 +411,10 @@ fn campaign_in(
     mode: CampaignMode,
 ) -> Result<bool, HarnessError> {
     use aerial_arm_verification::shard;
+    // The linearisation's points along the reference, computed once for all the runs.
+    let points = aerial_arm_verification::checks::PointsCache::default();
     let checks = |rec: &RunRecord, sum: &RunSummary| -> Vec<(String, bool)> {
-        decide_per_run(s, rec, sum)
+        decide_per_run_cached(s, rec, sum, &points)
             .into_iter()
             .map(|c| (c.id.to_owned(), c.passed))
             .collect()

@@ -570,3 +570,48 @@ fn the_linearisation_along_the_reference_decides_every_point() {
     assert!(!bad.passed, "{}", bad.summary);
     assert_eq!(rows(&bad, "NOT stable"), times.len());
 }
+
+/// A campaign's runs share the points along the reference: with one cache, a run whose plant
+/// masses are perturbed gets the same points and the same verdict, numbers and rows as without
+/// the cache, and the CLIK is run once; a plant that starts elsewhere gets points of its own.
+#[test]
+fn the_points_along_the_reference_are_shared_only_where_they_are_the_same() {
+    let traj = aerial_arm_control::CaseStudyParams::default();
+    let times = aerial_arm_verification::LINEARISATION_TIMES;
+    let cfg = default_cfg();
+    let cache = checks::PointsCache::default();
+    let nominal = PlantConfig::default();
+    let mut heavier = PlantConfig::default();
+    heavier.params.vehicle_mass *= 1.02;
+    heavier.params.links[2].mass *= 0.95;
+    for plant in [&nominal, &heavier] {
+        let cached =
+            checks::linearization_along_cached(&cfg, plant, &plant.params, &traj, &times, &cache);
+        let fresh = checks::linearization_along(&cfg, plant, &plant.params, &traj, &times);
+        show(&cached);
+        assert_eq!(cached.passed, fresh.passed);
+        assert_eq!(cached.criteria, fresh.criteria);
+        // Every row but the time the linearisation took.
+        let untimed = |r: &CheckResult| {
+            r.rows
+                .iter()
+                .filter(|(k, _)| k != "time")
+                .cloned()
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(untimed(&cached), untimed(&fresh));
+    }
+    assert_eq!(cache.len(), 1, "the CLIK ran once for both plants");
+    // Another initial configuration is another CLIK run: not served from the cache.
+    let mut moved = PlantConfig::default();
+    moved.initial_xi[0] += 0.5;
+    let p = cache.points(&cfg, &moved, &traj, &times).unwrap();
+    let q = checks::points_along_reference(&cfg, &moved, &traj, &times).unwrap();
+    assert_eq!(p, q);
+    assert_ne!(
+        p,
+        cache.points(&cfg, &nominal, &traj, &times).unwrap(),
+        "the moved start gives other points"
+    );
+    assert_eq!(cache.len(), 2);
+}

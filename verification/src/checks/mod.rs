@@ -27,9 +27,9 @@ mod ultimate_bound;
 pub use condition48::condition_48;
 pub use hurwitz::{ChannelEigen, clik_orientation_matrix, hurwitz, hurwitz_channels};
 pub use linearization::{
-    EquilibriumDirection, Linearization, LinearizationOptions, Mode, hover_reference,
-    linearization, linearization_along, linearization_with, linearize, points_along_reference,
-    try_hover_reference,
+    EquilibriumDirection, Linearization, LinearizationOptions, Mode, PointsCache, hover_reference,
+    linearization, linearization_along, linearization_along_cached, linearization_with, linearize,
+    points_along_reference, try_hover_reference,
 };
 pub use lyapunov::{
     GROWTH_FACTOR, LyapunovMatrices, LyapunovSeries, SignalAnalysis, lyapunov, lyapunov_matrices,

@@ -170,3 +170,50 @@ pub fn points_along_reference(
     }
     Ok(out)
 }
+
+/// The points along the reference ([`points_along_reference`]) of the runs of one campaign,
+/// computed once per distinct input: they depend on the controller's configuration, the
+/// plant's initial configuration, the reference and the times, none of which a campaign
+/// perturbs (its runs perturb the plant's masses and inertias), so its runs share them. Keyed
+/// by those inputs exactly (their JSON), so a run with other inputs gets its own.
+#[derive(Debug, Default)]
+pub struct PointsCache {
+    entries: std::sync::Mutex<Vec<(String, Points)>>,
+}
+
+/// The result of [`points_along_reference`].
+type Points = Result<Vec<(f64, [f64; 11])>, String>;
+
+impl PointsCache {
+    /// [`points_along_reference`] of these inputs, computed the first time they are asked for.
+    pub fn points(
+        &self,
+        cfg: &aerial_arm_control::ControllerConfig,
+        plant: &PlantConfig,
+        trajectory: &aerial_arm_control::CaseStudyParams,
+        times: &[f64],
+    ) -> Points {
+        let Ok(key) = serde_json::to_string(&(cfg, plant.initial_xi, trajectory, times)) else {
+            return points_along_reference(cfg, plant, trajectory, times);
+        };
+        let lock = || self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, p)) = lock().iter().find(|(k, _)| *k == key) {
+            return p.clone();
+        }
+        // Computed outside the lock: two threads asking at once both compute it, which costs
+        // time, not correctness.
+        let p = points_along_reference(cfg, plant, trajectory, times);
+        lock().push((key, p.clone()));
+        p
+    }
+
+    /// How many distinct inputs it holds.
+    pub fn len(&self) -> usize {
+        self.entries.lock().map_or(0, |e| e.len())
+    }
+
+    /// Whether it holds none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}

@@ -71,8 +71,10 @@ mod report;
 mod spectrum;
 mod structural;
 
-pub use equilibrium::{hover_reference, points_along_reference, try_hover_reference};
-pub use report::{linearization, linearization_along, linearization_with};
+pub use equilibrium::{PointsCache, hover_reference, points_along_reference, try_hover_reference};
+pub use report::{
+    linearization, linearization_along, linearization_along_cached, linearization_with,
+};
 pub use spectrum::Mode;
 pub use structural::EquilibriumDirection;
 

@@ -306,6 +306,26 @@ pub fn linearization_along(
     trajectory: &aerial_arm_control::CaseStudyParams,
     times: &[f64],
 ) -> CheckResult {
+    linearization_along_cached(
+        cfg,
+        plant,
+        params,
+        trajectory,
+        times,
+        &super::PointsCache::default(),
+    )
+}
+
+/// [`linearization_along`] with the points along the reference from `cache` (a campaign's
+/// runs share them: [`super::PointsCache`]).
+pub fn linearization_along_cached(
+    cfg: &ControllerConfig,
+    plant: &PlantConfig,
+    params: &aerial_arm_model::Params,
+    trajectory: &aerial_arm_control::CaseStudyParams,
+    times: &[f64],
+    cache: &super::PointsCache,
+) -> CheckResult {
     let options = LinearizationOptions::default();
     let hover_ref = match super::try_hover_reference(plant, params) {
         Ok(r) => r,
@@ -318,7 +338,7 @@ pub fn linearization_along(
         }
     };
     let mut result = linearization_with(cfg, plant, &hover_ref, &options);
-    let points = match super::points_along_reference(cfg, plant, trajectory, times) {
+    let points = match cache.points(cfg, plant, trajectory, times) {
         Ok(p) => p,
         Err(e) => {
             result.passed = false;
