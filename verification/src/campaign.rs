@@ -193,6 +193,20 @@ pub struct CampaignSummary {
     pub shards: Option<ShardTiming>,
 }
 
+impl CampaignSummary {
+    /// Sets the baselines table: the scenario's own adaptive term first (this campaign's runs),
+    /// then `others` ([`baseline_campaigns`], or their merged shards).
+    pub fn set_baselines(&mut self, others: impl IntoIterator<Item = BaselineCampaign>) {
+        let mut rows = vec![BaselineCampaign::of(
+            "scenario",
+            "the scenario's own adaptive term",
+            self,
+        )];
+        rows.extend(others);
+        self.baselines = rows;
+    }
+}
+
 /// The timing of a campaign merged from shards.
 #[derive(Debug, Clone, Serialize)]
 pub struct ShardTiming {

@@ -13,8 +13,8 @@ use std::process::ExitCode;
 
 use aerial_arm_verification::baselines::run_baselines;
 use aerial_arm_verification::campaign::{
-    BaselineCampaign, baseline_campaigns, baseline_runs, campaign, campaign_runs, figure,
-    perturbation, run_outcome, summarise, write as write_campaign,
+    baseline_campaigns, baseline_runs, campaign, campaign_runs, figure, perturbation, run_outcome,
+    write as write_campaign,
 };
 use aerial_arm_verification::checks::CheckResult;
 use aerial_arm_verification::master::Fmus;
@@ -430,8 +430,18 @@ fn campaign_in(
             })?
             .len()
     };
-    let summary = match mode {
-        CampaignMode::All => None,
+    match mode {
+        CampaignMode::All => {
+            let bar = progress(cli.quiet, (n * (1 + variants)) as u64, "campaign runs");
+            let tick = || bar.inc(1);
+            let mut summary = campaign(s, n, &checks, &tick)?;
+            if variants > 0 {
+                bar.set_message("baseline runs");
+                summary.set_baselines(baseline_campaigns(s, n, &tick)?);
+            }
+            bar.finish_and_clear();
+            report_campaign(cli, s, n, dir, path, &summary)
+        }
         CampaignMode::Shard(spec) => {
             let identity = shard::identity(s, n)?;
             let range = spec.range(n);
@@ -495,115 +505,14 @@ fn campaign_in(
                     file.display()
                 );
             }
-            return Ok(true);
+            Ok(true)
         }
         CampaignMode::Merge(count) => {
             let identity = shard::identity(s, n)?;
             let shards = shard::collect(dir, count, &identity, &campaign_command(path, n, dir))?;
-            Some(merge_shards(s, n, dir, shards)?)
-        }
-    };
-    let bar = progress(cli.quiet, n as u64, "campaign runs");
-    let tick = || bar.inc(1);
-    let mut summary = match summary {
-        Some(merged) => merged,
-        None => campaign(s, n, &checks, &tick)?,
-    };
-    if mode_is_merge(mode) {
-        bar.finish_and_clear();
-        return report_campaign(cli, s, n, dir, path, &summary);
-    }
-    if !s.baselines.is_empty() {
-        let list = s
-            .baselines
-            .resolve()
-            .map_err(|problem| HarnessError::Scenario {
-                path: path.to_owned(),
-                problem,
-            })?;
-        bar.set_length((n * (1 + list.len())) as u64);
-        bar.set_message("baseline runs");
-        let mut rows = vec![BaselineCampaign::of(
-            "scenario",
-            "the scenario's own adaptive term",
-            &summary,
-        )];
-        rows.extend(baseline_campaigns(s, n, &tick)?);
-        summary.baselines = rows;
-    }
-    bar.finish_and_clear();
-    report_campaign(cli, s, n, dir, path, &summary)
-}
-
-fn mode_is_merge(mode: CampaignMode) -> bool {
-    matches!(mode, CampaignMode::Merge(_))
-}
-
-/// The summary of the campaign of `n` runs of `s` from its `shards` (in order): the runs
-/// concatenated, each baseline's too. Timing: the longest shard's wall time, the sum of their
-/// threads.
-fn merge_shards(
-    s: &Scenario,
-    n: usize,
-    dir: &Path,
-    shards: Vec<aerial_arm_verification::shard::Shard>,
-) -> Result<aerial_arm_verification::campaign::CampaignSummary, HarnessError> {
-    let wall = shards.iter().map(|x| x.wall_time).fold(0.0, f64::max);
-    let threads = shards.iter().map(|x| x.threads).sum();
-    let mut hosts: Vec<String> = Vec::new();
-    for h in shards.iter().map(|x| &x.host).filter(|h| !h.is_empty()) {
-        if !hosts.contains(h) {
-            hosts.push(h.clone());
+            report_campaign(cli, s, n, dir, path, &shard::merge(s, n, dir, shards)?)
         }
     }
-    let timing = aerial_arm_verification::campaign::ShardTiming {
-        count: shards.len(),
-        total_wall_time: shards.iter().map(|x| x.wall_time).sum(),
-        hosts,
-    };
-    let mut all = Vec::with_capacity(n);
-    let mut variants: Vec<aerial_arm_verification::campaign::BaselineRuns> = Vec::new();
-    for sh in shards {
-        all.extend(sh.main);
-        for (j, b) in sh.baselines.into_iter().enumerate() {
-            match variants.get_mut(j) {
-                Some(v) if v.name == b.name => v.runs.extend(b.runs),
-                Some(v) => {
-                    return Err(HarnessError::Shards {
-                        dir: aerial_arm_verification::shard::dir(dir),
-                        problem: format!(
-                            "shard {} has baseline {} where the others have {}",
-                            sh.index, b.name, v.name
-                        ),
-                    });
-                }
-                None => variants.push(b),
-            }
-        }
-    }
-    let indices: Vec<usize> = all.iter().map(|r| r.index).collect();
-    if indices != (0..n).collect::<Vec<_>>() {
-        return Err(HarnessError::Shards {
-            dir: aerial_arm_verification::shard::dir(dir),
-            problem: format!(
-                "the shards hold {} runs, not the campaign's runs 0 to {} once each",
-                indices.len(),
-                n.saturating_sub(1)
-            ),
-        });
-    }
-    let mut summary = summarise(s, n, all, wall, threads);
-    summary.shards = Some(timing);
-    if !variants.is_empty() {
-        let mut rows = vec![BaselineCampaign::of(
-            "scenario",
-            "the scenario's own adaptive term",
-            &summary,
-        )];
-        rows.extend(variants.into_iter().map(|v| v.summarise(s, n, wall)));
-        summary.baselines = rows;
-    }
-    Ok(summary)
 }
 
 /// Writes the campaign's files and prints its tables; whether every required check passed in

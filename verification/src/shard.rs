@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::HarnessError;
-use crate::campaign::{BaselineRuns, CampaignRun};
+use crate::campaign::{BaselineRuns, CampaignRun, CampaignSummary, ShardTiming, summarise};
 use crate::scenario::Scenario;
 
 /// The version of the shard file format.
@@ -226,4 +226,66 @@ pub fn collect(
         });
     }
     Ok(shards)
+}
+
+/// The summary of the campaign of `n` runs of `s` (results folder `dir`) from its `shards`
+/// ([`collect`], in order): the runs
+/// concatenated, each baseline's too. Timing: the longest shard's wall time, the sum of their
+/// threads.
+pub fn merge(
+    s: &Scenario,
+    n: usize,
+    dir: &Path,
+    shards: Vec<Shard>,
+) -> Result<CampaignSummary, HarnessError> {
+    let wall = shards.iter().map(|x| x.wall_time).fold(0.0, f64::max);
+    let threads = shards.iter().map(|x| x.threads).sum();
+    let mut hosts: Vec<String> = Vec::new();
+    for h in shards.iter().map(|x| &x.host).filter(|h| !h.is_empty()) {
+        if !hosts.contains(h) {
+            hosts.push(h.clone());
+        }
+    }
+    let timing = ShardTiming {
+        count: shards.len(),
+        total_wall_time: shards.iter().map(|x| x.wall_time).sum(),
+        hosts,
+    };
+    let mut all = Vec::with_capacity(n);
+    let mut variants: Vec<BaselineRuns> = Vec::new();
+    for sh in shards {
+        all.extend(sh.main);
+        for (j, b) in sh.baselines.into_iter().enumerate() {
+            match variants.get_mut(j) {
+                Some(v) if v.name == b.name => v.runs.extend(b.runs),
+                Some(v) => {
+                    return Err(HarnessError::Shards {
+                        dir: self::dir(dir),
+                        problem: format!(
+                            "shard {} has baseline {} where the others have {}",
+                            sh.index, b.name, v.name
+                        ),
+                    });
+                }
+                None => variants.push(b),
+            }
+        }
+    }
+    let indices: Vec<usize> = all.iter().map(|r| r.index).collect();
+    if indices != (0..n).collect::<Vec<_>>() {
+        return Err(HarnessError::Shards {
+            dir: self::dir(dir),
+            problem: format!(
+                "the shards hold {} runs, not the campaign's runs 0 to {} once each",
+                indices.len(),
+                n.saturating_sub(1)
+            ),
+        });
+    }
+    let mut summary = summarise(s, n, all, wall, threads);
+    summary.shards = Some(timing);
+    if !variants.is_empty() {
+        summary.set_baselines(variants.into_iter().map(|v| v.summarise(s, n, wall)));
+    }
+    Ok(summary)
 }

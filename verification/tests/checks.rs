@@ -53,25 +53,13 @@ fn show(r: &CheckResult) {
             c.holds
         );
     }
-    assert!(!r.criteria.is_empty(), "{}: no criteria", r.id);
-    if r.not_evaluated.is_none() {
-        assert_eq!(
-            r.passed,
-            r.criteria.iter().all(|c| c.holds),
-            "{}: the verdict is not its criteria's: {:?}",
-            r.id,
-            r.criteria
-        );
-    }
-}
-
-/// The criteria of `r` that do not hold, by quantity.
-fn failing(r: &CheckResult) -> Vec<&str> {
-    r.criteria
-        .iter()
-        .filter(|c| !c.holds)
-        .map(|c| c.quantity.as_str())
-        .collect()
+    assert!(
+        r.verdict_is_its_criteria(),
+        "{}: the verdict ({}) is not its criteria's: {:?}",
+        r.id,
+        r.verdict(),
+        r.criteria
+    );
 }
 
 #[test]
@@ -102,7 +90,7 @@ fn table1_fails_condition_48() {
     show(&r);
     assert!(!r.passed);
     assert_eq!(
-        failing(&r),
+        r.failing(),
         ["lambda_min(K_v,O) (left side of (48))"],
         "{:?}",
         r.criteria
@@ -130,7 +118,7 @@ fn negative_gain_fails_hurwitz() {
     show(&r);
     assert!(!r.passed);
     assert_eq!(
-        failing(&r),
+        r.failing(),
         ["max Re(lambda), vehicle position (p_x, p_y, p_z) (p_y)"]
     );
     assert_eq!(r.details["max_re_channel"], "p_y");
@@ -142,7 +130,7 @@ fn negative_gain_fails_hurwitz() {
     let l = checks::lyapunov_matrices(&cfg);
     show(&l);
     assert!(!l.passed);
-    assert_eq!(failing(&l), ["lambda_min(P_z) (Cholesky; channel p_y)"]);
+    assert_eq!(l.failing(), ["lambda_min(P_z) (Cholesky; channel p_y)"]);
 }
 
 #[test]
@@ -381,7 +369,7 @@ fn lyapunov_series_growth_is_not_bounded() {
     show(&r);
     assert!(!r.passed);
     assert_eq!(
-        failing(&r),
+        r.failing(),
         ["V_i: max over the last third of the window"],
         "{:?}",
         r.criteria

@@ -93,14 +93,8 @@ fn negative_gain_fails_hurwitz() {
     let h = checks.iter().find(|c| c.id == "hurwitz").unwrap();
     assert!(!h.passed, "{}", h.summary);
     checks.iter().for_each(verdict_is_its_criteria);
-    let bad: Vec<&str> = h
-        .criteria
-        .iter()
-        .filter(|c| !c.holds)
-        .map(|c| c.quantity.as_str())
-        .collect();
     assert_eq!(
-        bad,
+        h.failing(),
         ["max Re(lambda), vehicle position (p_x, p_y, p_z) (p_x)"]
     );
     let c48 = checks.iter().find(|c| c.id == "condition48").unwrap();
@@ -546,22 +540,13 @@ fn campaign_baselines_use_the_campaigns_runs() {
     assert_eq!(none.tracking_passed, passed);
 }
 
-/// A scenario file next to the test's results: `edit` applied to the case study's text, the
-/// FMU paths made absolute.
 /// A decided check passes exactly when each of its criteria holds, and has at least one.
 fn verdict_is_its_criteria(c: &checks::CheckResult) {
-    assert!(!c.criteria.is_empty(), "{}: no criteria", c.id);
-    if c.not_evaluated.is_none() {
-        assert_eq!(
-            c.passed,
-            c.criteria.iter().all(|k| k.holds),
-            "{}: {:?}",
-            c.id,
-            c.criteria
-        );
-    }
+    assert!(c.verdict_is_its_criteria(), "{}: {:?}", c.id, c.criteria);
 }
 
+/// A scenario file next to the test's results: `edit` applied to the case study's text, the
+/// FMU paths made absolute.
 fn scenario_file(dir: &Path, name: &str, edit: impl Fn(String) -> String) -> PathBuf {
     std::fs::create_dir_all(dir).unwrap();
     let text = std::fs::read_to_string(root().join("scenarios/case-study.toml")).unwrap();

@@ -74,7 +74,7 @@ fn a_stopped_run_fails_and_is_decided() {
     assert!(r.summary.contains("stopped at 0.196 s"), "{}", r.summary);
     // The criteria say why: the run did not complete.
     assert_eq!(
-        failing(&r)[0],
+        r.failing()[0],
         "run completed (not stopped by the divergence limits)"
     );
 }
@@ -98,19 +98,10 @@ fn within_every_limit_passes_and_says_so_with_numbers() {
     assert_eq!(figures[4]["limit"], 0.08);
     assert_eq!(r.details["samples_after_transient"], 100);
     assert!(
-        failing(&r).is_empty() && r.criteria.len() == 7,
+        r.failing().is_empty() && r.criteria.len() == 7,
         "{:?}",
         r.criteria
     );
-}
-
-/// The quantities of the criteria of `r` that do not hold.
-fn failing(r: &checks::CheckResult) -> Vec<&str> {
-    r.criteria
-        .iter()
-        .filter(|c| !c.holds)
-        .map(|c| c.quantity.as_str())
-        .collect()
 }
 
 #[test]
@@ -137,7 +128,7 @@ fn every_exceeded_limit_is_named_with_its_number() {
     );
     assert!(!s.contains("e_p_max"), "{s}");
     // The same as numbers: exactly the two exceeded limits fail, each with its bound's name.
-    assert_eq!(failing(&r), ["max ‖e_o‖", "max joint error"]);
+    assert_eq!(r.failing(), ["max ‖e_o‖", "max joint error"]);
     let e_o = r
         .criteria
         .iter()

@@ -313,6 +313,23 @@ impl CheckResult {
         }
     }
 
+    /// The quantities of the criteria that do not hold, in order.
+    pub fn failing(&self) -> Vec<&str> {
+        self.criteria
+            .iter()
+            .filter(|c| !c.holds)
+            .map(|c| c.quantity.as_str())
+            .collect()
+    }
+
+    /// Whether the verdict is its criteria's: a decided check has at least one and passes
+    /// exactly when every one holds (a check not evaluated has at least one).
+    pub fn verdict_is_its_criteria(&self) -> bool {
+        !self.criteria.is_empty()
+            && (self.not_evaluated.is_some()
+                || self.passed == self.criteria.iter().all(|c| c.holds))
+    }
+
     /// The verdict as reports print it: `pass`, `FAIL` or `NOT EVALUATED`.
     pub fn verdict(&self) -> &'static str {
         if self.passed {
