@@ -99,6 +99,11 @@ fn lyapunov_along_the_run(s: &Scenario, rec: &RunRecord) -> CheckResult {
         s.checks.divergence_position,
         s.checks.divergence_tilt,
     );
+    let v_i_level = checks::v_i_level(
+        &rec.controller,
+        s.checks.divergence_position,
+        s.checks.divergence_tilt,
+    );
     let series = checks::lyapunov_series(
         &e.time,
         &e.v_o,
@@ -106,6 +111,7 @@ fn lyapunov_along_the_run(s: &Scenario, rec: &RunRecord) -> CheckResult {
         exact,
         s.experiment.transient_end(),
         level,
+        v_i_level,
     );
     let mut lyap = checks::lyapunov(&rec.controller, Some(&series));
     let decision = inner_decision_of(s, rec);

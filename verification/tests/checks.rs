@@ -314,7 +314,7 @@ fn a_lyapunov_series_too_short_for_its_window_is_not_evaluated() {
     // not decided (the whole run's figures are kept only for information).
     let time: Vec<f64> = (0..=104).map(|k| k as f64 * 0.01).collect();
     let v: Vec<f64> = time.iter().map(|t| (-t).exp()).collect();
-    let s = checks::lyapunov_series(&time, &v, &v, false, 1.0, None);
+    let s = checks::lyapunov_series(&time, &v, &v, false, 1.0, None, None);
     assert!(!s.decided() && !s.v_o.decided && s.v_o.samples_after_transient == 5);
     assert!(!s.v_o.bounded && !s.passed());
     let r = checks::lyapunov(&default_cfg(), Some(&s));
@@ -334,7 +334,7 @@ fn a_lyapunov_series_too_short_for_its_window_is_not_evaluated() {
     // One more sample decides.
     let time: Vec<f64> = (0..=105).map(|k| k as f64 * 0.01).collect();
     let v: Vec<f64> = time.iter().map(|t| (-t).exp()).collect();
-    let s = checks::lyapunov_series(&time, &v, &v, false, 1.0, None);
+    let s = checks::lyapunov_series(&time, &v, &v, false, 1.0, None, None);
     assert!(s.decided() && s.passed());
 }
 
@@ -342,7 +342,7 @@ fn a_lyapunov_series_too_short_for_its_window_is_not_evaluated() {
 fn lyapunov_series_decreasing_exponential() {
     let time: Vec<f64> = (0..=1000).map(|k| k as f64 * 0.01).collect();
     let v: Vec<f64> = time.iter().map(|t| (-t).exp()).collect();
-    let s = checks::lyapunov_series(&time, &v, &v, true, 1.0, None);
+    let s = checks::lyapunov_series(&time, &v, &v, true, 1.0, None, None);
     assert_eq!(s.v_o.decrease_fraction, 1.0);
     assert_eq!(s.v_i.decrease_fraction, 1.0);
     assert_eq!(s.v_i.largest_increase, 0.0);
@@ -359,7 +359,7 @@ fn lyapunov_series_growth_is_not_bounded() {
     let time: Vec<f64> = (0..=1000).map(|k| k as f64 * 0.01).collect();
     let decaying: Vec<f64> = time.iter().map(|t| (-t).exp()).collect();
     let growing: Vec<f64> = time.iter().map(|t| 1e-3 * (0.5 * t).exp()).collect();
-    let s = checks::lyapunov_series(&time, &decaying, &growing, false, 1.0, None);
+    let s = checks::lyapunov_series(&time, &decaying, &growing, false, 1.0, None, None);
     assert!(s.v_o.bounded);
     assert!(!s.v_i.bounded);
     assert_eq!(s.v_i.decrease_fraction, 0.0);
@@ -377,7 +377,7 @@ fn lyapunov_series_growth_is_not_bounded() {
     // A non-finite sample is not bounded either.
     let mut nan = decaying.clone();
     nan[500] = f64::NAN;
-    assert!(!checks::lyapunov_series(&time, &nan, &decaying, false, 1.0, None).passed());
+    assert!(!checks::lyapunov_series(&time, &nan, &decaying, false, 1.0, None, None).passed());
 }
 
 #[test]
@@ -388,7 +388,7 @@ fn lyapunov_series_noise_is_bounded() {
         .iter()
         .map(|t| 1e-3 * (1.0 + 0.5 * (7.0 * t).sin() * (1.3 * t).cos()))
         .collect();
-    let s = checks::lyapunov_series(&time, &v, &v, false, 2.0, None);
+    let s = checks::lyapunov_series(&time, &v, &v, false, 2.0, None, None);
     assert!(s.passed());
     assert!(s.v_o.decrease_fraction > 0.3 && s.v_o.decrease_fraction < 0.7);
 }
@@ -401,14 +401,14 @@ fn lyapunov_series_growth_below_the_limit_level_is_bounded() {
     let rising: Vec<f64> = time.iter().map(|t| 1e-7 * (t / 6.5).exp()).collect();
     let top = rising.iter().copied().fold(0.0, f64::max);
     let flat = vec![1.0; time.len()];
-    let below = checks::lyapunov_series(&time, &rising, &flat, false, 2.0, Some(2.0 * top));
+    let below = checks::lyapunov_series(&time, &rising, &flat, false, 2.0, Some(2.0 * top), None);
     assert!(below.v_o.growing, "the test series must grow");
     assert!(below.v_o.within_level && below.v_o.bounded && below.passed());
     // The criterion that decides is the level, and it is named.
     let level = below.v_o.criteria();
     assert_eq!(level[1].bound_name.as_deref(), Some("its limit level c_o"));
     assert!(level.iter().all(|c| c.holds));
-    let above = checks::lyapunov_series(&time, &rising, &flat, false, 2.0, Some(0.5 * top));
+    let above = checks::lyapunov_series(&time, &rising, &flat, false, 2.0, Some(0.5 * top), None);
     assert!(above.v_o.growing && !above.v_o.within_level);
     assert!(!above.v_o.bounded && !above.passed());
     let growth = above.v_o.criteria();
@@ -417,11 +417,11 @@ fn lyapunov_series_growth_below_the_limit_level_is_bounded() {
         "{growth:?}"
     );
     // Without a level the growth decides.
-    assert!(!checks::lyapunov_series(&time, &rising, &flat, false, 2.0, None).passed());
+    assert!(!checks::lyapunov_series(&time, &rising, &flat, false, 2.0, None, None).passed());
     // A non-finite sample is not bounded, whatever the level.
     let mut nan = rising.clone();
     nan[10] = f64::NAN;
-    assert!(!checks::lyapunov_series(&time, &nan, &flat, false, 2.0, Some(1e9)).passed());
+    assert!(!checks::lyapunov_series(&time, &nan, &flat, false, 2.0, Some(1e9), None).passed());
 }
 
 #[test]
@@ -438,6 +438,48 @@ fn v_o_level_is_the_divergence_limits_level_set() {
     // An error angle of pi is the whole sphere: 2 (1 - cos(pi/2)) = 2.
     let sphere = checks::v_o_level(&cfg, 1e3, 10.0).expect("a level");
     assert!((sphere - 2.0).abs() < 1e-12, "{sphere}");
+}
+
+#[test]
+fn v_i_level_is_the_divergence_level_plus_the_constrained_estimates() {
+    // Adaptive term off: the estimate part is 0 and c_i = c_z, the error part at which a
+    // position or tilt error reaches its limit; with a tight position it scales with its square.
+    let mut off = default_cfg();
+    off.adaptive_enabled = false;
+    let c_z = checks::v_i_level(&off, 1e-3, 1.2).expect("a level");
+    let half = checks::v_i_level(&off, 0.5e-3, 1.2).expect("a level");
+    assert!((c_z / half - 4.0).abs() < 1e-9, "{c_z} {half}");
+    let channels = off.gains.channels(off.lyapunov_b_ratio);
+    let lambda_p = (0..3)
+        .map(|i| channels[i].q().symmetric_eigen().eigenvalues.min())
+        .fold(f64::INFINITY, f64::min);
+    assert!((c_z - 0.5 * lambda_p * 1e-6).abs() < 1e-15, "{c_z}");
+    // On: the projection bounds the weights' part by sum beta_i/2 R^2, which scales with R^2;
+    // the clipped mass estimate adds a part independent of R.
+    let on = default_cfg();
+    let r = on.projection_radius.expect("the default preset projects");
+    let at = |radius: f64| {
+        let mut c = on.clone();
+        c.projection_radius = Some(radius);
+        checks::v_i_level(&c, 1.0, 1.2).expect("a level")
+    };
+    let beta: f64 = on.channel_beta().iter().sum();
+    let (full, halved) = (at(r), at(0.5 * r));
+    assert!(
+        ((full - halved) - 0.75 * 0.5 * beta * r * r).abs() < 1e-9 * full,
+        "{full} {halved}"
+    );
+    let mut no_mass = on.clone();
+    no_mass.mass_adaptation = None;
+    let without = checks::v_i_level(&no_mass, 1.0, 1.2).expect("a level");
+    assert!(
+        full > without,
+        "the mass estimate adds its part: {full} {without}"
+    );
+    // Adaptive without projection: the estimate is not bounded by construction, no level.
+    let mut drift = on.clone();
+    drift.projection_radius = None;
+    assert_eq!(checks::v_i_level(&drift, 1.0, 1.2), None);
 }
 
 /// The tilt factor `k` (test-only `predicted_tilt_scale`) at which the linearisation of the

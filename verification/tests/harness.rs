@@ -594,6 +594,57 @@ fn the_verdicts_do_not_depend_on_where_the_run_stops() {
     assert_eq!(v_o["within_level"], true, "{v_o}");
 }
 
+/// Run 257 of the case study's campaign: a healthy run (tracking and the inner decision pass)
+/// whose reported `V_i` grows past twice its early maximum only because the mass estimate's
+/// energy rises while it converges. Before `V_i` had a limit level the growth test failed it
+/// (13.47 against 13.45, measured on the 1000-run campaign); now `c_i` decides, and without
+/// the projection (no bound by construction) the growth test decides again and fails it.
+#[test]
+fn a_converging_estimate_is_not_v_i_divergence() {
+    let s = scenario("case-study");
+    let f = fmus(&s);
+    let (seed, overrides) = campaign::perturbation(&s, 257);
+    let mut sc = s.clone();
+    sc.plant.seed = Some(seed);
+    let rec = run(&sc, &f, None, &overrides, false, "#257", &|_| {}).unwrap();
+    let lyap = decide(&sc, &rec)
+        .into_iter()
+        .find(|c| c.id == "lyapunov")
+        .unwrap();
+    verdict_is_its_criteria(&lyap);
+    assert!(lyap.passed, "{}", lyap.summary);
+    let v_i = &lyap.details["series"]["v_i"];
+    assert_eq!(
+        v_i["growing"], true,
+        "the growth test alone fails it: {v_i}"
+    );
+    assert_eq!(v_i["within_level"], true, "{v_i}");
+    let level = lyap
+        .criteria
+        .iter()
+        .find(|c| c.quantity == "V_i: max over the window")
+        .expect("the level decides V_i");
+    assert_eq!(level.bound_name.as_deref(), Some("its limit level c_i"));
+    // The same run decided without the projection: no level, the growth test fails it.
+    let mut cfg = rec.controller.clone();
+    cfg.projection_radius = None;
+    assert_eq!(
+        checks::v_i_level(&cfg, s.checks.divergence_position, s.checks.divergence_tilt),
+        None
+    );
+    let e = &rec.errors;
+    let series = checks::lyapunov_series(
+        &e.time,
+        &e.v_o,
+        &e.v_i,
+        false,
+        s.experiment.transient_end(),
+        None,
+        None,
+    );
+    assert!(!series.v_i.bounded, "{:?}", series.v_i);
+}
+
 /// Runs that cannot decide tracking (shorter than the transient, or a transient longer than the
 /// run) are NOT EVALUATED with the reason, and the run does not exit 0.
 #[test]

@@ -39,6 +39,23 @@
 //! the tracking limits instead is too tight to be useful: `V_o` carries the CLIK's velocity
 //! errors too, and the case study's `V_o` peaks at 3 times the level of `e_p_max`.)
 //!
+//! **The limit level of `V_i`** ([`v_i_level`]). The `V_i` the Controller FMU reports is `1/2
+//! z^T Q z + sum_i beta_i/2 |chi_hat_i|^2 + 1/2 theta_hat^T Gamma^-1 theta_hat` (the ideal
+//! weight taken as 0: the FMU cannot know it). Its estimate part rises while the estimates
+//! converge from 0 to what the plant needs: in the case study's campaign the mass estimate's
+//! energy rises steadily over the whole 60 s (run 257: 0.2 at 2 s, 3.2 at 42 s, 6.3 at 60 s),
+//! and 3 of 1000 healthy runs failed the growth test on it alone (13.47 against the bound
+//! 13.45) while the inner decision passed. That part is bounded by the controller's own
+//! constraints: `|chi_hat_i| <= R` under the projection, `theta_hat` clipped to its box. So
+//! `c_i = c_z + c_est`: `c_est` the largest estimate part the constraints allow, `c_z` the error
+//! part at which a position or tilt error reaches the divergence limits (as for `c_o`). Below
+//! `c_i`, `V_i` is bounded by construction whatever the run does next; the error part's own
+//! behaviour is decided, per channel and far more tightly, by the inner decision
+//! ([`super::ultimate_bound`]). Without projection (adaptive term on) there is no such level and
+//! the growth test decides, as it must for parameter drift. With the `default` preset `c_est`
+//! is about 2e5 against a `V_i` of about 10: the series then decides finiteness only, and says
+//! so in its row.
+//!
 //! With the exact model and no noise (`nominal_factor = 1`, noise off) the decrease fractions
 //! are the test of the theory; otherwise only boundedness is claimed. The verdict of the check is
 //! the matrices plus, if series are given, finiteness and boundedness: the theory's `V' <= 0`
@@ -201,7 +218,11 @@ impl SignalAnalysis {
                     level,
                     "",
                 )
-                .named("its limit level c_o"),
+                .named(if n == "V_o" {
+                    "its limit level c_o"
+                } else {
+                    "its limit level c_i"
+                }),
             ),
             _ => {
                 let mut g = Criterion::new(
@@ -359,10 +380,45 @@ pub fn v_o_level(cfg: &ControllerConfig, position: f64, angle: f64) -> Option<f6
     (level.is_finite() && level > 0.0).then_some(level)
 }
 
+/// The limit level `c_i` of the `V_i` the Controller FMU reports (module docs; units of `V_i`)
+/// for the configuration `cfg`, a position error `position` (m) and an angle `angle` (rad):
+/// `c_i = c_z + c_est`, with `c_z = min(min_{p_x, p_y, p_z} 1/2 lambda_min(Q_i) position^2,
+/// min_{theta, phi} 1/2 lambda_min(Q_i) angle^2)` (an error part `1/2 z^T Q z` below it keeps
+/// the position and tilt errors inside the divergence limits) and `c_est` the largest estimate
+/// part the controller's own constraints allow: `sum_i beta_i/2 R^2` under the projection of
+/// radius `R` ((37) with projection) plus `sum_p 1/2 max(lower_p^2, upper_p^2) / Gamma_p` for the
+/// mass regressor's clipped estimate (0 with the adaptive term off). `None` when the estimate
+/// is not bounded by construction (adaptive term on without projection) or `cfg` is not a valid
+/// controller.
+pub fn v_i_level(cfg: &ControllerConfig, position: f64, angle: f64) -> Option<f64> {
+    let c = aerial_arm_control::Controller::new(cfg.clone()).ok()?;
+    let lambda = |i: usize| c.channels()[i].q().symmetric_eigen().eigenvalues.min();
+    let angle = angle.min(std::f64::consts::PI);
+    let c_z = (0..3)
+        .map(|i| 0.5 * lambda(i) * position * position)
+        .chain([4, 5].map(|i| 0.5 * lambda(i) * angle * angle))
+        .fold(f64::INFINITY, f64::min);
+    let a = c.adaptive();
+    let c_est = if cfg.adaptive_enabled {
+        let r = cfg.projection_radius?;
+        let weights: f64 = a.beta().iter().map(|b| 0.5 * b * r * r).sum();
+        let mass: f64 = a.mass().map_or(0.0, |m| {
+            (0..m.lower.len())
+                .map(|p| 0.5 * m.lower[p].powi(2).max(m.upper[p].powi(2)) / a.gamma()[p])
+                .sum()
+        });
+        weights + mass
+    } else {
+        0.0
+    };
+    let level = c_z + c_est;
+    (level.is_finite() && c_z > 0.0).then_some(level)
+}
+
 /// Analyses `V_o(t)` and `V_i(t)` sampled at `time` (s) (module docs). `exact_and_noise_free`:
 /// the run had `nominal_factor = 1` and no noise. Samples before `transient` (s) are left out of
-/// the window. `v_o_level`: `V_o`'s limit level ([`v_o_level`]), if known. Series of different
-/// lengths are cut to the shortest.
+/// the window. `v_o_level`, `v_i_level`: their limit levels ([`v_o_level`], [`v_i_level`]), if
+/// known. Series of different lengths are cut to the shortest.
 pub fn lyapunov_series(
     time: &[f64],
     v_o: &[f64],
@@ -370,10 +426,11 @@ pub fn lyapunov_series(
     exact_and_noise_free: bool,
     transient: f64,
     v_o_level: Option<f64>,
+    v_i_level: Option<f64>,
 ) -> LyapunovSeries {
     LyapunovSeries {
         v_o: analyse("V_o", time, v_o, transient, v_o_level),
-        v_i: analyse("V_i", time, v_i, transient, None),
+        v_i: analyse("V_i", time, v_i, transient, v_i_level),
         exact_and_noise_free,
         transient,
         growth_factor: GROWTH_FACTOR,
@@ -567,18 +624,28 @@ pub fn lyapunov(cfg: &ControllerConfig, series: Option<&LyapunovSeries>) -> Chec
         notes.push(format!(
             "Bounded: every sample finite, and either the maximum over the last third of the \
              window (after the {} s transient) at most {GROWTH_FACTOR} times the maximum over \
-             its first two thirds (plus a round-off floor of {:e} x max + {:e}), or, for V_o, \
-             the whole window below its limit level c_o = min(2 (1 - cos(divergence_tilt / \
-             2)), min_k lambda_min(Q_P,k) divergence_position^2){}: below it the CLIK's own \
+             its first two thirds (plus a round-off floor of {:e} x max + {:e}), or the whole \
+             window below the series' limit level. V_o's is c_o = min(2 (1 - cos(divergence_tilt \
+             / 2)), min_k lambda_min(Q_P,k) divergence_position^2){}: below it the CLIK's own \
              errors are inside the divergence limits, so growth there (V_o follows the \
              reference's acceleration) is not divergence, and the verdict does not depend on \
-             where the run stops.",
+             where the run stops. V_i's is c_i = c_z + c_est{}: c_est the largest estimate part \
+             (sum beta_i/2 R^2 under the projection of radius R, plus the clipped mass \
+             estimate's 1/2 max(lower^2, upper^2) / Gamma) and c_z the error part at which a \
+             position or tilt error reaches the divergence limits; the estimates rise from 0 \
+             while they converge, so growth below c_i is not divergence, and the error part is \
+             decided per channel by the inner decision. Without projection there is no c_i and \
+             the growth test decides (parameter drift).",
             g4(s.transient),
             FLOOR_RELATIVE,
             FLOOR_ABSOLUTE,
             s.v_o
                 .level
-                .map_or_else(|| " (unknown here)".to_owned(), |l| format!(" = {}", g4(l)))
+                .map_or_else(|| " (unknown here)".to_owned(), |l| format!(" = {}", g4(l))),
+            s.v_i.level.map_or_else(
+                || " (none here: the estimate is not bounded by construction)".to_owned(),
+                |l| format!(" = {}", g4(l))
+            )
         ));
         if s.exact_and_noise_free {
             notes.push(

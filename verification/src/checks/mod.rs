@@ -33,7 +33,7 @@ pub use linearization::{
 };
 pub use lyapunov::{
     GROWTH_FACTOR, LyapunovMatrices, LyapunovSeries, SignalAnalysis, lyapunov, lyapunov_matrices,
-    lyapunov_matrix_figures, lyapunov_series, v_o_level,
+    lyapunov_matrix_figures, lyapunov_series, v_i_level, v_o_level,
 };
 pub use tracking::{TrackingFigure, limit_figures, tracking, tracking_figures};
 pub use ultimate_bound::{
