@@ -1,14 +1,14 @@
 //! Campaigns: N independent runs over noise seeds and perturbations of the plant's parameters,
-//! in parallel with rayon. The `fmi` crate's instances are not `Send`: every worker loads its own
-//! FMUs and creates its own instances. Run `k` uses seed `base_seed + k` for both the noise and
+//! in parallel with rayon. The `fmi` crate's instances are not `Send`: every worker thread loads
+//! its own FMUs once and creates its own instances. Run `k` uses seed `base_seed + k` for both the noise and
 //! the perturbation, so any run can be replayed alone (`aerial-arm run SCENARIO --campaign-run k`).
 
 use std::ops::Range;
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::HarnessError;
@@ -368,49 +368,69 @@ pub fn campaign_runs(
         &s.fmus.controller,
         &s.fmus.plant,
     )?);
-    let mut all: Vec<CampaignRun> = indices
-        .into_par_iter()
-        .map_init(
-            || Fmus::load(&s.fmus.trajectory, &s.fmus.controller, &s.fmus.plant),
-            |fmus, k| {
-                let (seed, overrides) = perturbation(s, k);
-                let mut sc = s.clone();
-                sc.plant.seed = Some(seed);
-                let result = match fmus {
-                    Ok(f) => run(&sc, f, None, &overrides, false, &format!("#{k}"), &|_| {}),
-                    Err(e) => Err(HarnessError::Fmu {
-                        path: s.fmus.plant.clone(),
-                        problem: e.to_string(),
-                    }),
-                };
-                tick();
-                match result {
-                    Ok(rec) => {
-                        let summary = RunSummary::of(&rec, s.experiment.transient_end(), &s.checks);
-                        let checks = checks(&rec, &summary);
-                        CampaignRun {
-                            index: k,
-                            seed,
-                            overrides,
-                            summary: Some(summary),
-                            error: None,
-                            checks,
-                        }
-                    }
-                    Err(e) => CampaignRun {
-                        index: k,
-                        seed,
-                        overrides,
-                        summary: None,
-                        error: Some(e.to_string()),
-                        checks: Vec::new(),
-                    },
-                }
-            },
-        )
-        .collect();
+    // Each thread of the pool loads the FMUs once (the `fmi` crate's instances are not `Send`)
+    // and takes the next index until none is left. (`map_init` loaded them again for every
+    // piece rayon split the range into: 255 archive extractions for 100 runs on 2 threads,
+    // counted with strace.)
+    let next = AtomicUsize::new(indices.start);
+    let per_thread = rayon::broadcast(|_| {
+        let fmus = Fmus::load(&s.fmus.trajectory, &s.fmus.controller, &s.fmus.plant);
+        let mut done = Vec::new();
+        loop {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            if k >= indices.end {
+                break done;
+            }
+            done.push(campaign_run(s, &fmus, k, checks, tick));
+        }
+    });
+    let mut all: Vec<CampaignRun> = per_thread.into_iter().flatten().collect();
     all.sort_by_key(|r| r.index);
     Ok(all)
+}
+
+/// Run `k` of the campaign of `s` on the loaded FMUs `fmus` (or the error of loading them),
+/// decided by `checks`; `tick` is called once it has run.
+fn campaign_run(
+    s: &Scenario,
+    fmus: &Result<Fmus, HarnessError>,
+    k: usize,
+    checks: &RunChecks<'_>,
+    tick: &(dyn Fn() + Sync),
+) -> CampaignRun {
+    let (seed, overrides) = perturbation(s, k);
+    let mut sc = s.clone();
+    sc.plant.seed = Some(seed);
+    let result = match fmus {
+        Ok(f) => run(&sc, f, None, &overrides, false, &format!("#{k}"), &|_| {}),
+        Err(e) => Err(HarnessError::Fmu {
+            path: s.fmus.plant.clone(),
+            problem: e.to_string(),
+        }),
+    };
+    tick();
+    match result {
+        Ok(rec) => {
+            let summary = RunSummary::of(&rec, s.experiment.transient_end(), &s.checks);
+            let checks = checks(&rec, &summary);
+            CampaignRun {
+                index: k,
+                seed,
+                overrides,
+                summary: Some(summary),
+                error: None,
+                checks,
+            }
+        }
+        Err(e) => CampaignRun {
+            index: k,
+            seed,
+            overrides,
+            summary: None,
+            error: Some(e.to_string()),
+            checks: Vec::new(),
+        },
+    }
 }
 
 /// The summary of a campaign of `runs` runs of `s` from its runs `all` (every index once, in
