@@ -645,6 +645,36 @@ fn a_converging_estimate_is_not_v_i_divergence() {
     assert!(!series.v_i.bounded, "{:?}", series.v_i);
 }
 
+/// The decrease fractions are the test of the theory only with the exact model and no noise:
+/// the Lyapunov check's `exact_and_noise_free` (and its note) follow the model the Controller
+/// FMU ran with and the Plant FMU's noise, each alone. (Two mutants of that flag survived the
+/// mutation sample of 2026-12-20: `&&` for `||`, `==` for `!=`.)
+#[test]
+fn the_decrease_fractions_test_the_theory_only_for_the_exact_model_without_noise() {
+    let base = scenario("case-study");
+    let f = fmus(&base);
+    for (nominal, noise, exact) in [(1.0, false, true), (1.0, true, false), (0.9, false, false)] {
+        let mut s = base.clone();
+        s.experiment.stop_time = 6.0;
+        s.controller.nominal_factor = Some(nominal);
+        s.plant.noise = Some(noise);
+        let rec = run(&s, &f, None, &[], false, "", &|_| {}).unwrap();
+        let lyap = decide(&s, &rec)
+            .into_iter()
+            .find(|c| c.id == "lyapunov")
+            .unwrap();
+        assert_eq!(
+            lyap.details["series"]["exact_and_noise_free"], exact,
+            "nominal_factor {nominal}, noise {noise}"
+        );
+        let theory = lyap
+            .notes
+            .iter()
+            .any(|n| n.starts_with("Exact model and no noise"));
+        assert_eq!(theory, exact, "nominal_factor {nominal}, noise {noise}");
+    }
+}
+
 /// Runs that cannot decide tracking (shorter than the transient, or a transient longer than the
 /// run) are NOT EVALUATED with the reason, and the run does not exit 0.
 #[test]
