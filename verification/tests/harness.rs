@@ -59,6 +59,8 @@ fn default_scenario_passes_every_check() {
     ));
     for c in &checks {
         assert!(c.passed, "{}: {}", c.id, c.summary);
+        // Decided, not NOT EVALUATED: a check that stops deciding must not pass this test.
+        assert_eq!(c.not_evaluated, None, "{}: {}", c.id, c.summary);
         verdict_is_its_criteria(c);
     }
     let ids: Vec<&str> = checks.iter().map(|c| c.id).collect();
