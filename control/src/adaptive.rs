@@ -529,6 +529,13 @@ impl Adaptive {
         Vector11::from_fn(|i, _| self.b[i] * err[i] + err_dot[i])
     }
 
+    /// The sign, per channel, in which the update law (37) moves that channel's estimate
+    /// `delta_hat_i` at the errors `z` (the law's sign times `s_i`; each channel's rate is
+    /// `s_i / beta_i` times its basis, so `delta_hat_i` changes by `s_i / beta_i |Lambda|^2`).
+    pub fn update_direction(&self, err: &Vector11, err_dot: &Vector11) -> Vector11 {
+        self.sliding(err, err_dot) * self.law_sign()
+    }
+
     /// The rate of eq. (37), `chi_hat' = (1/beta) Lambda^T B^T Q z`, at the configuration
     /// `xi` with `z = [xi_r - xi; xi_r' - xi']`, before projection. Channel-major, like the
     /// weights.

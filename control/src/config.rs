@@ -274,36 +274,62 @@ pub struct ActuatorLimits {
     pub thrust_max: f64,
     /// Largest joint torque magnitude (N m).
     pub joint_torque_max: f64,
-    /// Conditional integration per channel, the classic anti-windup of an integrating law: the
-    /// error of a channel whose command a limit cut at a sample does not drive the update law
-    /// (37) (nor the mass regressor's) at that sample ([`crate::Diagnostics::cut_channels`]).
-    /// Measured (in process, 20 runs at level P1): with 8 N rotors every run tracks, vehicle
-    /// position p50 0.0075 m against 0.0066 m without it; with 7 N, where the collective is cut
-    /// at many samples, the vertical integrator starves: 0 of 20 track against 20 of 20 without
-    /// it (and 7 of 20 with the plant clipping a controller that does not know its limits).
+    /// Anti-windup of the adaptive term by conditional integration per channel (clamping:
+    /// Åström and Hägglund, "Advanced PID Control", ISA 2006, §3.5): the error of a channel
+    /// does not drive the update law (37) (nor the mass regressor's) at a sample where a limit
+    /// cut that channel's command in the direction its update would push, if it did so at
+    /// most of the samples of the last [`ActuatorLimits::anti_windup_window`]
+    /// ([`crate::Diagnostics::frozen_channels`], [`crate::anti_windup_frozen`]). An update
+    /// that would move the command back out of the limit is never stopped.
     pub anti_windup: bool,
+    /// The time constant (s) over which the anti-windup averages a channel's share of cut
+    /// samples; 0: every cut sample stops the update. Measured in process, 20 runs at level P1
+    /// with the rotors' limit at 6.5, 6.8, 7 and 8 N (hover needs 5.6 N; attitude torque cuts
+    /// the collective for a few samples at a time), tracking passes out of 20:
+    /// - window 0 s: 0, 0, 0, 20 (vehicle position p50 0.027 m at 7 N: the vertical estimate
+    ///   starves);
+    /// - 0.1 s: 0, 13, 20, 20; 0.2 s (the default): 0, 15, 20, 20; 0.5 s and 1 s: 0, 12, 20,
+    ///   20; 2 s: 0, 12, 20, 20, and at 6.5 N 6 runs lose the orientation limit;
+    /// - no anti-windup: 0, 12, 20, 20, and at 6.5 N 12 of 20 runs diverge;
+    /// - at 6.5 N every window up to 1 s completes all 20 runs with ‖e_p‖ p50 0.076-0.077 m.
+    #[serde(default = "default_anti_windup_window")]
+    pub anti_windup_window: f64,
 }
 
 impl Default for ActuatorLimits {
-    /// The plant's default limits (0-15 N per rotor, 1 N m per joint), anti-windup on.
+    /// The plant's default limits (0-15 N per rotor, 1 N m per joint), anti-windup on over a
+    /// 0.2 s window.
     fn default() -> Self {
         ActuatorLimits {
             thrust_min: 0.0,
             thrust_max: 15.0,
             joint_torque_max: 1.0,
             anti_windup: true,
+            anti_windup_window: default_anti_windup_window(),
         }
     }
 }
 
 impl ActuatorLimits {
-    /// `thrust_min >= 0` below `thrust_max`, a positive joint torque limit, all finite.
+    /// `thrust_min >= 0` below `thrust_max`, a positive joint torque limit, an anti-windup
+    /// window >= 0, all finite.
     pub fn validate(&self) -> Result<(), String> {
-        let finite = [self.thrust_min, self.thrust_max, self.joint_torque_max]
-            .iter()
-            .all(|v| v.is_finite());
+        let finite = [
+            self.thrust_min,
+            self.thrust_max,
+            self.joint_torque_max,
+            self.anti_windup_window,
+        ]
+        .iter()
+        .all(|v| v.is_finite());
         if !finite {
-            return Err("limits must be finite".into());
+            return Err("limits and the anti-windup window must be finite".into());
+        }
+        if self.anti_windup_window < 0.0 {
+            return Err(format!(
+                "anti_windup_window must be >= 0, got {} s",
+                self.anti_windup_window
+            ));
         }
         if !(self.thrust_min >= 0.0 && self.thrust_min < self.thrust_max) {
             return Err(format!(
@@ -319,6 +345,11 @@ impl ActuatorLimits {
         }
         Ok(())
     }
+}
+
+/// [`ActuatorLimits::anti_windup_window`]'s default (s).
+fn default_anti_windup_window() -> f64 {
+    0.2
 }
 
 fn unit() -> f64 {

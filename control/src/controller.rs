@@ -139,11 +139,13 @@ pub struct Diagnostics {
     pub chi_norm: f64,
     /// Whether an actuator limit ([`crate::ActuatorLimits`]) cut the command at this sample.
     pub saturated: bool,
-    /// The channels (`xi` order) whose command a limit cut at this sample: with anti-windup,
-    /// their errors do not drive the adaptive update. A cut collective thrust or roll/pitch
-    /// torque marks the three position channels (and roll/pitch the two tilt channels), a cut
-    /// yaw torque the yaw channel, a clipped joint torque its joint.
+    /// The channels (`xi` order) whose command a limit cut at this sample. A cut collective
+    /// thrust or roll/pitch torque marks the three position channels (and roll/pitch the two
+    /// tilt channels), a cut yaw torque the yaw channel, a clipped joint torque its joint.
     pub cut_channels: [bool; NDOF],
+    /// The channels whose error does not drive the adaptive update at this sample: the
+    /// anti-windup's ([`anti_windup_frozen`]); none without it.
+    pub frozen_channels: [bool; NDOF],
 }
 
 /// One step's result.
@@ -208,6 +210,10 @@ pub struct ControllerState {
     /// `theta_hat` of the mass regressor (kg); zeros when it is off.
     #[serde(default)]
     pub mass: [f64; aerial_arm_model::MASS_PARAMETERS],
+    /// Each channel's recent share of samples withheld by the actuator limits, in [0, 1], for
+    /// the anti-windup ([`anti_windup_frozen`]); zeros without limits.
+    #[serde(default)]
+    pub withheld_share: [f64; NDOF],
 }
 
 /// The controller.
@@ -225,6 +231,9 @@ pub struct Controller {
     /// The CLIK's `zeta_r''` of the previous sample (for [`ClikTilt::Predicted`]).
     last_zeta_ddot: Zeta,
     started: bool,
+    /// Each channel's recent share of samples at which a limit cut its command in the
+    /// direction its update would push ([`anti_windup_frozen`]).
+    withheld_share: [f64; NDOF],
 }
 
 /// Eq. (22): the force `u_f = R_b [0, 0, f_z]` (N) of thrust `f_z` (N) at yaw `psi`, pitch
@@ -303,6 +312,7 @@ impl Controller {
             q_p,
             last_zeta_ddot: Zeta::zeros(),
             started: false,
+            withheld_share: [0.0; NDOF],
             config,
         })
     }
@@ -421,6 +431,7 @@ impl Controller {
             filters: self.filters,
             chi: self.adaptive.weights().to_vec(),
             mass: *self.adaptive.theta(),
+            withheld_share: self.withheld_share,
         }
     }
 
@@ -439,7 +450,8 @@ impl Controller {
             .chain(&s.chi)
             .chain(&s.mass)
             .all(|x| x.is_finite());
-        if !finite || !s.filters.is_finite() {
+        let shares = s.withheld_share.iter().all(|x| (0.0..=1.0).contains(x));
+        if !finite || !shares || !s.filters.is_finite() {
             return false;
         }
         self.adaptive.set_weights(&s.chi);
@@ -452,6 +464,7 @@ impl Controller {
         self.filters = s.filters;
         self.last_zeta_ddot = Zeta::from(s.last_zeta_ddot);
         self.started = s.started;
+        self.withheld_share = s.withheld_share;
         true
     }
 
@@ -515,6 +528,7 @@ impl Controller {
         self.filters = p.filters;
         self.clik.advance(&p.zeta_ddot, h);
         self.last_zeta_ddot = p.zeta_ddot;
+        self.withheld_share = p.withheld_share;
         if self.config.adaptive_enabled {
             let (err, err_dot) = anti_windup_errors(&p.frozen, &p.xi_err, &p.xi_err_dot);
             self.adaptive.update(&p.xi, &err, &err_dot, h);
@@ -688,12 +702,17 @@ impl Controller {
         // Within the actuator limits when the controller knows them: the allocation by
         // priority (roll/pitch, then thrust, then yaw) and the joint torques clipped.
         let mut cut_channels = [false; NDOF];
+        // What the limits withheld, `u` requested minus `u` delivered (N, N m), in the rows of
+        // eq. (11), and whether a cut roll/pitch torque withheld the position channels' actuator.
+        let mut deficit = Vector11::zeros();
+        let mut tilt_cut = false;
         let (rotor_thrust, tau) = match &self.config.actuator_limits {
             Some(l) => {
                 let f = self
                     .allocation
                     .rotor_forces_within(&wrench, l.thrust_min, l.thrust_max);
-                let [thrust_cut, tilt_cut, yaw_cut] = f.cut;
+                let [thrust_cut, tilt, yaw_cut] = f.cut;
+                tilt_cut = tilt;
                 if thrust_cut || tilt_cut {
                     cut_channels[..3].fill(true);
                 }
@@ -707,6 +726,18 @@ impl Controller {
                 for (j, (a, b)) in clipped.iter().zip(tau.iter()).enumerate() {
                     cut_channels[6 + j] = a != b;
                 }
+                let delivered = self.allocation.wrench(&f.forces);
+                // Eq. (11): the collective's deficit acts along the requested force u_f (of
+                // norm `thrust`), the torques' through T(phi)^T R_b.
+                deficit
+                    .fixed_rows_mut::<3>(0)
+                    .copy_from(&(u_f * ((thrust - delivered.thrust) / thrust)));
+                deficit.fixed_rows_mut::<3>(3).copy_from(
+                    &(t.transpose() * (kin.vehicle_rotation() * (body_torque - delivered.torque))),
+                );
+                deficit
+                    .fixed_rows_mut::<ARM_DOF>(6)
+                    .copy_from(&(tau - clipped));
                 (f.forces, clipped)
             }
             None => (self.allocation.rotor_forces(&wrench), tau),
@@ -750,6 +781,21 @@ impl Controller {
             v_o += e.dot(&(self.q_p[k] * e));
         }
 
+        // Anti-windup ([`ActuatorLimits::anti_windup`]).
+        let (frozen, withheld_share) = match &self.config.actuator_limits {
+            Some(l) if l.anti_windup => anti_windup_frozen(
+                &Withheld {
+                    cut: cut_channels,
+                    tilt_cut,
+                    push: self.adaptive.update_direction(&xi_err, &xi_err_dot),
+                    deficit,
+                },
+                &self.withheld_share,
+                h,
+                l.anti_windup_window,
+            ),
+            _ => ([false; NDOF], [0.0; NDOF]),
+        };
         let chi_norm = self.adaptive.norm();
         let v_i = inner_lyapunov(
             &self.channels,
@@ -765,19 +811,10 @@ impl Controller {
             xi_err,
             xi_err_dot,
             mass_regressor,
-            // Anti-windup by conditional integration, per channel: no update of the estimate
-            // from the error of a channel whose command the limits cut (that error grows for
-            // want of actuation, not of compensation).
-            frozen: if self
-                .config
-                .actuator_limits
-                .as_ref()
-                .is_some_and(|l| l.anti_windup)
-            {
-                cut_channels
-            } else {
-                [false; NDOF]
-            },
+            // No update of the estimate from the error of a frozen channel (that error grows
+            // for want of actuation, not of compensation).
+            frozen,
+            withheld_share,
         };
         Ok((
             Output {
@@ -803,11 +840,57 @@ impl Controller {
                     chi_norm,
                     saturated,
                     cut_channels,
+                    frozen_channels: frozen,
                 },
             },
             pending,
         ))
     }
+}
+
+/// What the actuator limits withheld from each channel at a sample (`xi` order), for
+/// [`anti_windup_frozen`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Withheld {
+    /// The channels whose command a limit cut ([`Diagnostics::cut_channels`]).
+    pub cut: [bool; NDOF],
+    /// Whether the cut was of the roll/pitch torques, which steer the position channels'
+    /// force: those channels are then cut in no direction of their own.
+    pub tilt_cut: bool,
+    /// The direction the update law would move each channel's estimate
+    /// ([`crate::Adaptive::update_direction`]).
+    pub push: Vector11,
+    /// The generalised force requested minus that delivered, in the rows of eq. (11) (N, N m):
+    /// the collective's deficit along the requested force `u_f`, the body torques' through
+    /// `T(phi)^T R_b`, the joint torques' as clipped.
+    pub deficit: Vector11,
+}
+
+/// Anti-windup by conditional integration (clamping: Åström and Hägglund, "Advanced PID
+/// Control", ISA 2006, §3.5), per channel, for an intermittent saturation. A channel is
+/// withheld at a sample when a limit cut its command and its update would ask for more of
+/// what was withheld (`push_i deficit_i > 0`; under a roll/pitch cut the position channels,
+/// whatever their direction). Its share of withheld samples is averaged over the last
+/// `window` (s): `share_k = share_(k-1) + h / (window + h) (withheld_k - share_(k-1))`, a
+/// first-order low-pass (backward Euler) of the 0/1 indicator. The update stops at a sample
+/// when the channel is withheld there and was over most of the window (share > 1/2): the
+/// estimate then cannot act through the command, and its growth would be wind-up. Withheld at
+/// fewer samples, the uncut ones carry the estimate's growth, and it adapts. `window = 0`
+/// stops it at every withheld sample. Returns the channels whose update stops and the new
+/// shares (dimensionless, in [0, 1]), from the previous `share` and the period `h` (s).
+pub fn anti_windup_frozen(
+    w: &Withheld,
+    share: &[f64; NDOF],
+    h: f64,
+    window: f64,
+) -> ([bool; NDOF], [f64; NDOF]) {
+    let a = h / (window + h);
+    let withheld: [bool; NDOF] = std::array::from_fn(|i| {
+        w.cut[i] && ((w.tilt_cut && i < 3) || w.push[i] * w.deficit[i] > 0.0)
+    });
+    let next: [f64; NDOF] =
+        std::array::from_fn(|i| share[i] + a * (f64::from(u8::from(withheld[i])) - share[i]));
+    (std::array::from_fn(|i| withheld[i] && next[i] > 0.5), next)
 }
 
 /// The errors that drive the adaptive update under anti-windup: those of the `frozen` channels
@@ -833,4 +916,5 @@ pub struct Pending {
     xi_err_dot: Vector11,
     mass_regressor: Option<MassRegressor>,
     frozen: [bool; NDOF],
+    withheld_share: [f64; NDOF],
 }

@@ -29,7 +29,7 @@ pub use config::{
 };
 pub use controller::{
     Command, Controller, ControllerState, Diagnostics, FilterState, Measurement, Output, Pending,
-    anti_windup_errors, thrust_and_tilt, thrust_vector, wrap_angle,
+    Withheld, anti_windup_errors, anti_windup_frozen, thrust_and_tilt, thrust_vector, wrap_angle,
 };
 pub use error::{ConfigError, ControlError};
 pub use filters::{FilteredDerivative, LowPass};

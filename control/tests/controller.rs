@@ -364,8 +364,9 @@ fn round_trip(cfg: ControllerConfig) {
     }
 }
 
-/// `restore` refuses a state that does not fit (wrong number of weights) or holds a NaN or an
-/// infinity in the CLIK state, the posture or the weights: it returns false and changes nothing.
+/// `restore` refuses a state that does not fit (wrong number of weights), holds a NaN or an
+/// infinity in the CLIK state, the posture or the weights, or an anti-windup share outside
+/// [0, 1]: it returns false and changes nothing.
 #[test]
 fn restore_rejects_bad_states() {
     let mut c = Controller::new(config(Preset::Default)).unwrap();
@@ -396,9 +397,18 @@ fn restore_rejects_bad_states() {
         s.chi[i] = f64::NAN;
         bad.push(s);
     }
-    // A state that differs only in a finite value is accepted (the test is not vacuous).
+    // An anti-windup share is a fraction of samples: outside [0, 1] (or NaN) it is refused.
+    for v in [-1e-9, 1.0 + 1e-9, f64::NAN] {
+        let mut s = good.clone();
+        s.withheld_share[4] = v;
+        bad.push(s);
+    }
+    // A state that differs only in a finite value is accepted (the test is not vacuous), and
+    // a share at either end of its range too.
     let mut other = good.clone();
     other.zeta[2] += 0.1;
+    other.withheld_share[0] = 1.0;
+    other.withheld_share[10] = 0.25;
     for s in &bad {
         assert!(!c.restore(s), "accepted {s:?}");
         assert_eq!(c.state(), good);
@@ -515,75 +525,275 @@ fn an_empty_regressor_steps_with_the_mass_regressor_alone() {
     assert!(c.adaptive().theta().iter().any(|t| *t != 0.0));
 }
 
-/// Actuator limits: every command respects them; the error of a channel whose command a limit
-/// cut does not update that channel's estimate (anti-windup), while the channels not cut still
-/// adapt; limits that are never reached change nothing. Negative control: with anti-windup
-/// off, the same saturated run moves the cut channels' estimates.
+/// Actuator limits: every command respects them; the anti-windup stops the update of a
+/// channel only where a limit cut it, and a stopped channel's weights do not move at that
+/// step, while the channels not stopped still adapt. Negative control: with anti-windup off
+/// no channel is stopped and the cut channels' weights move. (Which cut samples stop a
+/// channel, by direction and over the window: `anti_windup_*` tests below.)
 #[test]
 fn actuator_limits_bound_the_command_and_stop_wind_up() {
     use aerial_arm_control::ActuatorLimits;
-    let limited = |anti_windup: bool, thrust_max: f64, joint_torque_max: f64| {
+    let limited = |anti_windup: bool, thrust_max: f64, joint_torque_max: f64, window: f64| {
         let mut cfg = config(Preset::Default);
         cfg.actuator_limits = Some(ActuatorLimits {
             thrust_min: 0.5,
             thrust_max,
             joint_torque_max,
             anti_windup,
+            anti_windup_window: window,
         });
         Controller::new(cfg).unwrap()
     };
-    // Hover needs 2.3 kg * 9.81 / 4 = 5.6 N per rotor: 5 N cuts the collective at every
-    // sample, which marks the three position channels.
-    let always_cut = |outs: &[Output]| -> Vec<usize> {
-        (0..11)
-            .filter(|&i| outs.iter().all(|o| o.diagnostics.cut_channels[i]))
+    let n = 200;
+    // One step at a time: each sample's output and each channel's weights after its update.
+    let stepped = |c: &mut Controller| -> Vec<(Output, Vec<Vec<f64>>)> {
+        let per = c.adaptive().weights().len() / 11;
+        (0..n)
+            .map(|k| {
+                let o = run(c, k, 1).remove(0);
+                let w = c.adaptive().weights().chunks(per).map(<[f64]>::to_vec);
+                (o, w.collect())
+            })
             .collect()
     };
-    let mut frozen = limited(true, 5.0, 1e3);
-    let outs = run(&mut frozen, 0, 200);
-    for o in &outs {
-        let f = o.command.rotor_thrust;
-        assert!(f.iter().all(|x| (0.5..=5.0).contains(x)), "{f:?}");
-        assert!(o.diagnostics.saturated);
+    // Per channel: at how many samples the step moved its weights, and at how many it was
+    // stopped yet moved them (which must be none).
+    let moves = |steps: &[(Output, Vec<Vec<f64>>)], i: usize| -> (usize, usize) {
+        let mut moved = 0;
+        let mut stopped_moved = 0;
+        for k in 1..steps.len() {
+            let m = steps[k].1[i] != steps[k - 1].1[i];
+            moved += usize::from(m);
+            stopped_moved += usize::from(m && steps[k].0.diagnostics.frozen_channels[i]);
+        }
+        (moved, stopped_moved)
+    };
+    // Hover needs 2.3 kg * 9.81 / 4 = 5.6 N per rotor: 5 N cuts the collective at every
+    // sample, which marks the three position channels.
+    for window in [0.0, 0.2] {
+        let mut c = limited(true, 5.0, 1e3, window);
+        let steps = stepped(&mut c);
+        for (o, _) in &steps {
+            let d = &o.diagnostics;
+            let f = o.command.rotor_thrust;
+            assert!(f.iter().all(|x| (0.5..=5.0).contains(x)), "{f:?}");
+            assert!(d.saturated && d.cut_channels[..3].iter().all(|c| *c));
+            for i in 0..11 {
+                assert!(
+                    !d.frozen_channels[i] || d.cut_channels[i],
+                    "{i} stopped uncut"
+                );
+            }
+        }
+        let stopped = |i: usize| {
+            steps
+                .iter()
+                .filter(|(o, _)| o.diagnostics.frozen_channels[i])
+                .count()
+        };
+        // The vertical channel is stopped at a lasting share of the samples, and not at all
+        // of them: its update runs where it would move the collective back down (the
+        // oscillating measurement makes its error change sign).
+        assert!(
+            stopped(2) > 20 && stopped(2) < n - 1,
+            "window {window}: {}",
+            stopped(2)
+        );
+        for i in 0..11 {
+            let (moved, stopped_moved) = moves(&steps, i);
+            assert_eq!(stopped_moved, 0, "window {window}: channel {i} wound up");
+            if i >= 6 {
+                // The joints were not cut: they adapt at every step.
+                assert_eq!(stopped(i), 0);
+                assert_eq!(moved, n - 1, "window {window}: joint {i}");
+            }
+        }
+        assert!(moves(&steps, 2).0 > 0, "the vertical channel never adapted");
     }
-    let cut = always_cut(&outs);
-    assert!(cut.starts_with(&[0, 1, 2]), "{cut:?}");
-    // Each channel's own estimate (the RBF/bias part; the mass regressor's part `W theta`
-    // mixes the channels, and the joints, not cut, move theta).
-    let own = |o: &Output| o.diagnostics.delta_hat - o.diagnostics.delta_hat_mass;
-    let last = own(outs.last().unwrap());
-    for &i in &cut {
-        assert_eq!(last[i], 0.0, "channel {i} wound up: {last:?}");
+    // The default window stops the vertical channel later than window 0 at the start of the
+    // cut: the first 0.2 ln 2 / 0.004 = 35 samples at least are its to adapt in.
+    let first_stop = |window: f64| {
+        let mut c = limited(true, 5.0, 1e3, window);
+        stepped(&mut c)
+            .iter()
+            .position(|(o, _)| o.diagnostics.frozen_channels[2])
+            .unwrap()
+    };
+    assert!(
+        first_stop(0.2) >= first_stop(0.0) + 34,
+        "{}",
+        first_stop(0.2)
+    );
+    let mut winding = limited(false, 5.0, 1e3, 0.0);
+    let steps = stepped(&mut winding);
+    assert!(
+        steps
+            .iter()
+            .all(|(o, _)| !o.diagnostics.frozen_channels.iter().any(|f| *f))
+    );
+    for i in 0..3 {
+        assert_eq!(
+            moves(&steps, i).0,
+            n - 1,
+            "no wind-up of {i} without anti-windup"
+        );
     }
-    // The joints were not cut: they adapt.
-    assert!(
-        !cut.contains(&6) && last.fixed_rows::<5>(6).norm() > 1e-4,
-        "{last:?}"
-    );
-    let mut winding = limited(false, 5.0, 1e3);
-    let last = own(run(&mut winding, 0, 200).last().unwrap());
-    assert!(
-        cut.iter().all(|&i| last[i] != 0.0),
-        "no wind-up without anti-windup: {last:?}"
-    );
-    // Joint torques clipped at 0.05 N m: every command within it, the clipped joints frozen.
-    let mut joints = limited(true, 1e3, 0.05);
-    let outs = run(&mut joints, 0, 200);
-    assert!(
-        outs.iter()
-            .all(|o| o.command.joint_torque.iter().all(|t| t.abs() <= 0.05))
-    );
-    let cut = always_cut(&outs);
-    assert!(!cut.is_empty() && cut.iter().all(|&i| i >= 6), "{cut:?}");
-    let last = own(outs.last().unwrap());
-    assert!(cut.iter().all(|&i| last[i] == 0.0), "{last:?}");
+    // Joint torques clipped at 0.05 N m: every command within it, only clipped joints stopped.
+    let mut joints = limited(true, 1e3, 0.05, 0.0);
+    let steps = stepped(&mut joints);
+    assert!(steps.iter().all(|(o, _)| {
+        o.command.joint_torque.iter().all(|t| t.abs() <= 0.05)
+            && (0..6).all(|i| !o.diagnostics.cut_channels[i])
+    }));
+    let stopped_joints: usize = steps
+        .iter()
+        .map(|(o, _)| {
+            o.diagnostics.frozen_channels[6..]
+                .iter()
+                .filter(|f| **f)
+                .count()
+        })
+        .sum();
+    assert!(stopped_joints > 0);
+    assert!((6..11).all(|i| moves(&steps, i).1 == 0));
     // Generous limits that no sample reaches: the same commands as no limits at all.
     let mut free = Controller::new(config(Preset::Default)).unwrap();
-    let mut wide = limited(true, 1e3, 1e3);
+    let mut wide = limited(true, 1e3, 1e3, 0.2);
     let a = run(&mut free, 0, 200);
     let b = run(&mut wide, 0, 200);
     for (x, y) in a.iter().zip(&b) {
         assert!(!y.diagnostics.saturated);
         assert_eq!(x.command, y.command);
     }
+}
+
+/// What the limits withheld, for the `anti_windup_*` tests: channel `i` cut, with the update
+/// pushing `push` and the deficit `deficit` there (every other channel uncut).
+fn withheld_one(i: usize, tilt_cut: bool, push: f64, deficit: f64) -> aerial_arm_control::Withheld {
+    let mut cut = [false; 11];
+    cut[i] = true;
+    aerial_arm_control::Withheld {
+        cut,
+        tilt_cut,
+        push: Vector11::from_fn(|j, _| if j == i { push } else { 1.0 }),
+        deficit: Vector11::from_fn(|j, _| if j == i { deficit } else { 1.0 }),
+    }
+}
+
+/// Clamping, per channel: with window 0 a cut channel stops exactly when its update would ask
+/// for more of what the limit withheld (push and deficit of one sign); an update out of the
+/// limit runs; an uncut channel never stops, whatever its push and deficit; under a roll/pitch
+/// cut the position channels stop whatever their direction, the others keep theirs.
+#[test]
+fn anti_windup_stops_only_the_update_that_deepens_a_cut() {
+    use aerial_arm_control::anti_windup_frozen;
+    let zero = [0.0; 11];
+    for i in 0..11 {
+        for (push, deficit, stops) in [
+            (1.0, 0.5, true),
+            (-1.0, -0.5, true),
+            (-1.0, 0.5, false),
+            (1.0, -0.5, false),
+            (1.0, 0.0, false),
+        ] {
+            let (frozen, share) =
+                anti_windup_frozen(&withheld_one(i, false, push, deficit), &zero, H, 0.0);
+            assert_eq!(
+                frozen[i], stops,
+                "channel {i}, push {push}, deficit {deficit}"
+            );
+            assert_eq!(share[i], if stops { 1.0 } else { 0.0 });
+            // The other channels, uncut with push and deficit of one sign: never stopped.
+            assert!(
+                (0..11)
+                    .filter(|&j| j != i)
+                    .all(|j| !frozen[j] && share[j] == 0.0)
+            );
+            let (frozen, _) =
+                anti_windup_frozen(&withheld_one(i, true, push, deficit), &zero, H, 0.0);
+            assert_eq!(frozen[i], stops || i < 3, "tilt cut, channel {i}");
+        }
+    }
+}
+
+/// The window, against the continuous-time first-order low-pass it discretises: a channel
+/// withheld from share 0 at every sample stops once its share passes 1/2, after its half-life
+/// `window ln 2` (within two samples); withheld at 3 samples in 4 its share settles near 3/4
+/// and it stops; at 1 in 4, near 1/4, and it never stops; the share stays in [0, 1].
+#[test]
+fn anti_windup_window_stops_a_lasting_cut_and_not_an_intermittent_one() {
+    use aerial_arm_control::anti_windup_frozen;
+    let window = 0.2;
+    let run = |pattern: &dyn Fn(usize) -> bool, n: usize| -> (Vec<bool>, f64) {
+        let mut share = [0.0; 11];
+        let mut stops = Vec::new();
+        for k in 0..n {
+            let w = withheld_one(2, false, 1.0, if pattern(k) { 1.0 } else { -1.0 });
+            let (frozen, next) = anti_windup_frozen(&w, &share, H, window);
+            assert!(next.iter().all(|s| (0.0..=1.0).contains(s)), "{next:?}");
+            share = next;
+            stops.push(frozen[2]);
+        }
+        (stops, share[2])
+    };
+    let (stops, share) = run(&|_| true, 400);
+    let first = stops.iter().position(|s| *s).unwrap() as f64;
+    let half_life = window * std::f64::consts::LN_2 / H;
+    assert!(
+        first >= half_life - 1.0 && first <= half_life + 2.0,
+        "{first} vs {half_life}"
+    );
+    assert!(stops[first as usize..].iter().all(|s| *s));
+    assert!(share > 0.99);
+    let (stops, share) = run(&|k| k % 4 != 0, 400);
+    assert!((share - 0.75).abs() < 0.05, "{share}");
+    assert!(
+        stops[300..]
+            .iter()
+            .zip(300..)
+            .all(|(s, k)| *s == (k % 4 != 0))
+    );
+    let (stops, share) = run(&|k| k % 4 == 0, 400);
+    assert!((share - 0.25).abs() < 0.05, "{share}");
+    assert!(stops.iter().all(|s| !*s));
+}
+
+/// The actuator limits' validation: a negative or non-finite anti-windup window is refused by
+/// `Controller::new`, as limits out of order are; window 0 and the default are accepted.
+#[test]
+fn actuator_limits_refuse_a_negative_or_non_finite_window() {
+    use aerial_arm_control::ActuatorLimits;
+    let with = |l: ActuatorLimits| {
+        let mut cfg = config(Preset::Default);
+        cfg.actuator_limits = Some(l);
+        Controller::new(cfg)
+    };
+    for w in [-0.1, f64::NAN, f64::INFINITY] {
+        let l = ActuatorLimits {
+            anti_windup_window: w,
+            ..Default::default()
+        };
+        let e = with(l).expect_err("a bad window is refused");
+        assert!(
+            e.to_string().contains("anti-windup window")
+                || e.to_string().contains("anti_windup_window"),
+            "{e}"
+        );
+    }
+    let reversed = ActuatorLimits {
+        thrust_min: 10.0,
+        thrust_max: 5.0,
+        ..Default::default()
+    };
+    assert!(with(reversed).is_err());
+    for w in [0.0, ActuatorLimits::default().anti_windup_window] {
+        assert!(
+            with(ActuatorLimits {
+                anti_windup_window: w,
+                ..Default::default()
+            })
+            .is_ok()
+        );
+    }
+    assert_eq!(ActuatorLimits::default().anti_windup_window, 0.2);
 }

@@ -547,7 +547,7 @@ fn config_fields() -> Table<ControllerConfig> {
     .min(0.0)
     .boolean(
         "anti_windup_enabled",
-        "The error of a channel whose command an actuator limit cut does not drive the adaptive update (when actuator_limits_enabled)",
+        "The error of a channel does not drive the adaptive update at a sample where an actuator limit cut its command in the direction the update would push, if it did at most samples of the last anti_windup_window (when actuator_limits_enabled)",
         |c| c.actuator_limits.clone().unwrap_or_default().anti_windup,
         |c, v| {
             if let Some(l) = &mut c.actuator_limits {
@@ -555,6 +555,14 @@ fn config_fields() -> Table<ControllerConfig> {
             }
         },
     )
+    .scalar(
+        "anti_windup_window",
+        "s",
+        "Time constant over which the anti-windup averages a channel's share of cut samples; 0: every cut sample stops the update (when actuator_limits_enabled)",
+        limit_get(|l| l.anti_windup_window),
+        limit_set(|l, v| l.anti_windup_window = v),
+    )
+    .min(0.0)
     .scalar_field(
         "dls_threshold",
         "1",

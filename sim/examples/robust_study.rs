@@ -150,9 +150,19 @@ fn main() {
                             let ok = matches!(r.outcome, aerial_arm_sim::Outcome::Completed);
                             let pick = s.plant.payload.pick_time;
                             let mut m = [0.0f64; 5];
-                            for x in r.samples.iter().filter(|x| {
-                                x.time >= 2.0
-                                    && !(pick >= 0.0 && x.time >= pick && x.time < pick + 2.0)
+                            // WINDOW="A,B": the errors over [A, B) s only (e.g. after a
+                            // release), instead of the tracking windows.
+                            let window: Option<(f64, f64)> =
+                                std::env::var("WINDOW").ok().map(|w| {
+                                    let (a, b) = w.split_once(',').unwrap();
+                                    (a.parse().unwrap(), b.parse().unwrap())
+                                });
+                            for x in r.samples.iter().filter(|x| match window {
+                                Some((a, b)) => (a..b).contains(&x.time),
+                                None => {
+                                    x.time >= 2.0
+                                        && !(pick >= 0.0 && x.time >= pick && x.time < pick + 2.0)
+                                }
                             }) {
                                 let e = x.errors;
                                 for (mm, v) in m.iter_mut().zip([
@@ -287,6 +297,23 @@ fn variant(s: &mut Scenario, v: &str) {
                 s.plant.thrust_limits_enabled = true;
                 s.plant.thrust_max = x();
             }
+            // A payload of x kg picked up at 20 s, whatever the PAYLOAD argument.
+            "paym" => {
+                s.plant.payload.mass = x();
+                s.plant.payload.pick_time = 20.0;
+            }
+            // Joint torque limits of x N m on the plant, and the controller told of them
+            // (rotor limits wide: 15 N).
+            "jlimits" => {
+                s.plant.joint_torque_limits_enabled = true;
+                s.plant.joint_torque_max = x();
+                c.actuator_limits = Some(aerial_arm_control::ActuatorLimits {
+                    joint_torque_max: x(),
+                    ..Default::default()
+                });
+            }
+            "release" => s.plant.payload.release_time = x(),
+            "awwindow" => c.actuator_limits.as_mut().unwrap().anti_windup_window = x(),
             "nowindup" => c.actuator_limits.as_mut().unwrap().anti_windup = false,
             "lemniscate" => {
                 let t = &mut s.trajectory;

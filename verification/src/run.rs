@@ -363,6 +363,7 @@ pub fn run(
                 arr("delta_hat_mass_q", 5),
                 arr("theta_hat", 7),
                 arr("cut_channels", 11),
+                arr("frozen_channels", 11),
             ]
             .concat(),
             [
@@ -408,6 +409,7 @@ pub fn run(
     ];
     let i_thrust = ix(&ctrl_names, "rotor_thrust", 4);
     let i_cut = ix(&ctrl_names, "cut_channels", 11);
+    let i_frozen = ix(&ctrl_names, "frozen_channels", 11);
     let (i_vo, i_vi) = (idx(&ctrl_names, "V_o"), idx(&ctrl_names, "V_i"));
     let (i_pe, i_qe) = (ix(&plant_names, "p_e", 3), ix(&plant_names, "q_e", 4));
     let i_xi = xi_parts(&plant_names, ["true_p_b", "true_phi_b", "true_q"]);
@@ -454,10 +456,6 @@ pub fn run(
     let mut errors = Errors::default();
     let mut negative = 0usize;
     let mut saturated = 0usize;
-    let anti_windup = controller
-        .actuator_limits
-        .as_ref()
-        .is_some_and(|l| l.anti_windup);
     let mut outcome = Outcome::Completed;
     let wall = Instant::now();
     for k in 0..=steps {
@@ -528,14 +526,14 @@ pub fn run(
                 chi_hat: law.weights().to_vec(),
                 basis: law.basis_at(&y_xi),
             });
-            // The FMU's anti-windup: the channels whose command a limit cut do not drive the
-            // update.
-            let cut: [bool; 11] = std::array::from_fn(|j| ct.values[i_cut[j]] != 0.0);
-            if cut.iter().any(|c| *c) {
+            // The FMU's anti-windup: the channels it reports frozen do not drive the update
+            // (which channels, from the limits' cut and how long it lasts, is the control
+            // crate's `anti_windup_frozen`, tested there).
+            if i_cut.iter().any(|&j| ct.values[j] != 0.0) {
                 saturated += 1;
             }
             if controller.adaptive_enabled {
-                let frozen = if anti_windup { cut } else { [false; 11] };
+                let frozen: [bool; 11] = std::array::from_fn(|j| ct.values[i_frozen[j]] != 0.0);
                 let (e, e_dot) =
                     aerial_arm_control::anti_windup_errors(&frozen, &meas.into(), &meas_dot.into());
                 law.update(&y_xi, &e, &e_dot, controller.period);

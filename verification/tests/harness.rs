@@ -83,6 +83,54 @@ fn default_scenario_passes_every_check() {
     );
 }
 
+/// Tight rotors through the FMUs: the Plant FMU clips each rotor at 7 N (hover needs 5.6 N)
+/// and the Controller FMU allocates within that. With the default anti-windup window the
+/// short, frequent cuts of the collective leave the vertical estimate free to adapt and the
+/// case study tracks; with window 0 (every cut sample stops the update) the vertical estimate
+/// starves and tracking fails (measured: max ||e_p|| 0.0120 against 0.0264 m, in process, seed
+/// 1). In both, the Lyapunov check's reconstruction of the update law, which follows the
+/// FMU's `frozen_channels`, is the FMU's estimate: at window 0 channels are frozen at many
+/// samples, so a reconstruction that followed `cut_channels` instead would not be.
+#[test]
+fn tight_rotor_limits_track_with_the_default_anti_windup_and_not_with_a_zero_window() {
+    let base = scenario("case-study");
+    let f = fmus(&base);
+    let mut tracking = Vec::new();
+    for window in [0.2, 0.0] {
+        let mut s = base.clone();
+        s.plant
+            .parameters
+            .insert("thrust_limits_enabled".into(), toml::Value::Boolean(true));
+        s.plant
+            .parameters
+            .insert("thrust_max".into(), toml::Value::Float(7.0));
+        s.controller
+            .parameters
+            .insert("actuator_limits_enabled".into(), toml::Value::Boolean(true));
+        set(&mut s, "thrust_max", 7.0);
+        set(&mut s, "anti_windup_window", window);
+        let rec = run(&s, &f, None, &[], false, "", &|_| {}).unwrap();
+        assert_eq!(rec.outcome, Outcome::Completed, "window {window}");
+        let lyap = decide(&s, &rec)
+            .into_iter()
+            .find(|c| c.id == "lyapunov")
+            .unwrap();
+        let law = lyap
+            .criteria
+            .iter()
+            .find(|c| c.quantity == "inner decision: max |delta_hat - Lambda chi_hat|")
+            .expect("the inner decision compares the estimate with the law");
+        assert!(law.holds, "window {window}: {law:?}");
+        let end = s.experiment.start_time + s.experiment.transient;
+        let summary = RunSummary::of(&rec, end, &s.checks);
+        let t = checks::tracking(&s.checks, s.experiment.transient, &summary, None);
+        verdict_is_its_criteria(&t);
+        tracking.push((t.passed, summary.after_transient.e_p.max));
+    }
+    assert!(tracking[0].0, "default window: {tracking:?}");
+    assert!(!tracking[1].0, "window 0: {tracking:?}");
+}
+
 /// A negative gain fails the Hurwitz check (read back from the Controller FMU it was set on).
 #[test]
 fn negative_gain_fails_hurwitz() {

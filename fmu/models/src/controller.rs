@@ -215,8 +215,14 @@ fn outputs() -> Table<Output> {
     .array_out(
         "cut_channels",
         "1",
-        "1 for each channel (xi order: p, psi, theta, phi, q) whose command a limit cut at this sample, else 0; with anti_windup_enabled its error does not drive the adaptive update",
+        "1 for each channel (xi order: p, psi, theta, phi, q) whose command a limit cut at this sample, else 0",
         |o| std::array::from_fn::<f64, 11, _>(|i| f64::from(u8::from(o.diagnostics.cut_channels[i]))),
+    )
+    .array_out(
+        "frozen_channels",
+        "1",
+        "1 for each channel (xi order) whose error does not drive the adaptive update at this sample (anti_windup_enabled: cut in the direction its update pushes, at most samples of the last anti_windup_window), else 0",
+        |o| std::array::from_fn::<f64, 11, _>(|i| f64::from(u8::from(o.diagnostics.frozen_channels[i]))),
     );
     f
 }
@@ -544,7 +550,7 @@ impl Slave for Controller {
             Ok(())
         } else {
             Err(SlaveError::error(
-                "controller state rejected: wrong number of adaptive weights or non-finite values",
+                "controller state rejected: wrong number of adaptive weights, non-finite values or anti-windup shares outside [0, 1]",
             ))
         }
     }
