@@ -372,9 +372,17 @@ impl Adaptive {
     }
 
     /// The same estimator with the mass-parameter regressor `mass` beside the RBF network, with
-    /// the adaptation gains `Gamma_p = mass.rate / scale_p` (see [`MassAdaptation`]).
+    /// the adaptation gains `Gamma_p = mass.rate / scale_p` (`mass.payload_rate / scale_p` for
+    /// the payload; see [`MassAdaptation`]).
     pub fn with_mass(mut self, mass: MassAdaptation, scale: &[f64; MASS_PARAMETERS]) -> Self {
-        self.gamma = std::array::from_fn(|p| mass.rate / scale[p].max(f64::MIN_POSITIVE));
+        self.gamma = std::array::from_fn(|p| {
+            let rate = if p == MASS_PARAMETERS - 1 {
+                mass.payload_rate
+            } else {
+                mass.rate
+            };
+            rate / scale[p].max(f64::MIN_POSITIVE)
+        });
         self.mass = Some(mass);
         self
     }
@@ -636,8 +644,18 @@ pub fn inner_lyapunov(
 #[serde(deny_unknown_fields)]
 pub struct MassAdaptation {
     /// The adaptation rate `gamma` (1/s^3 in the position channels' units): `Gamma_p` times
-    /// the largest `|W_p|^2`.
+    /// the largest `|W_p|^2`, for the vehicle's and the links' masses.
     pub rate: f64,
+    /// The same for the payload's mass (1/s^3). A payload arrives as a step at a pick-up,
+    /// where the bodies' mass errors are constant: its estimate must settle within the 2 s
+    /// after the pick-up, theirs can average the noise for longer. Measured (in process,
+    /// 100 runs at level P3, [`MassAdaptation::preset`]'s other settings), tracking passes
+    /// with a payload of exactly 0.1 kg / up to 0.1 kg / up to 0.05 kg, for a payload rate of
+    /// `rate` times: 1: 0 (of 40) / 54 / 100 (of 40 at up to 0.05 kg); 2: 0 (of 40); 2.5: 49
+    /// / 97 / 100; 3: 96 / 97 / 100; 3.5: 96 / 97 / 99; 4: 35 / - / 39 (of 40); 6: 31 / - /
+    /// 38 (of 40). Faster lets the noise through the wrist's large lever (`e_o` grows).
+    #[serde(default = "default_payload_rate")]
+    pub payload_rate: f64,
     /// Lower bound of each estimated mass deviation (kg): vehicle, links 1..5, payload.
     pub lower: [f64; MASS_PARAMETERS],
     /// Upper bound of each estimated mass deviation (kg).
@@ -646,9 +664,15 @@ pub struct MassAdaptation {
     pub payload_point: [f64; 3],
 }
 
+/// [`MassAdaptation::payload_rate`] of the `default` preset (1/s^3): three times its `rate`.
+fn default_payload_rate() -> f64 {
+    75.0
+}
+
 impl MassAdaptation {
-    /// Rate `rate` (1/s^3), each body's mass allowed to be off by `relative` of its value in
-    /// `params`, a payload in `[0, payload_max]` (kg) at the end effector's origin.
+    /// Rate `rate` (1/s^3) for every mass, the payload's included, each body's mass allowed
+    /// to be off by `relative` of its value in `params`, a payload in `[0, payload_max]` (kg)
+    /// at the end effector's origin.
     pub fn new(
         params: &aerial_arm_model::Params,
         rate: f64,
@@ -665,6 +689,7 @@ impl MassAdaptation {
         lower[MASS_PARAMETERS - 1] = 0.0;
         MassAdaptation {
             rate,
+            payload_rate: rate,
             lower,
             upper,
             payload_point: [0.0; 3],
@@ -672,16 +697,26 @@ impl MassAdaptation {
     }
 
     /// The `default` preset's: rate 25 1/s^3 (measured with `sim/examples/robust_study.rs` on
-    /// level P3 of the README, 40 runs: tracking passed in 26 at 50, 34 at 25, 29 at 5), each
-    /// body's mass within +-50 %, a payload of up to 0.2 kg.
+    /// level P3 of the README, 40 runs: tracking passed in 26 at 50, 34 at 25, 29 at 5), the
+    /// payload's 75 1/s^3 ([`MassAdaptation::payload_rate`]), each body's mass within +-50 %,
+    /// a payload of up to 0.2 kg.
     pub fn preset(params: &aerial_arm_model::Params) -> Self {
-        Self::new(params, 25.0, 0.5, 0.2)
+        MassAdaptation {
+            payload_rate: default_payload_rate(),
+            ..Self::new(params, 25.0, 0.5, 0.2)
+        }
     }
 
-    /// Checks a positive finite rate, finite ordered bounds and a finite payload point.
+    /// Checks positive finite rates, finite ordered bounds and a finite payload point.
     pub fn validate(&self) -> Result<(), String> {
         if !(self.rate.is_finite() && self.rate > 0.0) {
             return Err(format!("rate must be finite and > 0, got {}", self.rate));
+        }
+        if !(self.payload_rate.is_finite() && self.payload_rate > 0.0) {
+            return Err(format!(
+                "payload_rate must be finite and > 0, got {}",
+                self.payload_rate
+            ));
         }
         for p in 0..MASS_PARAMETERS {
             let (lo, up) = (self.lower[p], self.upper[p]);

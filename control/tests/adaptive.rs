@@ -416,10 +416,14 @@ fn channel_by_hand() {
     assert!(bad.p_z().cholesky().is_none());
 }
 
-/// A mass-regressor estimator with random bounds wide enough not to bind.
+/// A mass-regressor estimator with random bounds wide enough not to bind, the payload at
+/// three times the bodies' rate (as the default preset's).
 fn mass_adaptive(b: [f64; NDOF], rate: f64) -> Adaptive {
     let params = aerial_arm_model::Params::default();
-    let mass = MassAdaptation::new(&params, rate, 0.5, 0.2);
+    let mass = MassAdaptation {
+        payload_rate: 3.0 * rate,
+        ..MassAdaptation::new(&params, rate, 0.5, 0.2)
+    };
     let scale = [1.0, 2.0, 10.0, 50.0, 100.0, 1e3, 1e4];
     Adaptive::new(
         RbfConfig::along_case_study(3, Vector3::zeros()),
@@ -515,4 +519,37 @@ fn mass_adaptation_bounds() {
     bad = m.clone();
     bad.rate = 0.0;
     assert!(bad.validate().is_err());
+    for r in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        bad = m.clone();
+        bad.payload_rate = r;
+        assert!(bad.validate().unwrap_err().contains("payload_rate"), "{r}");
+    }
+}
+
+/// `Gamma_p = rate / scale_p` for the bodies' masses and `payload_rate / scale_p` for the
+/// payload's; `new` gives every mass one rate, the preset the payload three times the
+/// bodies' 25 1/s^3.
+#[test]
+fn mass_adaptation_gains_use_the_payloads_own_rate() {
+    let p = aerial_arm_model::Params::default();
+    let scale = [1.0, 2.0, 10.0, 50.0, 100.0, 1e3, 1e4];
+    let mass = MassAdaptation {
+        payload_rate: 60.0,
+        ..MassAdaptation::new(&p, 20.0, 0.5, 0.2)
+    };
+    let a = Adaptive::new(
+        RbfConfig::along_case_study(3, Vector3::zeros()),
+        [4.0; NDOF],
+        [1.0; NDOF],
+        None,
+    )
+    .with_mass(mass, &scale);
+    for (k, g) in a.gamma().iter().enumerate() {
+        let rate = if k == 6 { 60.0 } else { 20.0 };
+        assert_relative_eq!(*g, rate / scale[k]);
+    }
+    let uniform = MassAdaptation::new(&p, 20.0, 0.5, 0.2);
+    assert_eq!(uniform.payload_rate, uniform.rate);
+    let preset = MassAdaptation::preset(&p);
+    assert_eq!((preset.rate, preset.payload_rate), (25.0, 75.0));
 }

@@ -468,6 +468,22 @@ fn config_fields() -> Table<ControllerConfig> {
     )
     .min(0.0)
     .scalar(
+        "mass_adaptation_payload_rate",
+        "1/s3",
+        "Adaptation rate of the payload's mass in the mass regressor (Gamma = rate / max |W|^2 as for mass_adaptation_rate): a payload arrives as a step at a pick-up and must be identified within seconds (when mass_adaptation_enabled)",
+        |c| {
+            let m = c.mass_adaptation.clone();
+            m.unwrap_or_else(|| MassAdaptation::preset(&c.params))
+                .payload_rate
+        },
+        |c, v| {
+            if let Some(m) = &mut c.mass_adaptation {
+                m.payload_rate = v;
+            }
+        },
+    )
+    .min(0.0)
+    .scalar(
         "mass_payload_max",
         "kg",
         "Largest payload mass the mass regressor may estimate (when mass_adaptation_enabled)",

@@ -283,6 +283,7 @@ fn variant(s: &mut Scenario, v: &str) {
             "noproj" => c.projection_radius = None,
             "nomass" => c.mass_adaptation = None,
             "mrate" => c.mass_adaptation.as_mut().unwrap().rate = x(),
+            "prate" => c.mass_adaptation.as_mut().unwrap().payload_rate = x(),
             // Thrust limits [0, x] N per rotor on the plant, and the controller told of them.
             "limits" => {
                 s.plant.thrust_limits_enabled = true;
