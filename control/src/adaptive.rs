@@ -651,7 +651,7 @@ pub struct MassAdaptation {
     /// after the pick-up, theirs can average the noise for longer. Measured (in process,
     /// 100 runs at level P3, [`MassAdaptation::preset`]'s other settings), tracking passes
     /// with a payload of exactly 0.1 kg / up to 0.1 kg / up to 0.05 kg, for a payload rate of
-    /// `rate` times: 1: 0 (of 40) / 54 / 100 (of 40 at up to 0.05 kg); 2: 0 (of 40); 2.5: 49
+    /// `rate` times: 1: 0 / 54 / 100; 2: 0 (of 40) / - / 40 (of 40); 2.5: 49
     /// / 97 / 100; 3: 96 / 97 / 100; 3.5: 96 / 97 / 99; 4: 35 / - / 39 (of 40); 6: 31 / - /
     /// 38 (of 40). Faster lets the noise through the wrist's large lever (`e_o` grows).
     #[serde(default = "default_payload_rate")]
