@@ -703,16 +703,14 @@ impl Controller {
         // priority (roll/pitch, then thrust, then yaw) and the joint torques clipped.
         let mut cut_channels = [false; NDOF];
         // What the limits withheld, `u` requested minus `u` delivered (N, N m), in the rows of
-        // eq. (11), and whether a cut roll/pitch torque withheld the position channels' actuator.
+        // eq. (11).
         let mut deficit = Vector11::zeros();
-        let mut tilt_cut = false;
         let (rotor_thrust, tau) = match &self.config.actuator_limits {
             Some(l) => {
                 let f = self
                     .allocation
                     .rotor_forces_within(&wrench, l.thrust_min, l.thrust_max);
-                let [thrust_cut, tilt, yaw_cut] = f.cut;
-                tilt_cut = tilt;
+                let [thrust_cut, tilt_cut, yaw_cut] = f.cut;
                 if thrust_cut || tilt_cut {
                     cut_channels[..3].fill(true);
                 }
@@ -786,7 +784,8 @@ impl Controller {
             Some(l) if l.anti_windup => anti_windup_frozen(
                 &Withheld {
                     cut: cut_channels,
-                    tilt_cut,
+                    // Marked exactly when the roll/pitch torques were cut.
+                    tilt_cut: cut_channels[index::THETA],
                     push: self.adaptive.update_direction(&xi_err, &xi_err_dot),
                     deficit,
                 },

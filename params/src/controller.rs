@@ -141,6 +141,30 @@ fn limit_set(
     }
 }
 
+/// The getter of one mass-regressor setting: the configured one, or the preset's when the
+/// regressor is off.
+fn mass_get(
+    get: fn(&MassAdaptation) -> f64,
+) -> impl Fn(&ControllerConfig) -> f64 + Send + Sync + 'static {
+    move |c| {
+        c.mass_adaptation
+            .as_ref()
+            .map_or_else(|| get(&MassAdaptation::preset(&c.params)), get)
+    }
+}
+
+/// The setter of one mass-regressor setting: applied only when the regressor is on (after
+/// `mass_adaptation_enabled`, in table order).
+fn mass_set(
+    set: fn(&mut MassAdaptation, f64),
+) -> impl Fn(&mut ControllerConfig, f64) + Send + Sync + 'static {
+    move |c, v| {
+        if let Some(m) = &mut c.mass_adaptation {
+            set(m, v);
+        }
+    }
+}
+
 /// The parameters of the Controller FMU, in declaration order, with the start values of the
 /// `default` preset. The preset comes first: setting it resets the configuration to the
 /// preset's, and the entries after it overwrite what they set.
@@ -456,46 +480,24 @@ fn config_fields() -> Table<ControllerConfig> {
         "mass_adaptation_rate",
         "1/s3",
         "Adaptation rate gamma of the mass regressor (Gamma_p = gamma / max |W_p|^2; when mass_adaptation_enabled)",
-        |c| {
-            let m = c.mass_adaptation.clone();
-            m.unwrap_or_else(|| MassAdaptation::preset(&c.params)).rate
-        },
-        |c, v| {
-            if let Some(m) = &mut c.mass_adaptation {
-                m.rate = v;
-            }
-        },
+        mass_get(|m| m.rate),
+        mass_set(|m, v| m.rate = v),
     )
     .min(0.0)
     .scalar(
         "mass_adaptation_payload_rate",
         "1/s3",
         "Adaptation rate of the payload's mass in the mass regressor (Gamma = rate / max |W|^2 as for mass_adaptation_rate): a payload arrives as a step at a pick-up and must be identified within seconds (when mass_adaptation_enabled)",
-        |c| {
-            let m = c.mass_adaptation.clone();
-            m.unwrap_or_else(|| MassAdaptation::preset(&c.params))
-                .payload_rate
-        },
-        |c, v| {
-            if let Some(m) = &mut c.mass_adaptation {
-                m.payload_rate = v;
-            }
-        },
+        mass_get(|m| m.payload_rate),
+        mass_set(|m, v| m.payload_rate = v),
     )
     .min(0.0)
     .scalar(
         "mass_payload_max",
         "kg",
         "Largest payload mass the mass regressor may estimate (when mass_adaptation_enabled)",
-        |c| {
-            let m = c.mass_adaptation.clone();
-            m.unwrap_or_else(|| MassAdaptation::preset(&c.params)).upper[6]
-        },
-        |c, v| {
-            if let Some(m) = &mut c.mass_adaptation {
-                m.upper[6] = v;
-            }
-        },
+        mass_get(|m| m.upper[6]),
+        mass_set(|m, v| m.upper[6] = v),
     )
     .min(0.0)
     .scalar_field(
