@@ -92,7 +92,7 @@ const HEADER_LEN: usize = 8 + 4 + 8 + 4;
 
 /// A saved FMU state (`fmi2FMUstate` points to one).
 #[repr(C)]
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Snapshot {
     #[serde(skip)]
     pub(crate) magic: u64,
@@ -120,12 +120,6 @@ pub(crate) struct Serialized(std::sync::OnceLock<Vec<u8>>);
 impl Clone for Serialized {
     fn clone(&self) -> Self {
         Serialized::default()
-    }
-}
-
-impl PartialEq for Serialized {
-    fn eq(&self, _: &Self) -> bool {
-        true
     }
 }
 
@@ -724,8 +718,17 @@ impl<M: Slave> Instance<M> {
 
 #[cfg(test)]
 mod tests {
-    use super::model_state;
+    use super::{model_state, snapshot_magic};
     use serde::{Deserialize, Serialize};
+
+    /// The magic is FNV-1a 64: the test vectors of its reference (L. C. Noll, "FNV Hash",
+    /// http://www.isthe.com/chongo/tech/comp/fnv/, and the IETF draft draft-eastlake-fnv).
+    #[test]
+    fn the_snapshot_magic_is_fnv1a_64() {
+        assert_eq!(snapshot_magic(""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(snapshot_magic("a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(snapshot_magic("foobar"), 0x8594_4171_f739_67e8);
+    }
 
     #[derive(Debug, PartialEq, Serialize, Deserialize)]
     struct Holder(#[serde(with = "model_state")] Option<Vec<u8>>);
@@ -751,9 +754,22 @@ mod tests {
             serde_json::from_str::<Holder>("[123,125]").unwrap(),
             Holder(Some(b"{}".to_vec()))
         );
-        // Not bytes: refused.
+        // Not bytes: refused, saying what was expected.
         for bad in ["[256]", "[-1]", "1.5", "{}", "[\"a\"]"] {
             assert!(serde_json::from_str::<Holder>(bad).is_err(), "{bad}");
         }
+        for bad in ["1.5", "{}", "true"] {
+            let e = serde_json::from_str::<Holder>(bad).unwrap_err().to_string();
+            assert!(
+                e.contains("null, a string or an array of bytes"),
+                "{bad}: {e}"
+            );
+        }
+        // A format with a byte type (not JSON) hands the bytes over as they are.
+        use serde::de::value::{BytesDeserializer, Error};
+        assert_eq!(
+            model_state::deserialize(BytesDeserializer::<Error>::new(&[0xff, 0x00])).unwrap(),
+            Some(vec![0xff, 0x00])
+        );
     }
 }

@@ -5,7 +5,8 @@
 //!
 //! Variables: Integer parameter `mode` (0 normal, 1 panic in `fmi2DoStep`, 2 `fmi2Discard` from
 //! `fmi2DoStep`, 3 panic when outputs are calculated, 4 panic while building the model at
-//! `fmi2ExitInitializationMode`), Real input `u`, Real output `y = u + time`, a Real parameter
+//! `fmi2ExitInitializationMode`, 5 an `fmi2Fatal` error returned by `fmi2DoStep`, 6 an event
+//! reported by each calculation of the outputs and each step), Real input `u`, Real output `y = u + time`, a Real parameter
 //! `gain` in [0, 10].
 
 use std::sync::OnceLock;
@@ -25,7 +26,7 @@ fn vars() -> &'static (Described, Vars) {
     V.get_or_init(|| {
         let mut b = Builder::new("Probe", "Probe", "Test slave of the aerial-arm testkit");
         b.default_experiment(0.0, 1.0, 0.004);
-        let mode = b.int_parameter("mode", 0, 0, 4, "What to do wrong");
+        let mode = b.int_parameter("mode", 0, 0, 6, "What to do wrong");
         let gain = b.parameter_in("gain", "1", 1.0, Some(0.0), Some(10.0), "A gain");
         let u = b.inputs("u", "1", &[0.0], "Input")[0];
         let y = b.output("y", "1", true, "u + time");
@@ -38,6 +39,8 @@ fn vars() -> &'static (Described, Vars) {
 pub struct Probe {
     mode: i32,
     gain: f64,
+    /// Events since the last [`Slave::events`] (mode 6).
+    events: Vec<String>,
 }
 
 impl Slave for Probe {
@@ -54,6 +57,7 @@ impl Slave for Probe {
         Ok(Probe {
             mode,
             gain: values.real(v.gain),
+            events: Vec::new(),
         })
     }
 
@@ -63,16 +67,33 @@ impl Slave for Probe {
             panic!("probe: panic in calculate");
         }
         values.real[v.y as usize] = self.gain * values.real(v.u) + time;
+        if self.mode == 6 {
+            self.events
+                .push(format!("probe: outputs calculated at t = {time} s"));
+        }
         Ok(())
     }
 
-    fn do_step(&mut self, _values: &mut Values, _time: f64, _h: f64) -> Result<(), SlaveError> {
+    fn events(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.events)
+    }
+
+    fn do_step(&mut self, _values: &mut Values, time: f64, h: f64) -> Result<(), SlaveError> {
         match self.mode {
             1 => panic!("probe: panic in do_step"),
             2 => Err(SlaveError {
                 status: Status::Discard,
                 message: "probe: step discarded".into(),
             }),
+            5 => Err(SlaveError {
+                status: Status::Fatal,
+                message: "probe: the model cannot go on".into(),
+            }),
+            6 => {
+                self.events
+                    .push(format!("probe: stepped from {time} s by {h} s"));
+                Ok(())
+            }
             _ => Ok(()),
         }
     }

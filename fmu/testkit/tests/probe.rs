@@ -135,11 +135,97 @@ fn direct_feedthrough_and_ranges() {
     // Integer and Real bounds.
     let j = k.instantiate();
     i.clear_log();
-    let s = j.set_integer("mode", 5);
-    j.assert_error(s, &["`mode` = 5 is outside [0, 4]"]);
+    let s = j.set_integer("mode", 7);
+    j.assert_error(s, &["`mode` = 7 is outside [0, 6]"]);
     let j = k.instantiate();
     let s = j.set_real("gain", 10.5);
     j.assert_error(s, &["`gain` = 10.5 is outside [0, 10]"]);
+}
+
+/// fmi2Fatal returned by the model (not a panic) is as final as a panic's (FMI 2.0 §2.1.3:
+/// "the model computations are irreparably corrupted"): the instance is in `Fatal`, from which
+/// only fmi2FreeInstance is legal, and the message is logged as the model gave it.
+#[test]
+fn a_fatal_error_of_the_model_is_final() {
+    let k = probe();
+    let i = k.instantiate();
+    assert_eq!(i.set_integer("mode", 5), Status::Ok);
+    i.init();
+    assert_eq!(i.step(0.0, 0.004), Status::Fatal);
+    assert!(
+        i.records()
+            .iter()
+            .any(|r| r.status() == Status::Fatal
+                && r.text().contains("probe: the model cannot go on")),
+        "{:?}",
+        i.records()
+    );
+    assert_eq!(checks::state_of(&i), State::Fatal);
+    assert_ne!(i.reset(), Status::Ok);
+}
+
+/// The model's events (Slave::events) are logged with fmi2OK under `logEvents`, those of a
+/// calculation of the outputs as well as those of a step, and only when `logEvents` is on.
+#[test]
+fn the_model_s_events_are_logged_under_log_events() {
+    let k = probe();
+    let events = |i: &Instance<'_>| -> Vec<String> {
+        i.records()
+            .iter()
+            .filter(|r| r.text().contains("probe: "))
+            .map(|r| {
+                assert_eq!(r.status(), Status::Ok, "{r:?}");
+                assert_eq!(r.category.as_deref(), Some("logEvents"), "{r:?}");
+                r.text().to_owned()
+            })
+            .collect()
+    };
+    let i = k.instantiate_logging(false);
+    assert_eq!(i.set_debug_logging(true, &["logEvents"]), Status::Ok);
+    assert_eq!(i.set_integer("mode", 6), Status::Ok);
+    i.init();
+    assert_eq!(i.get_real("y"), 0.0);
+    assert_eq!(i.step(0.0, 0.5), Status::Ok);
+    assert_eq!(i.get_real("y"), 0.5);
+    let got = events(&i);
+    for want in [
+        "probe: outputs calculated at t = 0 s",
+        "probe: stepped from 0 s by 0.5 s",
+        "probe: outputs calculated at t = 0.5 s",
+    ] {
+        assert!(
+            got.iter().any(|m| m.contains(want)),
+            "no `{want}` in {got:?}"
+        );
+    }
+    // logEvents off: the events are drained, not logged.
+    let j = k.instantiate_logging(false);
+    assert_eq!(j.set_integer("mode", 6), Status::Ok);
+    j.init();
+    assert_eq!(j.step(0.0, 0.5), Status::Ok);
+    assert_eq!(j.get_real("y"), 0.5);
+    assert!(events(&j).is_empty(), "{:?}", j.records());
+}
+
+/// fmi2DoStep's currentCommunicationPoint must be the FMU's time to within 1e-9 (1 + |t|) s
+/// (the rounding of a master that adds its steps up): absolute near t = 0, relative far from it.
+#[test]
+fn the_communication_point_matches_the_time_to_a_relative_tolerance() {
+    let k = probe();
+    let i = k.instantiate();
+    i.init();
+    // At t = 0 the tolerance is 1e-9 s.
+    assert_eq!(i.step(0.5e-9, 100.0), Status::Ok, "{:?}", i.errors());
+    // At t = 100 s it is 1.01e-7 s.
+    let t = 0.5e-9 + 100.0;
+    assert_eq!(i.step(t + 5e-8, 1.0), Status::Ok, "{:?}", i.errors());
+    let t = t + 5e-8 + 1.0;
+    let s = i.step(t + 3e-7, 1.0);
+    i.assert_error(s, &["does not match the FMU's time"]);
+    let j = k.instantiate();
+    j.init();
+    let s = j.step(2e-9, 1.0);
+    j.assert_error(s, &["does not match the FMU's time"]);
 }
 
 #[test]

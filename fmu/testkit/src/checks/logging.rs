@@ -68,6 +68,23 @@ pub fn logger_contract(kit: &Kit) {
         status(unsafe { (kit.api.setup_experiment)(i.c(), fmi2True, -1.0, 0.0, fmi2False, 0.0) });
     assert_eq!(w, Status::Warning);
     assert!(i.records().is_empty());
+    // The tolerance must be finite and positive: zero and NaN are ignored with a warning too.
+    for tol in [0.0, f64::NAN, f64::INFINITY] {
+        let i = kit.instantiate_logging(true);
+        // SAFETY: as above.
+        let w = status(unsafe {
+            (kit.api.setup_experiment)(i.c(), fmi2True, tol, 0.0, fmi2False, 0.0)
+        });
+        assert_eq!(w, Status::Warning, "{}: tolerance = {tol}", kit.id());
+        assert!(
+            i.records()
+                .iter()
+                .any(|r| r.text().contains(&format!("tolerance = {tol} ignored"))),
+            "{}: {:?}",
+            kit.id(),
+            i.records()
+        );
+    }
     // Two instances: each logs to its own environment (checked by `records`).
     let (a, b) = (kit.instantiate_logging(true), kit.instantiate_logging(true));
     a.init();
