@@ -118,27 +118,45 @@ const DEFAULT_TILT_TIME_CONSTANT: f64 = 0.3;
 /// The start of `projection_radius` when projection is off (1).
 const PROJECTION_RADIUS_WHEN_OFF: f64 = 5.0;
 
+/// The getter of one setting of an optional section of the configuration (the actuator limits,
+/// the mass regressor): the configured one, or the one of `fallback` when the section is off.
+fn optional_get<S: 'static>(
+    section: fn(&ControllerConfig) -> Option<&S>,
+    fallback: fn(&ControllerConfig) -> S,
+    get: fn(&S) -> f64,
+) -> impl Fn(&ControllerConfig) -> f64 + Send + Sync + 'static {
+    move |c| section(c).map_or_else(|| get(&fallback(c)), get)
+}
+
+/// The setter of one setting of an optional section: applied only when the section is on (after
+/// its `..._enabled` switch, in table order).
+fn optional_set<S: 'static>(
+    section: fn(&mut ControllerConfig) -> Option<&mut S>,
+    set: fn(&mut S, f64),
+) -> impl Fn(&mut ControllerConfig, f64) + Send + Sync + 'static {
+    move |c, v| {
+        if let Some(s) = section(c) {
+            set(s, v);
+        }
+    }
+}
+
 /// The getter of one actuator limit: the configured one, or its default when the limits are off.
 fn limit_get(
     get: fn(&ActuatorLimits) -> f64,
 ) -> impl Fn(&ControllerConfig) -> f64 + Send + Sync + 'static {
-    move |c| {
-        c.actuator_limits
-            .as_ref()
-            .map_or_else(|| get(&ActuatorLimits::default()), get)
-    }
+    optional_get(
+        |c| c.actuator_limits.as_ref(),
+        |_| ActuatorLimits::default(),
+        get,
+    )
 }
 
-/// The setter of one actuator limit: applied only when the limits are on (after
-/// `actuator_limits_enabled`, in table order).
+/// The setter of one actuator limit (only when the limits are on).
 fn limit_set(
     set: fn(&mut ActuatorLimits, f64),
 ) -> impl Fn(&mut ControllerConfig, f64) + Send + Sync + 'static {
-    move |c, v| {
-        if let Some(l) = &mut c.actuator_limits {
-            set(l, v);
-        }
-    }
+    optional_set(|c| c.actuator_limits.as_mut(), set)
 }
 
 /// The getter of one mass-regressor setting: the configured one, or the preset's when the
@@ -146,23 +164,18 @@ fn limit_set(
 fn mass_get(
     get: fn(&MassAdaptation) -> f64,
 ) -> impl Fn(&ControllerConfig) -> f64 + Send + Sync + 'static {
-    move |c| {
-        c.mass_adaptation
-            .as_ref()
-            .map_or_else(|| get(&MassAdaptation::preset(&c.params)), get)
-    }
+    optional_get(
+        |c| c.mass_adaptation.as_ref(),
+        |c| MassAdaptation::preset(&c.params),
+        get,
+    )
 }
 
-/// The setter of one mass-regressor setting: applied only when the regressor is on (after
-/// `mass_adaptation_enabled`, in table order).
+/// The setter of one mass-regressor setting (only when the regressor is on).
 fn mass_set(
     set: fn(&mut MassAdaptation, f64),
 ) -> impl Fn(&mut ControllerConfig, f64) + Send + Sync + 'static {
-    move |c, v| {
-        if let Some(m) = &mut c.mass_adaptation {
-            set(m, v);
-        }
-    }
+    optional_set(|c| c.mass_adaptation.as_mut(), set)
 }
 
 /// The parameters of the Controller FMU, in declaration order, with the start values of the

@@ -104,6 +104,68 @@ mod tests {
         assert_eq!(p.from_named(&named(&p, &c)), Ok(c));
     }
 
+    /// The actuator limits' and the mass regressor's settings: while the section is off, a getter
+    /// gives the fallback (the limits' defaults, the preset's regressor) and a setter changes
+    /// nothing; once on, they read and write the configured section.
+    #[test]
+    fn optional_sections_read_their_fallback_when_off_and_write_only_when_on() {
+        use aerial_arm_control::{ActuatorLimits, MassAdaptation};
+        let p = controller();
+        let value = |c: &ControllerConfig, name: &str| {
+            let v = named(&p, c).into_iter().find(|(n, _)| n == name);
+            v.unwrap_or_else(|| panic!("no parameter {name}")).1.real()
+        };
+        let off = ControllerConfig {
+            actuator_limits: None,
+            mass_adaptation: None,
+            ..Default::default()
+        };
+        let preset = MassAdaptation::preset(&off.params);
+        let defaults = ActuatorLimits::default();
+        assert_eq!(value(&off, "thrust_max"), defaults.thrust_max);
+        assert_eq!(value(&off, "mass_adaptation_rate"), preset.rate);
+        assert_eq!(
+            value(&off, "mass_adaptation_payload_rate"),
+            preset.payload_rate
+        );
+        let set = |c: &ControllerConfig, name: &str, x: f64| {
+            let mut c = c.clone();
+            let values: Vec<(String, NamedValue)> = named(&p, &c)
+                .into_iter()
+                .map(|(n, v)| {
+                    if n == name {
+                        (n, NamedValue::Real(x))
+                    } else {
+                        (n, v)
+                    }
+                })
+                .collect();
+            let only = |v: &crate::Variable| v.name == name;
+            let values: Vec<NamedValue> = values.into_iter().map(|(_, v)| v).collect();
+            p.table.set_only(&mut c, &values, only);
+            c
+        };
+        assert_eq!(set(&off, "thrust_max", 99.0), off);
+        assert_eq!(set(&off, "mass_adaptation_rate", 99.0), off);
+        let on = ControllerConfig {
+            actuator_limits: Some(ActuatorLimits {
+                thrust_max: 12.5,
+                ..defaults
+            }),
+            mass_adaptation: Some(MassAdaptation {
+                rate: 3.0,
+                ..preset
+            }),
+            ..Default::default()
+        };
+        assert_eq!(value(&on, "thrust_max"), 12.5);
+        assert_eq!(value(&on, "mass_adaptation_rate"), 3.0);
+        let limits = set(&on, "thrust_max", 99.0).actuator_limits;
+        assert_eq!(limits.map(|l| l.thrust_max), Some(99.0));
+        let mass = set(&on, "mass_adaptation_rate", 99.0).mass_adaptation;
+        assert_eq!(mass.map(|m| m.rate), Some(99.0));
+    }
+
     #[test]
     fn the_preset_parameter_selects_the_preset() {
         let p = controller();
