@@ -1,13 +1,19 @@
 #!/usr/bin/env python3
 """One crate's mutation score, merged over the runs that scripts/mutants kept in
-target/mutants/CRATE/: the whole crate (`all`) or its shards (`shard-K-of-N`).
+target/mutants/CRATE/: the whole crate (`all`) or its shards (`shard-K-of-N`), each possibly
+spread over several sessions (`--resume`: the outcomes of the earlier parts are kept in
+RUN/parts/, the full list of the run's mutants in RUN/all-mutants.json).
 
 Usage: mutants_report.py DIR CRATE
+       mutants_report.py --remaining RUN
+The second form prints, one per line, an anchored regex (cargo-mutants' --re) for each mutant of
+the run RUN not yet caught, timed out or found unviable: what a resumed run has left to test.
 Prints the mutants caught, missed, timed out and unviable, the score (caught + timeout) /
-(caught + missed + timeout) (a mutant whose tests time out did not pass them: it hangs), how much of the crate the runs cover, the commit each run mutated, and every mutant
-missed. A run stopped before its end (no end time, or fewer outcomes than the mutants it found)
-is reported as such. Exit status 0 only when the runs cover the whole crate and the score is at
-least 90 %.
+(caught + missed + timeout) (a mutant whose tests time out did not pass them: it hangs), how
+much of the crate the runs cover, the commit each run mutated, and every mutant missed. A
+mutant tested in several parts counts once, with its last outcome. A run stopped before its
+end (no end time, or fewer mutants tested than it found) is reported as such. Exit status 0
+only when the runs cover the whole crate and the score is at least 90 %.
 """
 import json
 import pathlib
@@ -15,9 +21,59 @@ import re
 import sys
 
 THRESHOLD = 90.0
+KINDS = {"CaughtMutant": "caught", "MissedMutant": "missed", "Timeout": "timeout",
+         "Unviable": "unviable", "Failure": "failure"}
+
+
+def mutant_name(outcome):
+    s = outcome.get("scenario")
+    return s["Mutant"]["name"] if isinstance(s, dict) and "Mutant" in s else None
+
+
+def run_outcomes(d):
+    """The last outcome of every mutant a run tested over its parts, the mutants it found, and
+    whether its last part reached its end; None when it has no outcomes. Outcomes of mutants
+    not in the run's list are left out (cargo-mutants tests struct-field deletions that a
+    resumed run's --re does not select)."""
+    last = d / "mutants.out" / "outcomes.json"
+    parts = sorted((d / "parts").glob("*.json")) if (d / "parts").is_dir() else []
+    files = parts + ([last] if last.is_file() else [])
+    if not files:
+        return None
+    found = d / "all-mutants.json"
+    if not found.is_file():
+        found = d / "mutants.out" / "mutants.json"
+    names = {m["name"] for m in json.loads(found.read_text())} if found.is_file() else None
+    merged = {}
+    for p in files:
+        for x in json.loads(p.read_text()).get("outcomes", []):
+            name = mutant_name(x)
+            if name is not None and (names is None or name in names):
+                merged[name] = KINDS.get(x.get("summary"), "failure")
+    ended = last.is_file() and json.loads(last.read_text()).get("end_time") is not None
+    return merged, (len(names) if names is not None else None), ended, len(files)
+
+
+def rust_regex_escape(text):
+    """`regex::escape` of the Rust regex crate: a backslash before each of its meta characters."""
+    return "".join("\\" + c if c in "\\.+*?()|[]{}^$#&-~" else c for c in text)
+
+
+def remaining(d) -> int:
+    r = run_outcomes(d)
+    merged = r[0] if r else {}
+    found = d / "all-mutants.json"
+    if not found.is_file():
+        found = d / "mutants.out" / "mutants.json"
+    for m in json.loads(found.read_text()):
+        if merged.get(m["name"]) not in ("caught", "timeout", "unviable"):
+            print("^" + rust_regex_escape(m["name"]) + "$")
+    return 0
 
 
 def main() -> int:
+    if sys.argv[1] == "--remaining":
+        return remaining(pathlib.Path(sys.argv[2]))
     root, crate = pathlib.Path(sys.argv[1]), sys.argv[2]
     runs = sorted(d for d in root.glob("*") if d.is_dir()) if root.is_dir() else []
     if (root / "all").is_dir():
@@ -25,26 +81,31 @@ def main() -> int:
     if not runs:
         print(f"{crate}: no run in {root}")
         return 1
-    n = dict.fromkeys(("caught", "missed", "timeout", "unviable"), 0)
+    n = dict.fromkeys(("caught", "missed", "timeout", "unviable", "failure"), 0)
     missed, timeouts, commits, shards, total = [], [], set(), set(), None
-    unfinished = []
+    unfinished, sessions = [], 0
     for d in runs:
-        f = d / "mutants.out" / "outcomes.json"
-        if not f.is_file():
+        r = run_outcomes(d)
+        if r is None:
             print(f"{crate}: {d.name} has no outcomes (stopped, or its baseline failed: "
                   f"see {d}/mutants.out/log)")
             return 1
-        o = json.loads(f.read_text())
-        for k in n:
-            n[k] += o.get(k, 0)
-        # A run stopped before its end keeps the outcomes it reached (and no end time).
-        found = d / "mutants.out" / "mutants.json"
-        found = len(json.loads(found.read_text())) if found.is_file() else None
-        done = sum(1 for x in o.get("outcomes", []) if x.get("scenario") != "Baseline")
-        if o.get("end_time") is None or (found is not None and done < found):
-            unfinished.append(f"{d.name}: {done} of {found} mutants")
+        merged, found, ended, parts = r
+        sessions += parts
+        for name, kind in merged.items():
+            n[kind] += 1
+            if kind == "missed":
+                missed.append(name)
+            elif kind == "timeout":
+                timeouts.append(name)
+        if not ended or (found is not None and len(merged) < found):
+            unfinished.append(f"{d.name}: {len(merged)} of {found} mutants")
         commit = (d / "commit").read_text().splitlines() if (d / "commit").is_file() else ["?"]
-        commits.add(commit[0][:8] + (" with local changes" if any(commit[1:]) else ""))
+        label = commit[0][:8] + (" with local changes" if any(commit[1:]) else "")
+        if (d / "resumed").is_file():
+            resumed = [x[:8] for x in (d / "resumed").read_text().split()]
+            label += f" (resumed at {', '.join(resumed)})"
+        commits.add(label)
         m = re.fullmatch(r"shard-(\d+)-of-(\d+)", d.name)
         if m:
             shards.add(int(m[1]))
@@ -52,23 +113,22 @@ def main() -> int:
                 print(f"{crate}: shards of different counts in {root}")
                 return 1
             total = int(m[2])
-        for name, into in (("missed.txt", missed), ("timeout.txt", timeouts)):
-            p = d / "mutants.out" / name
-            if p.is_file():
-                into += [line for line in p.read_text().splitlines() if line]
     viable = n["caught"] + n["missed"] + n["timeout"]
     score = 100.0 * (n["caught"] + n["timeout"]) / viable if viable else float("nan")
     cover = "the whole crate" if not shards else f"{len(shards)} of {total} shards"
     if unfinished:
         cover += "; stopped before the end: " + ", ".join(unfinished)
+    if sessions > len(runs):
+        cover += f"; in {sessions} parts"
+    failure = f", failed to run {n['failure']}" if n["failure"] else ""
     print(f"{crate}: caught {n['caught']}, missed {n['missed']}, timeout {n['timeout']}, "
-          f"unviable {n['unviable']}; score {score:.1f} % of {viable} viable "
+          f"unviable {n['unviable']}{failure}; score {score:.1f} % of {viable} viable "
           f"({cover}; mutated at {', '.join(sorted(commits))})")
-    for line in missed:
+    for line in sorted(missed):
         print(f"    missed: {line}")
-    for line in timeouts:
+    for line in sorted(timeouts):
         print(f"    timeout: {line}")
-    complete = (not shards or len(shards) == total) and not unfinished
+    complete = (not shards or len(shards) == total) and not unfinished and not n["failure"]
     return 0 if viable and score >= THRESHOLD and complete else 1
 
 

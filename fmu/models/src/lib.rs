@@ -96,3 +96,63 @@ pub fn closed_loop_package() -> Package {
         ),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use aerial_arm_fmi2::{Release, Slave};
+
+    fn address(r: &'static dyn Release) -> usize {
+        std::ptr::from_ref(r).cast::<()>() as usize
+    }
+
+    /// Every model this crate builds on first use is released when any of its libraries
+    /// unloads: each FMU's `Slave::built` lists the statics of all four (a missing one would
+    /// leak its declaration at every load, which only valgrind sees: scripts/valgrind).
+    #[test]
+    fn every_library_releases_every_built_model() {
+        let models = [
+            super::trajectory::built_model(),
+            super::controller::built_model(),
+            super::plant::built_model(),
+            super::closed_loop::built_model(),
+        ];
+        let distinct: std::collections::BTreeSet<usize> =
+            models.iter().map(|m| address(*m)).collect();
+        assert_eq!(distinct.len(), 4, "the four models share a static");
+        let lists = [
+            ("trajectory", super::Trajectory::built()),
+            ("controller", super::Controller::built()),
+            ("plant", super::Plant::built()),
+            ("closed loop", super::ClosedLoop::built()),
+        ];
+        for (fmu, list) in lists {
+            let listed: std::collections::BTreeSet<usize> = list.into_iter().map(address).collect();
+            assert_eq!(
+                listed, distinct,
+                "the {fmu} library does not release every model"
+            );
+        }
+    }
+
+    /// Each FMU's documentation/index.html opens with its own overview and cites the paper.
+    #[test]
+    fn each_package_documents_its_fmu_and_the_paper() {
+        let mut packages = super::packages();
+        packages.push(super::closed_loop_package());
+        let overviews = [
+            super::trajectory::OVERVIEW,
+            super::controller::OVERVIEW,
+            super::plant::OVERVIEW,
+            super::closed_loop::OVERVIEW,
+        ];
+        for (p, text) in packages.iter().zip(overviews) {
+            let name = &p.described.declaration.model_name;
+            assert!(p.documentation.contains(text), "{name}: no overview");
+            assert!(
+                p.documentation
+                    .contains("Caccavale, Giglio, Muscio and Pierri"),
+                "{name}: no citation"
+            );
+        }
+    }
+}

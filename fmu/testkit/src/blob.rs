@@ -41,3 +41,15 @@ pub fn forge(blob: &[u8], from: &str, to: &str) -> Vec<u8> {
     );
     frame(text.replacen(from, to, 1).as_bytes(), version(blob))
 }
+
+/// The blob with its JSON payload edited by `edit` and re-framed (a forged state that still
+/// parses: only the FMU's own validation of what it holds can reject it).
+pub fn edit(blob: &[u8], edit: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
+    let mut v: serde_json::Value =
+        serde_json::from_slice(payload(blob)).expect("the payload is JSON");
+    edit(&mut v);
+    frame(
+        &serde_json::to_vec(&v).expect("a JSON value serialises"),
+        version(blob),
+    )
+}

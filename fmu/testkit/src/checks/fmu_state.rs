@@ -199,6 +199,74 @@ pub fn corrupt_states(kit: &Kit, foreign: &Kit) {
         ),
         ("foreign, GUID forged", forged_guid, vec!["do not fit"]),
     ];
+    // Forged payloads that parse: each value array and each array of set flags one element
+    // too long, a tolerance that is not > 0, a time past the stop time.
+    let mut cases = cases;
+    let longer = |path: &'static [&'static str], k: Option<usize>, x: serde_json::Value| {
+        blob::edit(&good, move |v| {
+            let mut a = &mut v["values"];
+            for p in path {
+                a = &mut a[*p];
+            }
+            if let Some(k) = k {
+                a = &mut a[k];
+            }
+            a.as_array_mut().expect("an array").push(x);
+        })
+    };
+    for (what, path, k, x) in [
+        (
+            "a Real too many",
+            &["real"][..],
+            None,
+            serde_json::json!(0.0),
+        ),
+        (
+            "an Integer too many",
+            &["integer"][..],
+            None,
+            serde_json::json!(0),
+        ),
+        (
+            "a Boolean too many",
+            &["boolean"][..],
+            None,
+            serde_json::json!(false),
+        ),
+        (
+            "a Real set flag too many",
+            &["set"][..],
+            Some(0),
+            serde_json::json!(false),
+        ),
+        (
+            "an Integer set flag too many",
+            &["set"][..],
+            Some(1),
+            serde_json::json!(false),
+        ),
+        (
+            "a Boolean set flag too many",
+            &["set"][..],
+            Some(2),
+            serde_json::json!(false),
+        ),
+    ] {
+        cases.push((what, longer(path, k, x), vec!["do not fit"]));
+    }
+    for tol in [-1.0, 0.0] {
+        let forged = blob::edit(&good, |v| v["tolerance"] = serde_json::json!(tol));
+        cases.push((
+            "tolerance not > 0",
+            forged,
+            vec!["tolerance", "not finite and > 0"],
+        ));
+    }
+    let past_stop = blob::edit(&good, |v| {
+        let t = v["time"].as_f64().expect("a time");
+        v["stop_time"] = serde_json::json!(t / 2.0);
+    });
+    cases.push(("time past the stop time", past_stop, vec!["is outside"]));
     let j = kit.initialized();
     for (what, bytes, needles) in cases {
         let mut keep = j.get_state();
