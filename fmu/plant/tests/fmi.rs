@@ -262,3 +262,9 @@ fn parallel_equals_sequential() {
     };
     checks::parallel_equals_sequential(&[run(1), run(2), run(1), run(3)], 2);
 }
+
+/// Its model reports no events: steps log none.
+#[test]
+fn steps_log_no_events() {
+    checks::quiet_steps(&kit());
+}

@@ -195,3 +195,9 @@ fn serialized_states_always_deserialize() {
     }
     assert_eq!(i.free_state(&mut s), Status::Ok);
 }
+
+/// Its model reports no events: steps log none.
+#[test]
+fn steps_log_no_events() {
+    checks::quiet_steps(&kit());
+}

@@ -267,6 +267,18 @@ pub fn corrupt_states(kit: &Kit, foreign: &Kit) {
         v["stop_time"] = serde_json::json!(t / 2.0);
     });
     cases.push(("time past the stop time", past_stop, vec!["is outside"]));
+    let no_model = blob::edit(&good, |v| v["model"] = serde_json::Value::Null);
+    cases.push((
+        "a simulating state without its model",
+        no_model,
+        vec!["no model state for a simulating instance"],
+    ));
+    // A header and nothing after it: the header reads, the empty payload does not parse.
+    cases.push((
+        "an empty payload",
+        blob::frame(b"", 1),
+        vec!["does not parse"],
+    ));
     let j = kit.initialized();
     for (what, bytes, needles) in cases {
         let mut keep = j.get_state();
@@ -307,6 +319,46 @@ pub fn corrupt_states(kit: &Kit, foreign: &Kit) {
         );
         back(&j);
         j.init();
+    }
+    // Forged payloads that hold a valid state and must be accepted: a tolerance > 0; the time
+    // at the stop time, and past it by half the communication-point tolerance
+    // 1e-9 (1 + |stop|), near t = 0 and near t = 100 s (where its relative part dominates).
+    let late = kit.instantiate();
+    late.init_with(100.0, None);
+    late.run(3);
+    let good_late = late.state_bytes();
+    let stop_before = |b: &[u8], by: f64| {
+        blob::edit(b, move |v| {
+            let t = v["time"].as_f64().expect("a time");
+            v["stop_time"] = serde_json::json!(t - by * 1e-9 * (1.0 + t.abs()));
+        })
+    };
+    let accepted = [
+        (
+            "a tolerance of 1e-6",
+            blob::edit(&good, |v| v["tolerance"] = serde_json::json!(1e-6)),
+        ),
+        ("the time at the stop time", stop_before(&good, 0.0)),
+        ("the time just past the stop time", stop_before(&good, 0.5)),
+        (
+            "the time at the stop time, 100 s",
+            stop_before(&good_late, 0.0),
+        ),
+        (
+            "the time just past the stop time, 100 s",
+            stop_before(&good_late, 0.5),
+        ),
+    ];
+    for (what, bytes) in accepted {
+        let (s, mut p) = j.deserialize(&bytes);
+        assert_eq!(
+            s,
+            Status::Ok,
+            "{}: {what} refused: {:?}",
+            kit.id(),
+            j.errors()
+        );
+        assert_eq!(j.free_state(&mut p), Status::Ok);
     }
     // A state pointer made by another FMU: its magic (derived from the GUID) tells it apart.
     let mut alien_state = f.get_state();

@@ -200,3 +200,22 @@ pub fn debug_logging_category_off(kit: &Kit) {
         kit.id()
     );
 }
+
+/// For a model that reports no events of its own (the trajectory, the plant): with logging on,
+/// steps log no `logEvents` record, so an importer that shows events is not flooded.
+pub fn quiet_steps(kit: &Kit) {
+    let i = kit.instantiate_logging(true);
+    i.init();
+    i.clear_log();
+    i.run(5);
+    let events: Vec<_> = i
+        .records()
+        .into_iter()
+        .filter(|r| r.category.as_deref() == Some("logEvents"))
+        .collect();
+    assert!(
+        events.is_empty(),
+        "{}: events while stepping: {events:?}",
+        kit.id()
+    );
+}
