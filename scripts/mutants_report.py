@@ -30,6 +30,14 @@ def mutant_name(outcome):
     return s["Mutant"]["name"] if isinstance(s, dict) and "Mutant" in s else None
 
 
+def run_mutants(d):
+    """The mutants a run found (its first part's list), or None when it has none."""
+    found = d / "all-mutants.json"
+    if not found.is_file():
+        found = d / "mutants.out" / "mutants.json"
+    return json.loads(found.read_text()) if found.is_file() else None
+
+
 def run_outcomes(d):
     """The last outcome of every mutant a run tested over its parts, the mutants it found, and
     whether its last part reached its end; None when it has no outcomes. Outcomes of mutants
@@ -40,10 +48,8 @@ def run_outcomes(d):
     files = parts + ([last] if last.is_file() else [])
     if not files:
         return None
-    found = d / "all-mutants.json"
-    if not found.is_file():
-        found = d / "mutants.out" / "mutants.json"
-    names = {m["name"] for m in json.loads(found.read_text())} if found.is_file() else None
+    found = run_mutants(d)
+    names = {m["name"] for m in found} if found is not None else None
     merged = {}
     for p in files:
         for x in json.loads(p.read_text()).get("outcomes", []):
@@ -62,10 +68,7 @@ def rust_regex_escape(text):
 def remaining(d) -> int:
     r = run_outcomes(d)
     merged = r[0] if r else {}
-    found = d / "all-mutants.json"
-    if not found.is_file():
-        found = d / "mutants.out" / "mutants.json"
-    for m in json.loads(found.read_text()):
+    for m in run_mutants(d) or []:
         if merged.get(m["name"]) not in ("caught", "timeout", "unviable"):
             print("^" + rust_regex_escape(m["name"]) + "$")
     return 0
