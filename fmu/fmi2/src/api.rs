@@ -245,7 +245,7 @@ pub unsafe fn instantiate<M: Slave>(
                 None => return fail("fmuResourceLocation is not UTF-8".into()),
             }
         }
-        let inst = Instance::<M>::new(logger, logging_on != 0);
+        let inst = Instance::<M>::new(logger);
         inst.event(|| format!("instantiated `{name}`"));
         Box::into_raw(Box::new(inst)).cast()
     });

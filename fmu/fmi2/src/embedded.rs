@@ -30,7 +30,7 @@ impl<M: Slave> Embedded<M> {
             .map(|c| c.name.clone())
             .collect();
         Embedded {
-            inst: Instance::new(Logger::collecting(name, &categories), false),
+            inst: Instance::new(Logger::collecting(name, &categories)),
             name: name.to_owned(),
         }
     }

@@ -14,7 +14,6 @@ use crate::state::{Function, State};
 pub struct Instance<M: Slave> {
     pub(crate) described: &'static Described,
     pub(crate) logger: Logger,
-    logging_on_at_instantiate: bool,
     pub(crate) state: State,
     values: Values,
     model: Option<M>,
@@ -155,12 +154,11 @@ fn kind(v: &Variable) -> &'static str {
 
 impl<M: Slave> Instance<M> {
     /// A just-instantiated instance.
-    pub(crate) fn new(logger: Logger, logging_on: bool) -> Self {
+    pub(crate) fn new(logger: Logger) -> Self {
         let described = M::described();
         Instance {
             described,
             logger,
-            logging_on_at_instantiate: logging_on,
             state: State::Instantiated,
             values: Values::start(&described.declaration),
             model: None,
@@ -330,7 +328,7 @@ impl<M: Slave> Instance<M> {
 
     /// Back to the just-instantiated state, every field (the logger's settings included).
     pub(crate) fn reset(&mut self) -> Result<(), SlaveError> {
-        self.logger.reset_to(self.logging_on_at_instantiate);
+        self.logger.reset();
         self.state = State::Instantiated;
         self.values = Values::start(&self.described.declaration);
         self.model = None;
@@ -572,9 +570,9 @@ impl<M: Slave> Instance<M> {
             check_value(v, x)
                 .map_err(|why| err(format!("the FMU state holds `{}` = {x}{why}", v.name)))?;
         }
-        if let Some(stop) = s.stop_time
-            && !(s.start_time <= s.time && s.time <= stop + 1e-9 * (1.0 + stop.abs()))
-        {
+        // The time runs from the start time to (within a step's tolerance) the stop time.
+        let stop = s.stop_time.unwrap_or(f64::INFINITY);
+        if !(s.start_time <= s.time && s.time <= stop + 1e-9 * (1.0 + stop.abs())) {
             return Err(err(format!(
                 "the FMU state's time {} s is outside [{} s, {stop} s]",
                 s.time, s.start_time

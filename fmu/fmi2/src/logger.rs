@@ -16,6 +16,8 @@ pub struct Logger {
     instance_name: CString,
     /// Declared category names and whether each is enabled for debug messages.
     categories: Vec<(CString, bool)>,
+    /// The enabled flags at instantiation, in the order of `categories`, for `fmi2Reset`.
+    initial: Vec<bool>,
     /// For an instance driven in-process ([`crate::Embedded`]): the messages it would have
     /// logged, kept for the driver instead of a callback.
     collected: Option<Mutex<Vec<(Status, String)>>>,
@@ -43,6 +45,7 @@ impl Logger {
                 .iter()
                 .map(|c| (c_string(c), logging_on))
                 .collect(),
+            initial: vec![logging_on; categories.len()],
             collected: None,
         }
     }
@@ -51,14 +54,16 @@ impl Logger {
     /// category but `logCalls` enabled (warnings and events matter to the driver, each call
     /// does not).
     pub(crate) fn collecting(instance_name: &str, categories: &[String]) -> Self {
+        let categories: Vec<(CString, bool)> = categories
+            .iter()
+            .map(|c| (c_string(c), c != "logCalls"))
+            .collect();
         Logger {
             callback: None,
             environment: std::ptr::null_mut(),
             instance_name: c_string(instance_name),
-            categories: categories
-                .iter()
-                .map(|c| (c_string(c), c != "logCalls"))
-                .collect(),
+            initial: categories.iter().map(|(_, on)| *on).collect(),
+            categories,
             collected: Some(Mutex::new(Vec::new())),
         }
     }
@@ -134,15 +139,10 @@ impl Logger {
         }
     }
 
-    /// The initial debug-logging setting, to restore on reset.
-    pub fn reset_to(&mut self, logging_on: bool) {
-        let collecting = self.collected.is_some();
-        for (c, e) in &mut self.categories {
-            *e = if collecting {
-                c.to_bytes() != b"logCalls"
-            } else {
-                logging_on
-            };
+    /// `fmi2Reset`: every category back to its setting at instantiation.
+    pub fn reset(&mut self) {
+        for ((_, e), on) in self.categories.iter_mut().zip(&self.initial) {
+            *e = *on;
         }
     }
 }

@@ -121,11 +121,6 @@ impl Values {
         self.real[vr as usize]
     }
 
-    /// Several `Real` values into a fixed-size array.
-    pub fn reals<const N: usize>(&self, vrs: &[u32]) -> [f64; N] {
-        std::array::from_fn(|k| self.real[vrs[k] as usize])
-    }
-
     /// Writes `Real` values.
     pub fn set_reals(&mut self, vrs: &[u32], x: &[f64]) {
         for (vr, x) in vrs.iter().zip(x) {

@@ -161,7 +161,7 @@ pub fn corrupt_states(kit: &Kit, foreign: &Kit) {
     let mut padded = good.clone();
     padded.push(b' ');
     let forged_guid = blob::forge(&alien, foreign.guid(), kit.guid());
-    let cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
+    let mut cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
         ("flipped byte", flipped, vec!["checksum"]),
         (
             "truncated by one",
@@ -200,59 +200,47 @@ pub fn corrupt_states(kit: &Kit, foreign: &Kit) {
         ("foreign, GUID forged", forged_guid, vec!["do not fit"]),
     ];
     // Forged payloads that parse: each value array and each array of set flags one element
-    // too long, a tolerance that is not > 0, a time past the stop time.
-    let mut cases = cases;
-    let longer = |path: &'static [&'static str], k: Option<usize>, x: serde_json::Value| {
+    // too long, a tolerance that is not > 0, a time past the stop time or before the start
+    // time.
+    let longer = |key: &'static str, k: Option<usize>, x: serde_json::Value| {
         blob::edit(&good, move |v| {
-            let mut a = &mut v["values"];
-            for p in path {
-                a = &mut a[*p];
-            }
-            if let Some(k) = k {
-                a = &mut a[k];
-            }
+            let a = &mut v["values"][key];
+            let a = match k {
+                Some(k) => &mut a[k],
+                None => a,
+            };
             a.as_array_mut().expect("an array").push(x);
         })
     };
-    for (what, path, k, x) in [
-        (
-            "a Real too many",
-            &["real"][..],
-            None,
-            serde_json::json!(0.0),
-        ),
-        (
-            "an Integer too many",
-            &["integer"][..],
-            None,
-            serde_json::json!(0),
-        ),
+    for (what, key, k, x) in [
+        ("a Real too many", "real", None, serde_json::json!(0.0)),
+        ("an Integer too many", "integer", None, serde_json::json!(0)),
         (
             "a Boolean too many",
-            &["boolean"][..],
+            "boolean",
             None,
             serde_json::json!(false),
         ),
         (
             "a Real set flag too many",
-            &["set"][..],
+            "set",
             Some(0),
             serde_json::json!(false),
         ),
         (
             "an Integer set flag too many",
-            &["set"][..],
+            "set",
             Some(1),
             serde_json::json!(false),
         ),
         (
             "a Boolean set flag too many",
-            &["set"][..],
+            "set",
             Some(2),
             serde_json::json!(false),
         ),
     ] {
-        cases.push((what, longer(path, k, x), vec!["do not fit"]));
+        cases.push((what, longer(key, k, x), vec!["do not fit"]));
     }
     for tol in [-1.0, 0.0] {
         let forged = blob::edit(&good, |v| v["tolerance"] = serde_json::json!(tol));
@@ -267,6 +255,19 @@ pub fn corrupt_states(kit: &Kit, foreign: &Kit) {
         v["stop_time"] = serde_json::json!(t / 2.0);
     });
     cases.push(("time past the stop time", past_stop, vec!["is outside"]));
+    // Before the start time, with a stop time and without one.
+    for stop in [Some(1e3), None] {
+        let before_start = blob::edit(&good, |v| {
+            let t = v["time"].as_f64().expect("a time");
+            v["start_time"] = serde_json::json!(t + 1.0);
+            v["stop_time"] = serde_json::json!(stop);
+        });
+        cases.push((
+            "time before the start time",
+            before_start,
+            vec!["is outside"],
+        ));
+    }
     let no_model = blob::edit(&good, |v| v["model"] = serde_json::Value::Null);
     cases.push((
         "a simulating state without its model",

@@ -5,7 +5,7 @@ use super::*;
 
 /// fmi2Reset returns the instance to its just-instantiated state, every field: parameters set
 /// before are back at their start values (all of them, read in Initialization Mode), debug
-/// logging is back to its instantiation setting, and a full run is bit-identical to a fresh
+/// logging is back to its instantiation setting (off, and on), and a full run is bit-identical to a fresh
 /// instance's. Checked from every state that fmi2Reset may be called in.
 pub fn reset_equals_fresh(kit: &Kit, changes: &[(&str, f64)], n: usize) {
     let fresh = kit.initialized().run(n);
@@ -98,6 +98,17 @@ pub fn reset_equals_fresh(kit: &Kit, changes: &[(&str, f64)], n: usize) {
             kit.id()
         );
     }
+    // Debug logging on at instantiation, switched off, comes back on with fmi2Reset.
+    let i = kit.instantiate_logging(true);
+    assert_eq!(i.set_debug_logging(false, &[]), Status::Ok);
+    assert_eq!(i.reset(), Status::Ok);
+    i.clear_log();
+    assert_eq!((i.setup(0.0, None), i.enter()), (Status::Ok, Status::Ok));
+    assert!(
+        !i.records().is_empty(),
+        "{}: debug logging not back on after fmi2Reset",
+        kit.id()
+    );
     // The changes must make a difference, or the check proves little.
     if !changes.is_empty() {
         let i = kit.instantiate();
