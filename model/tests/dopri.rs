@@ -85,6 +85,34 @@ fn fifth_order_with_fixed_steps() {
     );
 }
 
+/// The same for a right-hand side that depends on the time as well as on the state,
+/// y' = t y (y(t) = exp(t^2 / 2) from y(0) = 1): the nodes c_i of the tableau matter only
+/// there (the plant's own right-hand side holds its inputs over a step and ignores t).
+#[test]
+fn fifth_order_for_a_time_dependent_right_hand_side() {
+    let run = |h: f64| {
+        let mut y = SVector::<f64, 1>::new(1.0);
+        let mut integrator = Dopri5::new(h, 1_000_000);
+        integrator.next_step = h;
+        let loose = Tolerance {
+            relative: 1e3,
+            floor: SVector::repeat(1.0),
+        };
+        integrator
+            .integrate(0.0, 2.0, &mut y, &loose, |t, y| {
+                Ok::<_, ()>(SVector::<f64, 1>::new(t * y[0]))
+            })
+            .unwrap();
+        (y[0] - 2.0f64.exp()).abs()
+    };
+    let (e1, e2) = (run(0.02), run(0.01));
+    let order = (e1 / e2).log2();
+    assert!(
+        (4.6..5.6).contains(&order),
+        "observed order {order} ({e1:e}, {e2:e})"
+    );
+}
+
 #[test]
 fn rhs_errors_are_reported_with_the_time() {
     let mut y = Vector2::new(1.0, 0.0);

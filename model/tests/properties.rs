@@ -207,11 +207,13 @@ proptest! {
         let tilt = a.rotor_forces(&Wrench { thrust: 0.0, torque: Vector3::new(mu[0], mu[1], 0.0) });
         if inside(&exact) {
             prop_assert!(!out.saturated);
+            prop_assert_eq!(out.cut, [false; 3]);
             assert_relative_eq!(f, exact, epsilon = 1e-12);
             return Ok(());
         }
         prop_assert!(out.saturated);
         if inside(&no_yaw) {
+            prop_assert_eq!(out.cut, [false, false, true]);
             prop_assert!(f.iter().any(|x| near(*x, lo) || near(*x, hi)), "no rotor at a limit: {f:?}");
             assert_relative_eq!(got.thrust, fz, epsilon = 1e-9);
             assert_relative_eq!(got.torque.x, mu[0], epsilon = 1e-9);
@@ -221,6 +223,10 @@ proptest! {
             return Ok(());
         }
         prop_assert!(got.torque.z.abs() < 1e-9, "yaw {}", got.torque.z);
+        // What was cut: the roll/pitch torques exactly when they span more than the range, the
+        // yaw torque whenever one was asked for (the thrust: `allocation_reports_what_it_cut`).
+        prop_assert_eq!(out.cut[1], tilt.max() - tilt.min() > span, "{:?}", out.cut);
+        prop_assert_eq!(out.cut[2], mu[2] != 0.0, "{:?}", out.cut);
         if tilt.max() - tilt.min() <= span {
             assert_relative_eq!(got.torque.x, mu[0], epsilon = 1e-9);
             assert_relative_eq!(got.torque.y, mu[1], epsilon = 1e-9);
@@ -363,6 +369,46 @@ proptest! {
 /// (Richardson-extrapolated finite differences of `Model::energy`); the payload column is
 /// `g0` times the gradient of the end effector's height. A wrong joint range or lever arm in
 /// the regressor fails it.
+/// The flags of what `rotor_forces_within` cut, on wrenches chosen so that the arithmetic is
+/// exact (rotor arm 0.25 m, range [0, 8] N): [thrust, roll/pitch torques, yaw torque]. The
+/// thrust is kept in the last case, where the roll/pitch torques are scaled to span the range
+/// and the requested collective (4 N a rotor) is the one point that then fits.
+#[test]
+fn allocation_reports_what_it_cut() {
+    let a = RotorAllocation {
+        rotor_arm: 0.25,
+        drag_thrust_ratio: 0.02,
+    };
+    let cases = [
+        // Fits: nothing cut.
+        ((16.0, [0.0, 1.0, 0.1]), [false, false, false]),
+        // 4 N a rotor, yaw 1 N m (12.5 N a rotor): only the yaw torque cut.
+        ((16.0, [0.0, 0.0, 1.0]), [false, false, true]),
+        // 10 N a rotor, pitch differential of +-2 N: the thrust cut to 6 N a rotor.
+        ((40.0, [0.0, 1.0, 0.0]), [true, false, false]),
+        // Pitch differential of +-16 N (32 N of spread in 8 N): scaled by 1/4, thrust kept.
+        ((16.0, [0.0, 8.0, 0.0]), [false, true, false]),
+        // The same with yaw and a thrust of 10 N a rotor: all three cut.
+        ((40.0, [0.0, 8.0, 0.5]), [true, true, true]),
+    ];
+    for ((thrust, mu), cut) in cases {
+        let w = Wrench {
+            thrust,
+            torque: Vector3::from(mu),
+        };
+        let out = a.rotor_forces_within(&w, 0.0, 8.0);
+        assert_eq!(
+            out.cut, cut,
+            "thrust {thrust} N, torques {mu:?} N m: {out:?}"
+        );
+        assert_eq!(out.saturated, cut.iter().any(|&c| c), "{out:?}");
+        let got = a.wrench(&out.forces);
+        if !cut[0] {
+            assert_relative_eq!(got.thrust, thrust, epsilon = 1e-12);
+        }
+    }
+}
+
 #[test]
 fn mass_regressor_at_rest_is_the_gradient_of_the_potential_energy() {
     let p = Params::default();
