@@ -995,6 +995,100 @@ mod tests {
         assert_eq!(s, vec![vec![[0.0, 1.0]], vec![[2.0, 2.0]]]);
     }
 
+    /// Exact outputs on small inputs: per bucket the minimum and the maximum in time order,
+    /// the first and the last sample, nothing else; short series as they are.
+    #[test]
+    fn min_max_decimation_keeps_each_buckets_extremes_in_time_order() {
+        let y = [0.0, 5.0, -1.0, 2.0, 3.0, 4.0, -2.0, 7.0, 1.0, 0.0];
+        let pts: Vec<[f64; 2]> = y.iter().enumerate().map(|(k, &y)| [k as f64, y]).collect();
+        // Two buckets of five: (max at 1, min at 2) and (min at 6, max at 7), plus 0 and 9.
+        let kept: Vec<f64> = decimate_min_max(&pts, 4).iter().map(|p| p[0]).collect();
+        assert_eq!(kept, [0.0, 1.0, 2.0, 6.0, 7.0, 9.0]);
+        assert_eq!(decimate_min_max(&pts[..4], 2), pts[..4].to_vec());
+        assert_eq!(decimate_min_max(&pts, 10), pts);
+    }
+
+    #[test]
+    fn stride_decimation_keeps_every_kth_point_and_the_last() {
+        let pts: Vec<usize> = (0..10).collect();
+        // Stride ceil(10 / 3) = 4, and the last point.
+        assert_eq!(decimate_stride(&pts, 4), [0, 4, 8, 9]);
+        assert_eq!(decimate_stride(&pts[..9], 4), [0, 3, 6, 8]);
+        // The last point on the stride is not repeated.
+        assert_eq!(decimate_stride(&pts[..7], 4), [0, 3, 6]);
+        assert_eq!(decimate_stride(&pts[..4], 4), [0, 1, 2, 3]);
+        assert_eq!(decimate_stride(&pts[..2], 1), [0, 1]);
+    }
+
+    /// A segment's share of the points: all of them while the line fits, else in proportion
+    /// to its length, at least 4.
+    #[test]
+    fn each_segment_gets_its_share_of_the_points() {
+        assert_eq!(budget(10, MAX_POINTS), 10);
+        assert_eq!(budget(1, MAX_POINTS), 1);
+        assert_eq!(budget(MAX_POINTS, MAX_POINTS), MAX_POINTS);
+        assert_eq!(budget(3000, 2 * MAX_POINTS), 1500);
+        assert_eq!(budget(MAX_POINTS + 1, MAX_POINTS + 1), MAX_POINTS);
+        assert_eq!(budget(1, 2 * MAX_POINTS), 4);
+    }
+
+    #[test]
+    fn axis_ranges_cover_the_finite_data() {
+        assert_eq!(
+            bounds([3.0, f64::NAN, -1.0, f64::INFINITY, 2.0].into_iter()),
+            Some((-1.0, 3.0))
+        );
+        assert_eq!(bounds([f64::NAN].into_iter()), None);
+        assert_eq!(bounds(std::iter::empty()), None);
+        let line = |t: &[f64], y: &[f64]| Line::new(ON_COLOR, t, y);
+        // Time: the union of the lines' times; one instant gets a second; nothing gets 0..1.
+        let two = [
+            line(&[1.0, 2.0], &[0.0, 0.0]),
+            line(&[0.5, 5.0], &[0.0, 0.0]),
+        ];
+        assert_eq!(time_range(&two), (0.5, 5.0));
+        assert_eq!(time_range(&[line(&[2.0], &[1.0])]), (2.0, 3.0));
+        assert_eq!(time_range(&[]), (0.0, 1.0));
+        // Values: from 0 (or a negative minimum) to 5 % of the span above the maximum (or 0).
+        let t = [0.0, 1.0];
+        assert_eq!(value_range(&[line(&t, &[0.5, 2.0])]), (0.0, 2.1));
+        assert_eq!(value_range(&[line(&t, &[-1.0, 3.0])]), (-1.0, 3.2));
+        assert_eq!(value_range(&[line(&t, &[-2.0, -1.0])]), (-2.0, 0.1));
+        assert_eq!(value_range(&[line(&t, &[0.0, 0.0])]), (0.0, 1.0));
+        assert_eq!(value_range(&[]), (0.0, 1.05));
+    }
+
+    /// Linear ticks: decimals from the span (one more than the span's tenth needs), scientific
+    /// notation outside [1e-4, 1e5), never "-0".
+    #[test]
+    fn tick_labels() {
+        let f = linear_ticks(2.0);
+        assert_eq!(
+            [f(&0.3), f(&-0.3), f(&-0.04), f(&-0.0), f(&0.0)],
+            ["0.3", "-0.3", "0.0", "0.0", "0.0"]
+        );
+        assert_eq!(linear_ticks(200.0)(&42.4), "42");
+        assert_eq!(linear_ticks(-200.0)(&42.4), "42");
+        assert_eq!(linear_ticks(0.02)(&0.0123), "0.012");
+        assert_eq!(linear_ticks(2e-4)(&5e-5), "0.00005");
+        assert_eq!(linear_ticks(2e-5)(&1.5e-6), "1.50e-6");
+        assert_eq!(linear_ticks(2e5)(&2.5e5), "2.50e5");
+        assert_eq!(linear_ticks(1e5)(&2.5e4), "2.50e4");
+        assert_eq!(linear_ticks(1e-4)(&5e-5), "0.00005");
+        assert_eq!(linear_ticks(2e-5)(&-0.0), "0.00e0");
+        assert_eq!(linear_ticks(2e-9)(&1e-9), "1.00e-9");
+        assert_eq!(
+            [
+                log_ticks(&1e-6),
+                log_ticks(&2.5e-6),
+                log_ticks(&1.0),
+                log_ticks(&100.0)
+            ],
+            ["1e-6", "2.5e-6", "1e0", "1e2"]
+        );
+        assert_eq!(log_ticks(&3e4), "3.0e4");
+    }
+
     #[test]
     fn stride_decimation_keeps_the_last_point() {
         let pts: Vec<usize> = (0..15001).collect();
