@@ -113,6 +113,40 @@ fn fifth_order_for_a_time_dependent_right_hand_side() {
     );
 }
 
+/// A call starts with the step size the previous one ended with: it costs one evaluation at its
+/// start (the inputs may have changed) and six per step. After `restart`, and in the first
+/// call, Hairer's starting-step estimate costs one more.
+#[test]
+fn the_step_size_carries_over_between_calls_until_restart() {
+    let mut integrator = Dopri5::new(1.0, 10_000);
+    let mut y = Vector2::new(1.0, 0.0);
+    let mut call = |integrator: &mut Dopri5<2>, t0: f64| {
+        let before = integrator.stats;
+        integrator
+            .integrate(t0, t0 + 0.2, &mut y, &tol(1e-8), oscillator(3.0))
+            .unwrap();
+        let steps = integrator.stats.accepted + integrator.stats.rejected
+            - before.accepted
+            - before.rejected;
+        assert!(integrator.next_step > 0.0);
+        (integrator.stats.evaluations - before.evaluations, steps)
+    };
+    let (evaluations, steps) = call(&mut integrator, 0.0);
+    assert_eq!(evaluations, 2 + 6 * steps, "first call");
+    for k in 1..4 {
+        let (evaluations, steps) = call(&mut integrator, 0.2 * k as f64);
+        assert_eq!(
+            evaluations,
+            1 + 6 * steps,
+            "call {k}: the step size carried over"
+        );
+    }
+    integrator.restart();
+    assert_eq!(integrator.next_step, 0.0);
+    let (evaluations, steps) = call(&mut integrator, 0.8);
+    assert_eq!(evaluations, 2 + 6 * steps, "after restart");
+}
+
 #[test]
 fn rhs_errors_are_reported_with_the_time() {
     let mut y = Vector2::new(1.0, 0.0);
