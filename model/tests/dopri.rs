@@ -147,6 +147,30 @@ fn the_step_size_carries_over_between_calls_until_restart() {
     assert_eq!(evaluations, 2 + 6 * steps, "after restart");
 }
 
+/// A call that runs out of steps still counts what it evaluated: 2 + 6 per step (the first
+/// call, with its starting-step estimate), and says where it stopped.
+#[test]
+fn too_many_steps_is_an_error_that_keeps_the_counts() {
+    let mut y = Vector2::new(1.0, 0.0);
+    let mut integrator = Dopri5::new(0.01, 3);
+    let r = integrator.integrate(0.0, 1.0, &mut y, &tol(1e-6), oscillator(3.0));
+    match r {
+        Err(IntegrationError::TooManySteps {
+            max_steps,
+            start,
+            end,
+            time,
+        }) => {
+            assert_eq!((max_steps, start, end), (3, 0.0, 1.0));
+            assert!(time > 0.0 && time <= 0.03 + 1e-12, "{time}");
+        }
+        other => panic!("expected TooManySteps, got {other:?}"),
+    }
+    let s = integrator.stats;
+    assert_eq!(s.accepted + s.rejected, 3, "{s:?}");
+    assert_eq!(s.evaluations, 2 + 6 * 3, "{s:?}");
+}
+
 #[test]
 fn rhs_errors_are_reported_with_the_time() {
     let mut y = Vector2::new(1.0, 0.0);
