@@ -171,6 +171,56 @@ fn too_many_steps_is_an_error_that_keeps_the_counts() {
     assert_eq!(s.evaluations, 2 + 6 * 3, "{s:?}");
 }
 
+/// A step that fails the tolerance is rejected, retried shorter and counted: a first step of
+/// 1 s on the oscillator (period 2.1 s) at 1e-10 cannot pass.
+#[test]
+fn rejected_steps_are_retried_and_counted() {
+    let mut y = Vector2::new(1.0, 0.0);
+    let mut integrator = Dopri5::new(1.0, 10_000);
+    integrator.next_step = 1.0;
+    integrator
+        .integrate(0.0, 1.0, &mut y, &tol(1e-10), oscillator(3.0))
+        .unwrap();
+    let s = integrator.stats;
+    assert!(s.rejected >= 1 && s.accepted > s.rejected, "{s:?}");
+    // No starting-step estimate (a step size was given): 1 + 6 evaluations a step.
+    assert_eq!(s.evaluations, 1 + 6 * (s.accepted + s.rejected), "{s:?}");
+    assert!((y - Vector2::new(3.0f64.cos(), -3.0 * 3.0f64.sin())).amax() < 1e-8);
+}
+
+/// y' = y^2 from y(0) = 1/100 blows up at t = 100 s, where one ulp of the time is 1.4e-14 s:
+/// the step size must be refused as too small at the threshold 16 eps |t| (3.6e-13 s), close
+/// to the singularity, and not at a smaller one (where steps no longer advance the time).
+#[test]
+fn a_blow_up_far_from_t_0_ends_on_a_step_too_small() {
+    let mut y = SVector::<f64, 1>::new(0.01);
+    let mut integrator = Dopri5::new(1.0, 1_000_000);
+    let r = integrator.integrate(
+        0.0,
+        200.0,
+        &mut y,
+        &Tolerance {
+            relative: 1e-8,
+            floor: SVector::repeat(1.0),
+        },
+        |_, y| Ok::<_, ()>(SVector::<f64, 1>::new(y[0] * y[0])),
+    );
+    match r {
+        Err(IntegrationError::StepTooSmall { time, step }) => {
+            // The numerical solution's singularity lies within the tolerance's reach of 100 s.
+            assert!((99.9..100.001).contains(&time), "{time}");
+            // Refused at the first step below the threshold: a step shrinks by at most 5 times
+            // (facmin 0.2), so it is within 5 times the threshold.
+            let threshold = 16.0 * f64::EPSILON * time;
+            assert!(
+                step > 0.2 * threshold * (1.0 - 1e-9) && step <= threshold,
+                "{step:e} against {threshold:e}"
+            );
+        }
+        other => panic!("expected StepTooSmall, got {other:?}"),
+    }
+}
+
 #[test]
 fn rhs_errors_are_reported_with_the_time() {
     let mut y = Vector2::new(1.0, 0.0);
