@@ -221,6 +221,58 @@ fn a_blow_up_far_from_t_0_ends_on_a_step_too_small() {
     }
 }
 
+/// The error norm is a root mean square over the components (Hairer's (II.4.11)): N identical
+/// copies of one equation take exactly the steps that one copy takes.
+#[test]
+fn identical_components_take_the_steps_of_one() {
+    fn run<const N: usize>() -> (usize, usize, usize, f64) {
+        let mut y = SVector::<f64, N>::repeat(1.0);
+        let mut integrator = Dopri5::new(1.0, 10_000);
+        let tol = Tolerance {
+            relative: 1e-9,
+            floor: SVector::repeat(1.0),
+        };
+        integrator
+            .integrate(0.0, 3.0, &mut y, &tol, |_, y| {
+                Ok::<_, ()>(y.map(|x| -x * (1.0 + x * x)))
+            })
+            .unwrap();
+        let s = integrator.stats;
+        (s.accepted, s.rejected, s.evaluations, y[N - 1])
+    }
+    // The same steps; the state to rounding (the mean of N equal squares is not always
+    // bit-equal to one square).
+    let one = run::<1>();
+    for many in [run::<4>(), run::<7>()] {
+        assert_eq!((many.0, many.1, many.2), (one.0, one.1, one.2));
+        assert!(
+            (many.3 - one.3).abs() <= 1e-14 * one.3.abs(),
+            "{many:?} {one:?}"
+        );
+    }
+}
+
+/// A step whose result overflows (y' = 1e308 from 1.7e308: after 0.1 s the state is past
+/// f64::MAX) is rejected like any failing step, whatever its error estimate (here finite: the
+/// stages are all equal): the call ends in an error, never with an infinite state.
+#[test]
+fn a_step_that_overflows_the_state_is_never_accepted() {
+    let mut y = SVector::<f64, 1>::new(1.7e308);
+    let mut integrator = Dopri5::new(1.0, 100_000);
+    let r = integrator.integrate(0.0, 1.0, &mut y, &tol_1(1e-6), |_, _| {
+        Ok::<_, ()>(SVector::<f64, 1>::new(1e308))
+    });
+    assert!(r.is_err(), "{r:?}, y = {y:?}");
+    assert!(y[0].is_finite(), "{y:?}");
+}
+
+fn tol_1(relative: f64) -> Tolerance<1> {
+    Tolerance {
+        relative,
+        floor: SVector::repeat(1.0),
+    }
+}
+
 #[test]
 fn rhs_errors_are_reported_with_the_time() {
     let mut y = Vector2::new(1.0, 0.0);
