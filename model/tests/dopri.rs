@@ -273,6 +273,70 @@ fn tol_1(relative: f64) -> Tolerance<1> {
     }
 }
 
+/// The first call's step size is Hairer's starting step (Hairer, Norsett & Wanner, Solving
+/// ODEs I, §II.4, "Starting Step Size", steps a-f), recomputed here from the book with the
+/// integrator's scaling `relative * max(|y0_i|, floor_i)`: the evaluation after the one at t0
+/// is the probe at t0 + h0, the next the first stage at t0 + h / 5.
+#[test]
+fn the_first_step_is_hairers_starting_step() {
+    fn book(y0: Vector2<f64>, f: impl Fn(&Vector2<f64>) -> Vector2<f64>, rel: f64) -> (f64, f64) {
+        let sc = y0.map(|y| rel * y.abs().max(1.0));
+        let norm = |v: Vector2<f64>| (v.component_div(&sc).norm_squared() / 2.0).sqrt();
+        let f0 = f(&y0);
+        let (d0, d1) = (norm(y0), norm(f0));
+        // (a), (b)
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * d0 / d1
+        };
+        // (c), (d)
+        let d2 = norm(f(&(y0 + f0 * h0)) - f0) / h0;
+        // (e), with the exponent 1 / 5 of Hairer's dopri5.f (HINIT, IORD = 5)
+        let h1 = if d1.max(d2) <= 1e-15 {
+            (h0 * 1e-3).max(1e-6)
+        } else {
+            (0.01 / d1.max(d2)).powf(1.0 / 5.0)
+        };
+        // (f)
+        (h0, (100.0 * h0).min(h1))
+    }
+    let w = 3.0;
+    let osc = move |y: &Vector2<f64>| Vector2::new(y[1], -w * w * y[0]);
+    let still = |_: &Vector2<f64>| Vector2::zeros();
+    type Rhs<'a> = &'a dyn Fn(&Vector2<f64>) -> Vector2<f64>;
+    let cases: [(Vector2<f64>, Rhs); 4] = [
+        (Vector2::new(1.0, 0.0), &osc),
+        (Vector2::new(40.0, -2.0), &osc),
+        // y0 = 0 (d0 = 0): h0 = 1e-6 whatever f0 is.
+        (Vector2::new(0.0, 1.0), &osc),
+        // f = 0 (d1 = d2 = 0): h1 = max(1e-6, 1e-3 h0).
+        (Vector2::new(1.0, 2.0), &still),
+    ];
+    for (y0, f) in cases {
+        let (h0, h) = book(y0, f, 1e-6);
+        let mut y = y0;
+        let mut seen = Vec::new();
+        Dopri5::new(1.0, 10_000)
+            .integrate(0.0, 0.5, &mut y, &tol(1e-6), |t, y| {
+                seen.push(t);
+                Ok::<_, ()>(f(y))
+            })
+            .unwrap();
+        assert_eq!(seen[0], 0.0);
+        assert!(
+            (seen[1] - h0).abs() <= 1e-12 * h0,
+            "y0 {y0:?}: probe at {} for h0 = {h0}",
+            seen[1]
+        );
+        assert!(
+            (seen[2] - h / 5.0).abs() <= 1e-12 * h,
+            "y0 {y0:?}: first stage at {} for h = {h}",
+            seen[2]
+        );
+    }
+}
+
 #[test]
 fn rhs_errors_are_reported_with_the_time() {
     let mut y = Vector2::new(1.0, 0.0);
