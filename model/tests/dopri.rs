@@ -303,23 +303,35 @@ fn the_first_step_is_hairers_starting_step() {
     }
     let w = 3.0;
     let osc = move |y: &Vector2<f64>| Vector2::new(y[1], -w * w * y[0]);
+    // Nonlinear (Duffing): the probe's direction y0 + h0 f0 matters to d2.
+    let duffing = move |y: &Vector2<f64>| Vector2::new(y[1], -w * w * y[0] - y[0].powi(3));
+    let forced = move |y: &Vector2<f64>| Vector2::new(y[1] + 1.0, -w * w * y[0]);
+    let constant = |_: &Vector2<f64>| Vector2::new(1e-5, 1e-5);
     let still = |_: &Vector2<f64>| Vector2::zeros();
     type Rhs<'a> = &'a dyn Fn(&Vector2<f64>) -> Vector2<f64>;
-    let cases: [(Vector2<f64>, Rhs); 4] = [
-        (Vector2::new(1.0, 0.0), &osc),
-        (Vector2::new(40.0, -2.0), &osc),
+    // (y0, f, relative tolerance)
+    let cases: [(Vector2<f64>, Rhs, f64); 7] = [
+        (Vector2::new(1.0, 0.0), &osc, 1e-6),
+        (Vector2::new(40.0, -2.0), &osc, 1e-6),
+        (Vector2::new(4.0, -2.0), &duffing, 1e-6),
         // y0 = 0 (d0 = 0): h0 = 1e-6 whatever f0 is.
-        (Vector2::new(0.0, 1.0), &osc),
+        (Vector2::zeros(), &forced, 1e-6),
+        // d0 = 1e-5 exactly (sqrt(x^2) = |x| in IEEE arithmetic): not below the threshold.
+        (Vector2::new(1e-5, 1e-5), &osc, 1.0),
+        // d1 = 1e-5 exactly: not below the threshold either (h0 = 500 s).
+        (Vector2::new(0.5, 0.5), &constant, 1.0),
         // f = 0 (d1 = d2 = 0): h1 = max(1e-6, 1e-3 h0).
-        (Vector2::new(1.0, 2.0), &still),
+        (Vector2::new(1.0, 2.0), &still, 1e-6),
     ];
-    for (y0, f) in cases {
-        let (h0, h) = book(y0, f, 1e-6);
+    for (y0, f, rel) in cases {
+        let (h0, h) = book(y0, f, rel);
         let mut y = y0;
         let mut seen = Vec::new();
-        Dopri5::new(1.0, 10_000)
-            .integrate(0.0, 0.5, &mut y, &tol(1e-6), |t, y| {
-                seen.push(t);
+        Dopri5::new(1e6, 100_000)
+            .integrate(0.0, 1e3, &mut y, &tol(rel), |t, y| {
+                if seen.len() < 3 {
+                    seen.push(t);
+                }
                 Ok::<_, ()>(f(y))
             })
             .unwrap();
