@@ -4,6 +4,8 @@
 //!   and the angular momentum about it is constant, through tumbles past pitch +-90 deg;
 //! - no gravity, no forces: kinetic energy and linear momentum are constant;
 //! - a payload adds exactly its mass and its weight's potential energy.
+//!
+//! And the flat state vector holds the state's coordinates and nothing else.
 
 use aerial_arm_model::{
     Dopri5, FloatingState, Model, NX, Params, Payload, Q0, Vector11, floating_tolerance,
@@ -202,4 +204,24 @@ fn a_payload_adds_its_mass_and_weight() {
         ..payload
     };
     assert!(model.with_payload(&bad).is_err());
+}
+
+/// The flat state vector has no unused element: changing any one of its NX elements changes
+/// the state it reads back as, and the state's own coordinates write it back exactly (a vector
+/// padded past the state's 23 coordinates, or with two blocks overlapping, fails one of them).
+#[test]
+fn every_element_of_the_flat_vector_is_a_coordinate_of_the_state() {
+    let s = tumbling(0.4);
+    let x = s.to_vector();
+    let back = FloatingState::from_vector(&x).unwrap();
+    assert!((back.to_vector() - x).amax() < 1e-15);
+    for k in 0..NX {
+        let mut y = x;
+        y[k] += 0.25;
+        let moved = FloatingState::from_vector(&y).unwrap();
+        assert!(
+            (moved.to_vector() - x).amax() > 1e-3,
+            "element {k} of {NX} changes nothing"
+        );
+    }
 }
