@@ -225,3 +225,18 @@ fn every_element_of_the_flat_vector_is_a_coordinate_of_the_state() {
         );
     }
 }
+
+/// The Euler rates are "not defined" where `|cos theta| <= min_cos_pitch`, the boundary
+/// included (to_euler's contract), and defined just inside it.
+#[test]
+fn euler_rates_are_undefined_up_to_and_at_the_pitch_limit() {
+    let s = FloatingState {
+        attitude: UnitQuaternion::from_euler_angles(0.1, 1.4, 0.2),
+        ..tumbling(0.4)
+    };
+    let theta = s.euler_coordinates()[aerial_arm_model::index::THETA];
+    let at = theta.cos().abs();
+    assert!(!s.to_euler(at).2, "at the limit |cos theta| = {at}");
+    assert!(!s.to_euler(at * 1.01).2);
+    assert!(s.to_euler(at * 0.99).2);
+}
