@@ -240,3 +240,25 @@ fn euler_rates_are_undefined_up_to_and_at_the_pitch_limit() {
     assert!(!s.to_euler(at * 1.01).2);
     assert!(s.to_euler(at * 0.99).2);
 }
+
+/// A flat vector whose quaternion is shorter than 1e-6 is not an attitude and is refused (a
+/// zero quaternion would normalise to NaN); one of norm 1e-6 exactly (sqrt(x^2) = |x| in IEEE
+/// arithmetic) is normalised.
+#[test]
+fn a_quaternion_shorter_than_1e_6_is_refused() {
+    let mut x = tumbling(0.4).to_vector();
+    for (w, refused) in [(0.0, true), (1e-9, true), (0.999e-6, true), (1e-6, false)] {
+        x.fixed_rows_mut::<4>(3)
+            .copy_from(&nalgebra::Vector4::new(w, 0.0, 0.0, 0.0));
+        match FloatingState::from_vector(&x) {
+            Err(e) => {
+                assert!(refused, "norm {w} refused: {e}");
+                assert!(e.to_string().contains("attitude quaternion norm"), "{e}");
+            }
+            Ok(s) => {
+                assert!(!refused, "norm {w} accepted: {s:?}");
+                assert_eq!(s.attitude, UnitQuaternion::identity());
+            }
+        }
+    }
+}
