@@ -262,3 +262,29 @@ fn a_quaternion_shorter_than_1e_6_is_refused() {
         }
     }
 }
+
+/// The generalised force of the floating base: the rotor thrust along body z, the body torques,
+/// the joint torques, and a world-axes force at p_b in body axes. Its power on any body
+/// velocity v_b is the thrust's and the world force's power on the world velocity R_b v_b.
+#[test]
+fn an_external_world_force_enters_in_body_axes() {
+    let r_b = *UnitQuaternion::from_euler_angles(0.3, -0.5, 1.2)
+        .to_rotation_matrix()
+        .matrix();
+    let w = aerial_arm_model::Wrench {
+        thrust: 20.0,
+        torque: Vector3::new(0.1, -0.2, 0.3),
+    };
+    let tau = SVector::<f64, 5>::new(0.5, -0.4, 0.3, -0.2, 0.1);
+    let force = Vector3::new(3.0, -1.0, 2.0);
+    let u = aerial_arm_model::free_flyer_input(&r_b, &w, &tau, &force);
+    let v_b = Vector3::new(0.7, -1.1, 0.4);
+    let power = u.fixed_rows::<3>(0).dot(&v_b);
+    let expected = (r_b * Vector3::z() * w.thrust + force).dot(&(r_b * v_b));
+    assert!(
+        (power - expected).abs() < 1e-12,
+        "{power} against {expected}"
+    );
+    assert_eq!(u.fixed_rows::<3>(3).into_owned(), w.torque);
+    assert_eq!(u.fixed_rows::<5>(6).into_owned(), tau);
+}
