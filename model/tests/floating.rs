@@ -3,7 +3,7 @@
 //! - free fall (gravity, no forces): the system's centre of mass follows the ballistic parabola
 //!   and the angular momentum about it is constant, through tumbles past pitch +-90 deg;
 //! - no gravity, no forces: kinetic energy and linear momentum are constant;
-//! - a payload adds exactly its mass and its weight's potential energy.
+//! - a payload adds exactly its mass, its weight's potential energy and its own inertia.
 //!
 //! And the flat state vector holds the state's coordinates and nothing else.
 
@@ -287,4 +287,34 @@ fn an_external_world_force_enters_in_body_axes() {
     );
     assert_eq!(u.fixed_rows::<3>(3).into_owned(), w.torque);
     assert_eq!(u.fixed_rows::<5>(6).into_owned(), tau);
+}
+
+/// A payload adds its own inertia about its centre of mass: with the vehicle still and only the
+/// last joint turning at rate r, an isotropic payload inertia c I (and a negligible mass) adds
+/// exactly c r^2 / 2 of kinetic energy, whatever the joint's axis.
+#[test]
+fn a_payload_adds_its_rotational_inertia() {
+    let model = Model::new(Params::default()).unwrap();
+    let c = 0.01;
+    let payload = Payload {
+        mass: 1e-12,
+        com: [0.0, 0.0, 0.0],
+        inertia: [[c, 0.0, 0.0], [0.0, c, 0.0], [0.0, 0.0, c]],
+    };
+    let loaded = model.with_payload(&payload).unwrap();
+    let r = 2.0;
+    let mut x = tumbling(0.3);
+    x.nu = Vector11::zeros();
+    x.nu[10] = r;
+    let e0 = model
+        .free_flyer_kinematics(&x)
+        .unwrap()
+        .kinetic_energy(&x.nu)
+        .unwrap();
+    let e1 = loaded
+        .free_flyer_kinematics(&x)
+        .unwrap()
+        .kinetic_energy(&x.nu)
+        .unwrap();
+    approx::assert_relative_eq!(e1 - e0, 0.5 * c * r * r, max_relative = 1e-6);
 }
