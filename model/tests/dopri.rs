@@ -11,7 +11,7 @@ fn oscillator(w: f64) -> impl FnMut(f64, &Vector2<f64>) -> Result<Vector2<f64>, 
     move |_, y| Ok(Vector2::new(y[1], -w * w * y[0]))
 }
 
-fn tol(relative: f64) -> Tolerance<2> {
+fn tol<const N: usize>(relative: f64) -> Tolerance<N> {
     Tolerance {
         relative,
         floor: SVector::repeat(1.0),
@@ -64,6 +64,12 @@ fn lands_exactly_on_the_end_point() {
     assert_eq!(seen.iter().cloned().fold(0.0, f64::max), t1);
 }
 
+/// The order observed with fixed steps: the global errors `error(h)` at h = 0.02 and 0.01.
+fn observed_order(error: impl Fn(f64) -> f64) -> (f64, f64, f64) {
+    let (e1, e2) = (error(0.02), error(0.01));
+    ((e1 / e2).log2(), e1, e2)
+}
+
 /// With the error control made inactive (huge tolerance) and a fixed maximum step, halving the
 /// step divides the error by ~2^5: the pair's propagated solution is fifth order.
 #[test]
@@ -77,8 +83,7 @@ fn fifth_order_with_fixed_steps() {
             .unwrap();
         (y - Vector2::new(6.0f64.cos(), -3.0 * 6.0f64.sin())).amax()
     };
-    let (e1, e2) = (run(0.02), run(0.01));
-    let order = (e1 / e2).log2();
+    let (order, e1, e2) = observed_order(run);
     assert!(
         (4.6..5.6).contains(&order),
         "observed order {order} ({e1:e}, {e2:e})"
@@ -94,19 +99,14 @@ fn fifth_order_for_a_time_dependent_right_hand_side() {
         let mut y = SVector::<f64, 1>::new(1.0);
         let mut integrator = Dopri5::new(h, 1_000_000);
         integrator.next_step = h;
-        let loose = Tolerance {
-            relative: 1e3,
-            floor: SVector::repeat(1.0),
-        };
         integrator
-            .integrate(0.0, 2.0, &mut y, &loose, |t, y| {
+            .integrate(0.0, 2.0, &mut y, &tol(1e3), |t, y| {
                 Ok::<_, ()>(SVector::<f64, 1>::new(t * y[0]))
             })
             .unwrap();
         (y[0] - 2.0f64.exp()).abs()
     };
-    let (e1, e2) = (run(0.02), run(0.01));
-    let order = (e1 / e2).log2();
+    let (order, e1, e2) = observed_order(run);
     assert!(
         (4.6..5.6).contains(&order),
         "observed order {order} ({e1:e}, {e2:e})"
@@ -195,16 +195,9 @@ fn rejected_steps_are_retried_and_counted() {
 fn a_blow_up_far_from_t_0_ends_on_a_step_too_small() {
     let mut y = SVector::<f64, 1>::new(0.01);
     let mut integrator = Dopri5::new(1.0, 1_000_000);
-    let r = integrator.integrate(
-        0.0,
-        200.0,
-        &mut y,
-        &Tolerance {
-            relative: 1e-8,
-            floor: SVector::repeat(1.0),
-        },
-        |_, y| Ok::<_, ()>(SVector::<f64, 1>::new(y[0] * y[0])),
-    );
+    let r = integrator.integrate(0.0, 200.0, &mut y, &tol(1e-8), |_, y| {
+        Ok::<_, ()>(SVector::<f64, 1>::new(y[0] * y[0]))
+    });
     match r {
         Err(IntegrationError::StepTooSmall { time, step }) => {
             // The numerical solution's singularity lies within the tolerance's reach of 100 s.
@@ -228,12 +221,8 @@ fn identical_components_take_the_steps_of_one() {
     fn run<const N: usize>() -> (usize, usize, usize, f64) {
         let mut y = SVector::<f64, N>::repeat(1.0);
         let mut integrator = Dopri5::new(1.0, 10_000);
-        let tol = Tolerance {
-            relative: 1e-9,
-            floor: SVector::repeat(1.0),
-        };
         integrator
-            .integrate(0.0, 3.0, &mut y, &tol, |_, y| {
+            .integrate(0.0, 3.0, &mut y, &tol(1e-9), |_, y| {
                 Ok::<_, ()>(y.map(|x| -x * (1.0 + x * x)))
             })
             .unwrap();
@@ -259,18 +248,11 @@ fn identical_components_take_the_steps_of_one() {
 fn a_step_that_overflows_the_state_is_never_accepted() {
     let mut y = SVector::<f64, 1>::new(1.7e308);
     let mut integrator = Dopri5::new(1.0, 100_000);
-    let r = integrator.integrate(0.0, 1.0, &mut y, &tol_1(1e-6), |_, _| {
+    let r = integrator.integrate(0.0, 1.0, &mut y, &tol(1e-6), |_, _| {
         Ok::<_, ()>(SVector::<f64, 1>::new(1e308))
     });
     assert!(r.is_err(), "{r:?}, y = {y:?}");
     assert!(y[0].is_finite(), "{y:?}");
-}
-
-fn tol_1(relative: f64) -> Tolerance<1> {
-    Tolerance {
-        relative,
-        floor: SVector::repeat(1.0),
-    }
 }
 
 /// The first call's step size is Hairer's starting step (Hairer, Norsett & Wanner, Solving
@@ -375,16 +357,9 @@ fn rhs_errors_are_reported_with_the_time() {
 fn finite_time_blow_up_is_an_error() {
     let mut y = SVector::<f64, 1>::new(1.0);
     let mut integrator = Dopri5::new(1.0, 100_000);
-    let r = integrator.integrate(
-        0.0,
-        2.0,
-        &mut y,
-        &Tolerance {
-            relative: 1e-8,
-            floor: SVector::repeat(1.0),
-        },
-        |_, y| Ok::<_, ()>(SVector::<f64, 1>::new(y[0] * y[0])),
-    );
+    let r = integrator.integrate(0.0, 2.0, &mut y, &tol(1e-8), |_, y| {
+        Ok::<_, ()>(SVector::<f64, 1>::new(y[0] * y[0]))
+    });
     assert!(
         matches!(r, Err(IntegrationError::StepTooSmall { time, .. } | IntegrationError::TooManySteps { time, .. }) if time < 1.0 + 1e-6),
         "{r:?}"
