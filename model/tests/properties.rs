@@ -5,11 +5,12 @@ mod common;
 
 use aerial_arm_model::{
     Jacobian, Matrix11, Model, Params, RotorAllocation, Vector11, Wrench, euler_rate_matrix,
-    euler_rate_matrix_dot, generalised_input, rotation_zyx, skew,
+    euler_rate_matrix_dot, generalised_input, rot_x, rot_y, rot_z, rotation_zyx, skew,
 };
 use approx::assert_relative_eq;
-use nalgebra::{Vector3, Vector4};
+use nalgebra::{Rotation3, Vector3, Vector4};
 use proptest::prelude::*;
+use std::f64::consts::PI;
 
 fn model(p: Params) -> Model {
     Model::new(p).expect("valid parameters")
@@ -298,6 +299,44 @@ proptest! {
         let p_b = xi.fixed_rows::<3>(0).into_owned();
         assert_relative_eq!(pose.translation, p_b + r_b * arm.translation, epsilon = 1e-12);
         assert_relative_eq!(pose.rotation, r_b * arm.rotation, epsilon = 1e-12);
+    }
+
+    /// The arm base is mounted at `arm_base_rpy = [roll, pitch, yaw]` (rad), rotated by
+    /// `Rz(yaw) Ry(pitch) Rx(roll)`; the reference is nalgebra's `Rotation3::from_euler_angles`,
+    /// which applies roll, then pitch, then yaw about the fixed axes. Frame 0 is that rotation at
+    /// `arm_base_position`, and every later frame is the unrotated chain turned by it about the
+    /// base. (The default mount has pitch 0 and yaw 0, where a wrong sign in `Ry` or `Rz` cannot
+    /// show.)
+    #[test]
+    fn the_arm_base_is_mounted_at_its_roll_pitch_yaw(
+        rpy in prop::array::uniform3(-PI..PI),
+        q in prop::array::uniform5(-2.0..2.0f64),
+    ) {
+        let q = nalgebra::SVector::<f64, 5>::from(q);
+        let base = Params::default().arm_base_position();
+        let level = model(Params { arm_base_rpy: [0.0; 3], ..Params::default() });
+        let mounted = model(Params { arm_base_rpy: rpy, ..Params::default() });
+        let r_ab = *Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).matrix();
+        let level = level.arm_frames(&q).unwrap();
+        let mounted = mounted.arm_frames(&q).unwrap();
+        assert_relative_eq!(mounted[0].rotation, r_ab, epsilon = 1e-14);
+        assert_relative_eq!(mounted[0].translation, base, epsilon = 1e-14);
+        for k in 0..6 {
+            assert_relative_eq!(mounted[k].rotation, r_ab * level[k].rotation, epsilon = 1e-12);
+            assert_relative_eq!(
+                mounted[k].translation - base,
+                r_ab * (level[k].translation - base),
+                epsilon = 1e-12
+            );
+        }
+    }
+
+    /// The elementary rotations equal nalgebra's rotations about the coordinate axes.
+    #[test]
+    fn elementary_rotations_turn_about_their_axes(a in -PI..PI) {
+        assert_relative_eq!(rot_x(a), *Rotation3::from_axis_angle(&Vector3::x_axis(), a).matrix(), epsilon = 1e-15);
+        assert_relative_eq!(rot_y(a), *Rotation3::from_axis_angle(&Vector3::y_axis(), a).matrix(), epsilon = 1e-15);
+        assert_relative_eq!(rot_z(a), *Rotation3::from_axis_angle(&Vector3::z_axis(), a).matrix(), epsilon = 1e-15);
     }
 }
 
