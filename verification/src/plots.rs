@@ -121,6 +121,12 @@ impl Mark {
         Mark::events(transient_end, &r.plant.payload)
     }
 
+    /// Whether the mark lies strictly inside the time axis `(t0, t1)` (s) and is drawn: one at
+    /// an end would lie on the chart's frame.
+    fn inside(&self, (t0, t1): (f64, f64)) -> bool {
+        self.time > t0 && self.time < t1
+    }
+
     /// The marks of a transient that ends at `transient_end` (s) and of the payload `p`.
     pub fn events(transient_end: f64, p: &aerial_arm_sim::PayloadConfig) -> Vec<Mark> {
         let mut marks = vec![Mark {
@@ -322,6 +328,11 @@ fn linear_ticks(span: f64) -> impl Fn(&f64) -> String {
     }
 }
 
+/// Tick labels of the linear axis from `lo` to `hi` ([`linear_ticks`] of its span).
+fn range_ticks((lo, hi): (f64, f64)) -> impl Fn(&f64) -> String {
+    linear_ticks(hi - lo)
+}
+
 /// Tick labels of a logarithmic axis: `1e-6` for powers of ten, `2.5e-6` otherwise.
 fn log_ticks(v: &f64) -> String {
     let exponent = v.log10().round();
@@ -356,7 +367,7 @@ where
         title.to_owned()
     };
     let (t0, t1) = time_range(lines);
-    let t_ticks = linear_ticks(t1 - t0);
+    let t_ticks = range_ticks((t0, t1));
     let mut chart = ChartBuilder::on(area)
         .caption(&title, (FONT, 22))
         .margin(12)
@@ -390,7 +401,7 @@ where
         let r = chart.y_range();
         (r.start, r.end)
     };
-    for m in marks.iter().filter(|m| m.time > t0 && m.time < t1) {
+    for m in marks.iter().filter(|m| m.inside((t0, t1))) {
         let style = BLACK.mix(0.55).stroke_width(1);
         chart.draw_series(DashedLineSeries::new(
             [(m.time, y_lo), (m.time, y_hi)],
@@ -422,7 +433,6 @@ fn figure<'a>(
     let (header, body) = root.split_vertically(if entries.is_empty() { 50 } else { 84 });
     let legend_row = header.titled(title, (FONT, 28))?;
     let style = TextStyle::from((FONT, 17)).color(&BLACK);
-    let (sample, gap, spacing) = (30, 8, 36);
     let widths = entries
         .iter()
         .map(|(label, _)| {
@@ -431,24 +441,54 @@ fn figure<'a>(
                 .map(|(w, _)| w as i32)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let total: i32 = widths.iter().map(|w| sample + gap + w).sum::<i32>()
-        + spacing * (widths.len() as i32 - 1).max(0);
-    let (width, height) = legend_row.dim_in_pixel();
-    let (mut x, y) = ((width as i32 - total).max(0) / 2, height as i32 / 2);
     let style = style.pos(Pos::new(HPos::Left, VPos::Center));
-    for ((label, color), w) in entries.iter().zip(widths) {
+    for ((label, color), entry) in entries
+        .iter()
+        .zip(legend_layout(&widths, legend_row.dim_in_pixel()))
+    {
         legend_row.draw(&PathElement::new(
-            vec![(x, y), (x + sample, y)],
+            entry.sample.to_vec(),
             color.stroke_width(3),
         ))?;
-        legend_row.draw(&Text::new(
-            label.as_str(),
-            (x + sample + gap, y),
-            style.clone(),
-        ))?;
-        x += sample + gap + w + spacing;
+        legend_row.draw(&Text::new(label.as_str(), entry.label, style.clone()))?;
     }
     Ok((root, body))
+}
+
+/// Length of a legend entry's line sample, the gap from it to the label, and the space between
+/// entries (pixels).
+const LEGEND_SAMPLE: i32 = 30;
+const LEGEND_GAP: i32 = 8;
+const LEGEND_SPACING: i32 = 36;
+
+/// Where a legend entry is drawn in its row (pixels from the row's top left corner).
+#[derive(Debug, PartialEq)]
+struct LegendEntry {
+    /// The ends of its line sample.
+    sample: [(i32, i32); 2],
+    /// The left end of its label (vertically centred there).
+    label: (i32, i32),
+}
+
+/// The legend entries of labels `widths` pixels wide in a row of `(width, height)` pixels: one
+/// line, centred (from the left edge when it is wider than the row), in the middle of the row's
+/// height; each entry a line sample, a gap and its label, [`LEGEND_SPACING`] between entries.
+fn legend_layout(widths: &[i32], (width, height): (u32, u32)) -> Vec<LegendEntry> {
+    let entry = |w: &i32| LEGEND_SAMPLE + LEGEND_GAP + w;
+    let total: i32 =
+        widths.iter().map(entry).sum::<i32>() + LEGEND_SPACING * (widths.len() as i32 - 1).max(0);
+    let (mut x, y) = ((width as i32 - total).max(0) / 2, height as i32 / 2);
+    widths
+        .iter()
+        .map(|w| {
+            let e = LegendEntry {
+                sample: [(x, y), (x + LEGEND_SAMPLE, y)],
+                label: (x + LEGEND_SAMPLE + LEGEND_GAP, y),
+            };
+            x += entry(w) + LEGEND_SPACING;
+            e
+        })
+        .collect()
 }
 
 /// Draws stacked panels (title, y description, selected series) for all runs into `path`.
@@ -488,7 +528,7 @@ fn draw_stacked(
             area,
             &title,
             y_desc,
-            (lo..hi, &linear_ticks(hi - lo)),
+            (lo..hi, &range_ticks((lo, hi))),
             &lines,
             marks,
         )?;
@@ -555,51 +595,24 @@ fn draw_lyapunov(path: &Path, runs: &[(&RunRecord, RGBColor)], marks: &[Mark]) -
         series.push((format!("V_o, {label}"), &r.errors.time, &r.errors.v_o, c_o));
         series.push((format!("V_i, {label}"), &r.errors.time, &r.errors.v_i, c_i));
     }
-    // V_o is the CLIK's: the adaptive term acts below it, so the runs' V_o may coincide and
-    // the one drawn on top hides the other; say so.
-    let coincide = runs.len() == 2 && {
-        let (a, b) = (&runs[0].0.errors.v_o, &runs[1].0.errors.v_o);
-        a.len() == b.len()
-            && a.iter()
-                .zip(b)
-                .all(|(x, y)| (x - y).abs() <= 1e-9 * x.abs().max(y.abs()))
-    };
-    let title = if coincide {
-        "Lyapunov functions V_o (45) and V_i (40); V_o is the same with and without the adaptive term"
-    } else {
-        "Lyapunov functions V_o (45) and V_i (40)"
-    };
-    let max = bounds(series.iter().flat_map(|s| s.2.iter().copied())).map(|b| b.1);
+    let v_o: Vec<&[f64]> = runs.iter().map(|(r, _)| r.errors.v_o.as_slice()).collect();
+    let title = lyapunov_title(&v_o);
+    let values: Vec<&[f64]> = series.iter().map(|s| s.2).collect();
     let entries: Vec<(String, RGBColor)> =
         series.iter().map(|(l, _, _, c)| (l.clone(), *c)).collect();
     let (root, body) = figure(path, title, &entries)?;
     let y_desc = "V [1] (weighted squared errors)";
-    match max {
-        Some(max) if max > 0.0 => {
-            let floor = (max * LOG_FLOOR).max(f64::MIN_POSITIVE);
+    match LyapunovAxis::of(&values) {
+        LyapunovAxis::Log { lo, hi, floor } => {
             let mut clamped = false;
             let lines: Vec<Line> = series
                 .iter()
                 .map(|(_, t, v, color)| {
-                    let v: Vec<f64> = v
-                        .iter()
-                        .map(|&x| {
-                            if x.is_finite() && x < floor {
-                                clamped = true;
-                                floor
-                            } else {
-                                x
-                            }
-                        })
-                        .collect();
+                    let (v, c) = at_floor(v, floor);
+                    clamped |= c;
                     Line::new(*color, t, &v)
                 })
                 .collect();
-            let lo =
-                bounds(lines.iter().flat_map(Line::points).map(|p| p.1)).map_or(floor, |b| b.0);
-            // At least one decade, with some room below and above (5 % of the decades).
-            let lo = (lo / 2.0).min(max / 10.0).max(floor / 2.0);
-            let hi = max * 10f64.powf(0.05 * (max / lo).log10());
             let subtitle = if clamped {
                 format!(
                     "V_o and V_i versus time (log scale; values below {floor:.1e} drawn at {floor:.1e})"
@@ -616,22 +629,16 @@ fn draw_lyapunov(path: &Path, runs: &[(&RunRecord, RGBColor)], marks: &[Mark]) -
                 marks,
             )?;
         }
-        _ => {
+        LyapunovAxis::Linear { lo, hi } => {
             let lines: Vec<Line> = series
                 .iter()
                 .map(|(_, t, v, color)| Line::new(*color, t, v))
                 .collect();
-            let (lo, hi) = match bounds(lines.iter().flat_map(Line::points).map(|p| p.1)) {
-                Some((lo, hi)) if hi > lo => (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)),
-                Some((lo, _)) => (lo - 1.0, lo + 1.0),
-                None => (0.0, 1.0),
-            };
-            let ticks = linear_ticks(hi - lo);
             draw_panel(
                 &body,
                 "V_o and V_i versus time (linear scale)",
                 y_desc,
-                (lo..hi, &ticks),
+                (lo..hi, &range_ticks((lo, hi))),
                 &lines,
                 marks,
             )?;
@@ -639,6 +646,111 @@ fn draw_lyapunov(path: &Path, runs: &[(&RunRecord, RGBColor)], marks: &[Mark]) -
     }
     root.present()?;
     Ok(())
+}
+
+/// The title of the Lyapunov plot of the runs whose `V_o` series are `v_o`. `V_o` is the
+/// CLIK's: the adaptive term acts below it, so two runs' `V_o` may coincide (within 1e-9
+/// relative at every sample) and the one drawn on top hide the other; the title says so.
+fn lyapunov_title(v_o: &[&[f64]]) -> &'static str {
+    let coincide = match v_o {
+        [a, b] => {
+            a.len() == b.len()
+                && a.iter()
+                    .zip(b.iter())
+                    .all(|(x, y)| (x - y).abs() <= 1e-9 * x.abs().max(y.abs()))
+        }
+        _ => false,
+    };
+    if coincide {
+        "Lyapunov functions V_o (45) and V_i (40); V_o is the same with and without the adaptive term"
+    } else {
+        "Lyapunov functions V_o (45) and V_i (40)"
+    }
+}
+
+/// The value axis of the Lyapunov plot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum LyapunovAxis {
+    /// Logarithmic from `lo` to `hi`, when some value is positive: finite values below `floor`
+    /// ([`LOG_FLOOR`] times the largest) are drawn at it ([`at_floor`]). The axis spans at least
+    /// a decade, from at most half the smallest drawn value, and leaves 5 % of its decades
+    /// above the largest.
+    Log { lo: f64, hi: f64, floor: f64 },
+    /// Linear from `lo` to `hi`, when no value is positive: 5 % of the values' span below and
+    /// above them, `lo - 1..lo + 1` for a single value, `0..1` for none.
+    Linear { lo: f64, hi: f64 },
+}
+
+impl LyapunovAxis {
+    /// The axis of the series `values` (their finite samples).
+    fn of(values: &[&[f64]]) -> Self {
+        let all = || values.iter().flat_map(|v| v.iter().copied());
+        match bounds(all()) {
+            Some((min, max)) if max > 0.0 => {
+                let floor = (max * LOG_FLOOR).max(f64::MIN_POSITIVE);
+                let lo = (min.max(floor) / 2.0).min(max / 10.0).max(floor / 2.0);
+                let hi = max * 10f64.powf(0.05 * (max / lo).log10());
+                LyapunovAxis::Log { lo, hi, floor }
+            }
+            Some((lo, hi)) if hi > lo => LyapunovAxis::Linear {
+                lo: lo - 0.05 * (hi - lo),
+                hi: hi + 0.05 * (hi - lo),
+            },
+            Some((lo, _)) => LyapunovAxis::Linear {
+                lo: lo - 1.0,
+                hi: lo + 1.0,
+            },
+            None => LyapunovAxis::Linear { lo: 0.0, hi: 1.0 },
+        }
+    }
+}
+
+/// `v` with its finite values below `floor` raised to it (a logarithmic axis cannot show zero
+/// or negative values), and whether one was; non-finite values are kept (they break the line).
+fn at_floor(v: &[f64], floor: f64) -> (Vec<f64>, bool) {
+    let mut clamped = false;
+    let v = v
+        .iter()
+        .map(|&x| {
+            if x.is_finite() && x < floor {
+                clamped = true;
+                floor
+            } else {
+                x
+            }
+        })
+        .collect();
+    (v, clamped)
+}
+
+/// Ratios `|z_i| / r_i` below this are drawn at it on the decision plot's logarithmic axis.
+const DECISION_FLOOR: f64 = 1e-6;
+
+/// The largest `|z_i| / r_i` over the channels `range` of `d` at each of its samples, raised
+/// to [`DECISION_FLOOR`]; NaN (a break in the line) where no channel has a finite value.
+fn group_ratio(d: &InnerDecision, range: std::ops::Range<usize>) -> Vec<f64> {
+    let channels = d.channels.get(range).unwrap_or_default();
+    let largest: Vec<f64> = (0..d.time.len())
+        .map(|k| {
+            channels
+                .iter()
+                .filter_map(|c| c.z_over_bound.get(k).copied())
+                .filter(|x| x.is_finite())
+                .fold(f64::NAN, f64::max)
+        })
+        .collect();
+    at_floor(&largest, DECISION_FLOOR).0
+}
+
+/// The decision plot's logarithmic axis: from a third of the smallest ratio to three times the
+/// largest, the bound (ratio 1) always inside.
+fn decision_axis(series: &[Vec<f64>]) -> (f64, f64) {
+    let (lo, hi) = series
+        .iter()
+        .flatten()
+        .filter(|x| x.is_finite())
+        .fold((1.0f64, 1.0f64), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    (lo / 3.0, hi * 3.0)
 }
 
 /// The inner-loop decision of a run: per group of channels (vehicle position; yaw, pitch, roll;
@@ -652,16 +764,7 @@ fn draw_decision(path: &Path, r: &RunRecord, d: &InnerDecision, marks: &[Mark]) 
     ];
     let series: Vec<Vec<f64>> = groups
         .iter()
-        .map(|(_, range, _)| {
-            (0..d.time.len())
-                .map(|k| {
-                    d.channels[range.clone()]
-                        .iter()
-                        .map(|c| c.z_over_bound.get(k).copied().unwrap_or(f64::NAN))
-                        .fold(f64::NEG_INFINITY, f64::max)
-                })
-                .collect()
-        })
+        .map(|(_, range, _)| group_ratio(d, range.clone()))
         .collect();
     let mut entries: Vec<(String, RGBColor)> = groups
         .iter()
@@ -670,28 +773,17 @@ fn draw_decision(path: &Path, r: &RunRecord, d: &InnerDecision, marks: &[Mark]) 
     entries.push(("ultimate bound".to_owned(), BLACK));
     let title = format!("Inner-loop Lyapunov decision: {}", run_label(r));
     let (root, body) = figure(path, &title, &entries)?;
-    let floor = 1e-6;
+    let (lo, hi) = decision_axis(&series);
     let mut lines: Vec<Line> = groups
         .iter()
         .zip(&series)
-        .map(|((_, _, color), v)| {
-            let v: Vec<f64> = v.iter().map(|&x| x.max(floor)).collect();
-            Line::new(*color, &d.time, &v)
-        })
+        .map(|((_, _, color), v)| Line::new(*color, &d.time, v))
         .collect();
     let (t0, t1) = (
         d.time.first().copied().unwrap_or(0.0),
         d.time.last().copied().unwrap_or(1.0),
     );
     lines.push(Line::new(BLACK, &[t0, t1], &[1.0, 1.0]));
-    let hi = bounds(lines.iter().flat_map(Line::points).map(|p| p.1))
-        .map_or(10.0, |b| b.1)
-        .max(1.0)
-        * 3.0;
-    let lo = bounds(lines.iter().flat_map(Line::points).map(|p| p.1))
-        .map_or(floor, |b| b.0)
-        .max(floor)
-        / 3.0;
     draw_panel(
         &body,
         "largest |z_i| / r_i of each group after the transient (below 1: inside the bound its residual implies; log scale)",
@@ -767,11 +859,24 @@ impl EndEffectorPaths {
     }
 }
 
+/// Where the names of the axes x, y, z of Fig. 3 are drawn (world coordinates, m), for axis
+/// ranges `[x, y, z]`: x and y at the middle of their axis on the floor of the box, outside it
+/// by a quarter of the other horizontal axis's span (beyond the largest y, the largest x); z at
+/// the top of its edge at the largest x and smallest y, 8 % of its span above the box.
+fn axis_name_anchors([(x0, x1), (y0, y1), (z0, z1)]: [(f64, f64); 3]) -> [[f64; 3]; 3] {
+    [
+        [0.5 * (x0 + x1), y1 + 0.25 * (y1 - y0), z0],
+        [x1 + 0.25 * (x1 - x0), 0.5 * (y0 + y1), z0],
+        [x1, y0, z1 + 0.08 * (z1 - z0)],
+    ]
+}
+
 /// Fig. 3: the desired and actual end-effector paths in 3D, world z up.
 fn draw_path(path: &Path, paths: &EndEffectorPaths, run: &str) -> DrawResult {
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
-    let [(x0, x1), (y0, y1), (z0, z1)] = paths.ranges();
+    let ranges = paths.ranges();
+    let [(x0, x1), (y0, y1), (z0, z1)] = ranges;
     // plotters' 3D axes are (right, up, depth) and right-handed: world (x, y, z) is drawn at
     // (y, z, x), a cyclic permutation, so the picture is not mirrored.
     let at = |p: [f64; 3]| (p[1], p[2], p[0]);
@@ -786,9 +891,9 @@ fn draw_path(path: &Path, paths: &EndEffectorPaths, run: &str) -> DrawResult {
         pb.into_matrix()
     });
     let (fx, fy, fz) = (
-        linear_ticks(x1 - x0),
-        linear_ticks(y1 - y0),
-        linear_ticks(z1 - z0),
+        range_ticks((x0, x1)),
+        range_ticks((y0, y1)),
+        range_ticks((z0, z1)),
     );
     chart
         .configure_axes()
@@ -802,12 +907,12 @@ fn draw_path(path: &Path, paths: &EndEffectorPaths, run: &str) -> DrawResult {
         .draw()?;
     // Axis names beside the tick labels (plotters has no axis descriptions in 3D).
     let desc = TextStyle::from((FONT, 20)).color(&BLACK);
-    let (dx, dy, dz) = (0.25 * (x1 - x0), 0.25 * (y1 - y0), 0.08 * (z1 - z0));
-    chart.draw_series([
-        Text::new("x [m]", at([0.5 * (x0 + x1), y1 + dy, z0]), desc.clone()),
-        Text::new("y [m]", at([x1 + dx, 0.5 * (y0 + y1), z0]), desc.clone()),
-        Text::new("z [m]", at([x1, y0, z1 + dz]), desc.clone()),
-    ])?;
+    chart.draw_series(
+        ["x [m]", "y [m]", "z [m]"]
+            .into_iter()
+            .zip(axis_name_anchors(ranges))
+            .map(|(name, p)| Text::new(name, at(p), desc.clone())),
+    )?;
     // The actual path first, the desired one dashed on top: they lie within a centimetre of
     // each other (Fig. 4), less than a pixel here, and a solid desired path under the actual one
     // was invisible.
@@ -855,6 +960,7 @@ fn draw_path(path: &Path, paths: &EndEffectorPaths, run: &str) -> DrawResult {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use approx::assert_relative_eq;
 
     /// The pixels of a PNG as RGB triples.
     fn pixels(path: &Path) -> Vec<[u8; 3]> {
@@ -1087,6 +1193,382 @@ mod tests {
             ["1e-6", "2.5e-6", "1e0", "1e2"]
         );
         assert_eq!(log_ticks(&3e4), "3.0e4");
+    }
+
+    /// The tick labels of an axis get their decimals from its span, not from where it lies.
+    #[test]
+    fn range_ticks_take_the_span_of_the_axis() {
+        assert_eq!(range_ticks((100.0, 100.5))(&100.25), "100.25");
+        assert_eq!(
+            range_ticks((100.0, 100.5))(&100.25),
+            linear_ticks(0.5)(&100.25)
+        );
+    }
+
+    #[test]
+    fn a_mark_is_drawn_strictly_inside_the_time_axis() {
+        let at = |time: f64| Mark {
+            time,
+            label: String::new(),
+        };
+        assert!(at(2.0).inside((0.0, 5.0)));
+        for t in [0.0, 5.0, -1.0, 6.0] {
+            assert!(!at(t).inside((0.0, 5.0)), "a mark at {t}");
+        }
+    }
+
+    /// The legend is one centred line: equal margins left and right, the sample, gap, label
+    /// of each entry, then the spacing; from the left edge when it does not fit.
+    #[test]
+    fn the_legend_is_centred_in_its_row() {
+        let l = legend_layout(&[100, 50], (1200, 34));
+        assert_eq!(
+            l,
+            [
+                LegendEntry {
+                    sample: [(469, 17), (499, 17)],
+                    label: (507, 17),
+                },
+                LegendEntry {
+                    sample: [(643, 17), (673, 17)],
+                    label: (681, 17),
+                },
+            ]
+        );
+        // Left margin = right margin.
+        assert_eq!(l[0].sample[0].0, 1200 - (l[1].label.0 + 50));
+        // Each entry's label after its sample and the gap; the next entry after the spacing.
+        assert_eq!(l[0].label.0 - l[0].sample[1].0, LEGEND_GAP);
+        assert_eq!(l[1].sample[0].0 - (l[0].label.0 + 100), LEGEND_SPACING);
+        let one = legend_layout(&[100], (1200, 34));
+        assert_eq!(one[0].sample[0].0, (1200 - 138) / 2);
+        let wide = legend_layout(&[800, 800], (1200, 34));
+        assert_eq!(wide[0].sample[0], (0, 17));
+        assert!(legend_layout(&[], (1200, 34)).is_empty());
+    }
+
+    /// The logarithmic Lyapunov axis: every drawn value strictly inside, at least a decade,
+    /// 5 % of its decades above the largest value, the values below the floor drawn at it.
+    #[test]
+    fn the_lyapunov_axis_holds_every_value_with_room() {
+        let check = |values: &[&[f64]], expected: (f64, f64, f64)| {
+            let LyapunovAxis::Log { lo, hi, floor } = LyapunovAxis::of(values) else {
+                panic!("a positive value and a linear axis: {values:?}");
+            };
+            assert_relative_eq!(lo, expected.0, max_relative = 1e-12);
+            assert_relative_eq!(hi, expected.1, max_relative = 1e-12);
+            assert_relative_eq!(floor, expected.2, max_relative = 1e-12);
+            assert!(hi / lo >= 10.0, "{lo}..{hi} spans less than a decade");
+            for v in values.iter().copied() {
+                for x in at_floor(v, floor).0.into_iter().filter(|x| x.is_finite()) {
+                    assert!(lo < x && x < hi, "{x} outside {lo}..{hi}");
+                }
+            }
+        };
+        // From half the smallest value (1e-3) to 2000^0.05 above the largest (1): 5 % of the
+        // log10(1 / 5e-4) decades.
+        check(&[&[1e-3, 1.0], &[0.5]], (5e-4, 2000f64.powf(0.05), 1e-12));
+        // Zero and negative values are drawn at the floor 4e-12 (1e-12 of the largest, 4); the
+        // axis starts at half of it.
+        check(
+            &[&[0.0, -1.0, 4.0, f64::NAN]],
+            (2e-12, 4.0 * 2e12f64.powf(0.05), 4e-12),
+        );
+        // One value: the decade below it.
+        check(&[&[1.0, 1.0]], (0.1, 10f64.powf(0.05), 1e-12));
+        // No positive value: a linear axis, 5 % beyond the values, +-1 around a single one.
+        let linear = |lo: f64, hi: f64| LyapunovAxis::Linear { lo, hi };
+        let of = |v: &[f64]| LyapunovAxis::of(&[v]);
+        assert_eq!(of(&[-2.0, -1.0]), linear(-2.05, -0.95));
+        assert_eq!(of(&[-3.0]), linear(-4.0, -2.0));
+        assert_eq!(of(&[0.0, 0.0]), linear(-1.0, 1.0));
+        assert_eq!(of(&[f64::NAN]), linear(0.0, 1.0));
+        assert_eq!(LyapunovAxis::of(&[]), linear(0.0, 1.0));
+    }
+
+    #[test]
+    fn values_below_the_floor_are_drawn_at_it() {
+        let (v, clamped) = at_floor(&[1e-15, 2.0, f64::NAN, -1.0, f64::INFINITY], 1e-12);
+        assert!(clamped);
+        assert_eq!([v[0], v[1], v[3], v[4]], [1e-12, 2.0, 1e-12, f64::INFINITY]);
+        assert!(v[2].is_nan(), "a missing value stays a break in the line");
+        assert_eq!(at_floor(&[2.0, 1e-12], 1e-12), (vec![2.0, 1e-12], false));
+    }
+
+    /// The title says that V_o is the same with and without the adaptive term only for two
+    /// runs whose V_o agree within 1e-9 (relative) at every sample.
+    #[test]
+    fn the_lyapunov_title_says_when_v_o_coincides() {
+        const SAME: &str = "Lyapunov functions V_o (45) and V_i (40); V_o is the same with and without the adaptive term";
+        const PLAIN: &str = "Lyapunov functions V_o (45) and V_i (40)";
+        let a = [0.0, 1e3, 2e3];
+        let close: Vec<f64> = a.iter().map(|x| x * (1.0 + 1e-10)).collect();
+        let mut apart = a.to_vec();
+        apart[2] *= 1.0 + 1e-6;
+        assert_eq!(lyapunov_title(&[&a, &close]), SAME);
+        assert_eq!(lyapunov_title(&[&a, &a]), SAME);
+        assert_eq!(lyapunov_title(&[&a, &apart]), PLAIN);
+        assert_eq!(lyapunov_title(&[&a, &a[..2]]), PLAIN);
+        assert_eq!(lyapunov_title(&[&a]), PLAIN);
+        assert_eq!(lyapunov_title(&[&a, &a, &a]), PLAIN);
+    }
+
+    fn channel(z_over_bound: Vec<f64>) -> crate::checks::ChannelDecision {
+        crate::checks::ChannelDecision {
+            name: "test",
+            verdict: crate::checks::Verdict::Passed,
+            chi_star_norm: 0.0,
+            explained: 0.0,
+            eps_max: 0.0,
+            eps_rms: 0.0,
+            bound: 1.0,
+            entered: None,
+            left: None,
+            exit_bound: 1.0,
+            max_z_after_entry: 0.0,
+            max_z: 0.0,
+            tested: 0,
+            violations: 0,
+            worst: None,
+            z_over_bound,
+        }
+    }
+
+    fn decision(first_three: [Vec<f64>; 3], rest: f64, time: Vec<f64>) -> InnerDecision {
+        let n = time.len();
+        let mut channels: Vec<_> = first_three.into_iter().map(channel).collect();
+        channels.extend((3..11).map(|_| channel(vec![rest; n])));
+        InnerDecision {
+            verdict: crate::checks::Verdict::Passed,
+            window_start: 0.0,
+            intervals: n,
+            channels,
+            estimate_mismatch: 0.0,
+            estimate_scale: 1.0,
+            time,
+        }
+    }
+
+    /// Each group's line is its channels' largest ratio at each sample, raised to the floor; a
+    /// sample no channel has is a break, not a point at the floor.
+    #[test]
+    fn the_decision_plot_shows_each_groups_largest_ratio() {
+        let nan = f64::NAN;
+        let d = decision(
+            [
+                vec![0.5, nan, 1e-8, 3.0],
+                vec![0.2, nan, 1e-9, 1.0],
+                vec![0.1, nan],
+            ],
+            0.01,
+            vec![0.0, 1.0, 2.0, 3.0],
+        );
+        let g = group_ratio(&d, 0..3);
+        assert_eq!([g[0], g[2], g[3]], [0.5, DECISION_FLOOR, 3.0]);
+        assert!(g[1].is_nan(), "no channel has sample 1: {g:?}");
+        assert_eq!(group_ratio(&d, 3..6), [0.01; 4]);
+        // A group past the channels has no line.
+        let none = group_ratio(&d, 9..12);
+        assert!(
+            none.len() == 4 && none.iter().all(|x| x.is_nan()),
+            "{none:?}"
+        );
+    }
+
+    /// The decision axis: a third of the smallest ratio to three times the largest, the bound
+    /// 1 inside whatever the ratios.
+    #[test]
+    fn the_decision_axis_holds_the_ratios_and_the_bound() {
+        let (lo, hi) = decision_axis(&[vec![1e-6, f64::NAN, 3.0], vec![0.01]]);
+        assert_relative_eq!(lo, 1e-6 / 3.0, max_relative = 1e-15);
+        assert_relative_eq!(hi, 9.0, max_relative = 1e-15);
+        assert_eq!(decision_axis(&[vec![0.5]]), (0.5 / 3.0, 3.0));
+        assert_eq!(decision_axis(&[vec![2.0]]), (1.0 / 3.0, 6.0));
+        assert_eq!(decision_axis(&[]), (1.0 / 3.0, 3.0));
+    }
+
+    fn paths(desired: &[[f64; 3]], actual: &[[f64; 3]]) -> EndEffectorPaths {
+        EndEffectorPaths {
+            desired: vec![desired.to_vec()],
+            actual: vec![actual.to_vec()],
+        }
+    }
+
+    /// Fig. 3's axes: both paths' bounds with 5 % margin, every axis at least a tenth of the
+    /// longest, -1..1 for an axis whose bounds overflow.
+    #[test]
+    fn the_path_axes_hold_both_paths() {
+        let close = |a: [(f64, f64); 3], b: [(f64, f64); 3]| {
+            for k in 0..3 {
+                assert_relative_eq!(a[k].0, b[k].0, epsilon = 1e-12);
+                assert_relative_eq!(a[k].1, b[k].1, epsilon = 1e-12);
+            }
+        };
+        close(
+            paths(&[[0.0, 0.0, 0.0], [1.0, 0.5, 2.0]], &[]).ranges(),
+            [(-0.025, 1.025), (-0.0125, 0.5125), (-0.05, 2.05)],
+        );
+        // The actual path counts too; a flat axis gets a tenth of the longest (1 m).
+        close(
+            paths(&[[0.0, 0.0, 0.0]], &[[1.0, 0.0, 0.0]]).ranges(),
+            [(-0.025, 1.025), (-0.0525, 0.0525), (-0.0525, 0.0525)],
+        );
+        close(paths(&[], &[]).ranges(), [(-5.25e-5, 5.25e-5); 3]);
+        assert_eq!(
+            paths(&[[-1e308, 0.0, 0.0], [1e308, 0.0, 0.0]], &[]).ranges(),
+            [(-1.0, 1.0); 3]
+        );
+    }
+
+    /// The axis names of Fig. 3 beside their axes, outside the box of the paths.
+    #[test]
+    fn the_axis_names_lie_beside_their_axes_outside_the_box() {
+        let a = axis_name_anchors([(1.0, 2.0), (-1.0, 1.0), (2.0, 6.0)]);
+        let expected = [[1.5, 1.5, 2.0], [2.25, 0.0, 2.0], [2.0, -1.0, 6.32]];
+        for (p, e) in a.iter().zip(expected) {
+            for k in 0..3 {
+                assert_relative_eq!(p[k], e[k], epsilon = 1e-12);
+            }
+        }
+    }
+
+    fn record(names: &[&str], columns: Vec<Vec<f64>>, errors: crate::run::Errors) -> RunRecord {
+        RunRecord {
+            adaptive: true,
+            names: names.iter().map(|n| (*n).to_owned()).collect(),
+            columns,
+            errors,
+            outcome: Outcome::Completed,
+            wall_time: 0.0,
+            negative_thrust_fraction: 0.0,
+            saturated_fraction: 0.0,
+            controller: aerial_arm_control::ControllerConfig::default(),
+            plant: aerial_arm_sim::PlantConfig::default(),
+            trajectory: aerial_arm_control::CaseStudyParams::default(),
+            inner: Vec::new(),
+        }
+    }
+
+    const PATH_COLUMNS: [&str; 7] = [
+        "time",
+        "trajectory.p_ed[1]",
+        "trajectory.p_ed[2]",
+        "trajectory.p_ed[3]",
+        "plant.p_e[1]",
+        "plant.p_e[2]",
+        "plant.p_e[3]",
+    ];
+
+    /// Fig. 3 takes the desired and actual paths from their recorded columns by name; it is
+    /// left out when they were not recorded or hold no finite point.
+    #[test]
+    fn the_paths_come_from_the_recorded_columns() {
+        let nan = f64::NAN;
+        let columns = |desired: [f64; 2]| {
+            vec![
+                vec![0.0, 1.0],
+                vec![desired[0], desired[1]],
+                vec![2.0, 3.0],
+                vec![4.0, 5.0],
+                vec![6.0, 7.0],
+                vec![8.0, 9.0],
+                vec![10.0, 11.0],
+            ]
+        };
+        let r = record(&PATH_COLUMNS, columns([0.5, 1.5]), Default::default());
+        let p = EndEffectorPaths::from_record(&r).expect("recorded paths");
+        assert_eq!(p.desired, [vec![[0.5, 2.0, 4.0], [1.5, 3.0, 5.0]]]);
+        assert_eq!(p.actual, [vec![[6.0, 8.0, 10.0], [7.0, 9.0, 11.0]]]);
+        // A sample missing in one coordinate breaks the path; a path with none is empty.
+        let r = record(&PATH_COLUMNS, columns([nan, nan]), Default::default());
+        let p = EndEffectorPaths::from_record(&r).expect("the actual path");
+        assert!(p.desired.is_empty());
+        assert_eq!(p.actual.len(), 1);
+        // Neither path: no figure.
+        let mut r = record(&PATH_COLUMNS, columns([nan, nan]), Default::default());
+        for c in &mut r.columns[4..] {
+            c.fill(nan);
+        }
+        assert!(EndEffectorPaths::from_record(&r).is_none());
+        // Not recorded: no figure.
+        let r = record(
+            &PATH_COLUMNS[..4],
+            columns([0.5, 1.5])[..4].to_vec(),
+            Default::default(),
+        );
+        assert!(EndEffectorPaths::from_record(&r).is_none());
+        assert!(
+            EndEffectorPaths::from_record(&record(&[], Vec::new(), Default::default())).is_none()
+        );
+    }
+
+    /// Every plot is written, at its size, with its lines in the chart: the runs' colours
+    /// (blended, as the lines are drawn) below the header, the desired path's dark dashes
+    /// and the actual one in Fig. 3.
+    #[test]
+    fn every_plot_is_written_with_its_lines() {
+        let n = 400;
+        let time: Vec<f64> = (0..n).map(|k| k as f64 * 0.05).collect();
+        let wave =
+            |a: f64| -> Vec<f64> { time.iter().map(|t| a * (1.0 + (t * 0.7).sin())).collect() };
+        // The run without adaptation has errors twice as large (its lines apart from the other's).
+        let errors = |f: f64| crate::run::Errors {
+            time: time.clone(),
+            e_p: wave(0.01 * f),
+            e_o: wave(0.02 * f),
+            vehicle_position: wave(0.03 * f),
+            vehicle_orientation: wave(0.04 * f),
+            joints: wave(0.05 * f),
+            v_o: wave(f),
+            v_i: wave(0.1 * f),
+        };
+        let helix: Vec<[f64; 3]> = time
+            .iter()
+            .map(|t| [(0.3 * t).cos(), (0.3 * t).sin(), 0.1 * t])
+            .collect();
+        let mut columns = vec![time.clone()];
+        for k in 0..3 {
+            columns.push(helix.iter().map(|p| p[k]).collect());
+        }
+        for k in 0..3 {
+            columns.push(helix.iter().map(|p| p[k] + 0.01).collect());
+        }
+        let on = record(&PATH_COLUMNS, columns, errors(1.0));
+        let mut off = record(&[], Vec::new(), errors(2.0));
+        off.adaptive = false;
+        let d = decision([wave(0.5), wave(0.2), wave(0.1)], 0.05, time.clone());
+        let dir = tmp("every-plot");
+        let _ = std::fs::remove_dir_all(&dir);
+        let marks = [Mark {
+            time: 2.0,
+            label: "transient ends".into(),
+        }];
+        let written = write_plots(&dir, &on, Some(&off), Some(&d), &marks).unwrap();
+        assert_eq!(written, [FIG3, FIG4, FIG5, LYAPUNOV, DECISION]);
+        let blend = |c: RGBColor| {
+            let f = |a: u8| (LINE_ALPHA * f64::from(a) + (1.0 - LINE_ALPHA) * 255.0) as u8;
+            RGBColor(f(c.0), f(c.1), f(c.2))
+        };
+        let count = |name: &str, c: RGBColor, tol: i32| {
+            let img = image::open(dir.join(name)).expect("a PNG").to_rgb8();
+            assert_eq!(img.dimensions(), SIZE, "{name}");
+            img.enumerate_pixels()
+                .filter(|(_, y, p)| *y > 100 && near(p.0, c, tol))
+                .count()
+        };
+        for name in [FIG4, FIG5, LYAPUNOV, DECISION] {
+            let n = count(name, blend(ON_COLOR), 30);
+            assert!(n > 300, "{name}: {n} pixels of the on run's line");
+        }
+        for name in [FIG4, FIG5] {
+            let n = count(name, blend(OFF_COLOR), 30);
+            assert!(n > 300, "{name}: {n} pixels of the off run's line");
+        }
+        assert!(count(FIG3, ON_COLOR, 30) > 300, "the actual path");
+        assert!(count(FIG3, DESIRED_COLOR, 30) > 300, "the desired path");
+        // Without the paths' columns, no Fig. 3; without a decision, no decision plot.
+        let written = write_plots(&dir, &off, None, None, &marks).unwrap();
+        assert_eq!(written, [FIG4, FIG5, LYAPUNOV]);
     }
 
     #[test]
