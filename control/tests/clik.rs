@@ -218,6 +218,8 @@ proptest! {
         let lhs = jz * o.zeta_ddot + jzd * zeta_dot + js * tilt.sigma_ddot + jsd * tilt.sigma_dot;
         prop_assert!(common::close(&lhs, &rhs, 1e-9, 1e-12), "{lhs:?} vs {rhs:?}");
 
+        // nalgebra's SVD never returns for a matrix with a NaN: fail instead of hanging.
+        prop_assert!(jz.iter().all(|x| x.is_finite()), "J_zeta {jz:?}");
         let pinv: SMatrix<f64, NZETA, 6> = jz.pseudo_inverse(1e-12).unwrap();
         let mut y = -zeta_dot * gains.k_n;
         for k in 4..NZETA {
@@ -238,6 +240,8 @@ proptest! {
         let model = common::default_model();
         let kin = model.kinematics(&xi_from_zeta_sigma(&zeta, &SVector::zeros())).unwrap();
         let (jz, _) = split_jacobian(&kin.jacobian());
+        // nalgebra's SVD never returns for a matrix with a NaN: fail instead of hanging.
+        prop_assert!(jz.iter().all(|x| x.is_finite()), "J_zeta {jz:?}");
         let s = jz.singular_values().min();
         let (p, q) = pose_at(&model, &zeta);
         let clik = Clik::new(model, common::default_clik_gains(), zeta);
@@ -290,6 +294,8 @@ fn near_singular_configuration_is_finite() {
             .kinematics(&xi_from_zeta_sigma(&zeta, &SVector::zeros()))
             .unwrap();
         let (jz, _) = split_jacobian(&kin.jacobian());
+        // nalgebra's SVD never returns for a matrix with a NaN: fail instead of hanging.
+        assert!(jz.iter().all(|x| x.is_finite()), "J_zeta {jz:?}");
         let s = jz.singular_values().min();
         let (p, qe) = pose_at(&model, &zeta);
         let r = Reference {
