@@ -85,6 +85,7 @@ proptest! {
         let g = k.gravity_forces();
         let rnea = k.bias_forces(&Vector11::zeros()).unwrap();
         assert_relative_eq!(g, rnea, epsilon = 1e-12 * g.norm());
+        prop_assert_eq!(m.gravity_forces(&xi).unwrap(), g);
         let u = |x: &Vector11| m.kinematics(x).unwrap().potential_energy();
         let du = (u(&(xi + dir * 1e-4)) - u(&(xi - dir * 1e-4))) / 2e-4;
         let du = {
@@ -331,6 +332,39 @@ proptest! {
         }
     }
 
+    /// `theta_i = q_i + theta_offset_i` (params.rs, the DH convention): a model whose joints
+    /// carry offsets is the model without them at the joint angles shifted by the offsets, in
+    /// its arm frames, end-effector pose and mass matrix. (The default offsets are all 0, where
+    /// `q - offset` cannot show.)
+    #[test]
+    fn a_joint_offset_adds_to_the_joint_angle(
+        offsets in prop::array::uniform5(-PI..PI),
+        xi in common::xi(),
+    ) {
+        let mut p = Params::default();
+        for (l, o) in p.links.iter_mut().zip(offsets) {
+            l.dh.theta_offset = o;
+        }
+        let with = model(p);
+        let without = model(Params::default());
+        let mut shifted = xi;
+        for k in 0..5 {
+            shifted[6 + k] += offsets[k];
+        }
+        let q = xi.fixed_rows::<5>(6).into_owned();
+        let q_shifted = shifted.fixed_rows::<5>(6).into_owned();
+        let (a, b) = (with.arm_frames(&q).unwrap(), without.arm_frames(&q_shifted).unwrap());
+        for k in 0..6 {
+            assert_relative_eq!(a[k].rotation, b[k].rotation, epsilon = 1e-12);
+            assert_relative_eq!(a[k].translation, b[k].translation, epsilon = 1e-12);
+        }
+        let (a, b) = (with.end_effector_pose(&xi).unwrap(), without.end_effector_pose(&shifted).unwrap());
+        assert_relative_eq!(a.rotation, b.rotation, epsilon = 1e-12);
+        assert_relative_eq!(a.translation, b.translation, epsilon = 1e-11);
+        let (a, b) = (with.mass_matrix(&xi).unwrap(), without.mass_matrix(&shifted).unwrap());
+        assert_relative_eq!(a, b, epsilon = 1e-12 * b.norm());
+    }
+
     /// The elementary rotations equal nalgebra's rotations about the coordinate axes.
     #[test]
     fn elementary_rotations_turn_about_their_axes(a in -PI..PI) {
@@ -490,4 +524,36 @@ fn mass_regressor_at_rest_is_the_gradient_of_the_potential_energy() {
             );
         }
     }
+}
+
+/// A model keeps the parameters it was built from.
+#[test]
+fn a_model_keeps_its_parameters() {
+    let mut p = Params {
+        gravity: 3.71,
+        vehicle_mass: 2.5,
+        ..Params::default()
+    };
+    p.links[2].mass = 0.04;
+    assert_eq!(Model::new(p.clone()).unwrap().params(), &p);
+}
+
+/// At rest on a level vehicle, gravity holds the whole system down: the generalised gravity on
+/// the vehicle position is `(0, 0, m g)` with `m` the total mass (z up), and `Model::gravity_forces`
+/// refuses a non-finite configuration.
+#[test]
+fn gravity_on_the_vehicle_is_the_total_weight() {
+    let p = Params {
+        gravity: 3.71,
+        ..Params::default()
+    };
+    let m = Model::new(p.clone()).unwrap();
+    let mut xi = Vector11::zeros();
+    xi[3] = 0.7;
+    xi[6] = 0.4;
+    let g = m.gravity_forces(&xi).unwrap();
+    assert_eq!([g[0], g[1]], [0.0, 0.0]);
+    assert_relative_eq!(g[2], p.total_mass() * 3.71, max_relative = 1e-12);
+    xi[8] = f64::NAN;
+    assert!(m.gravity_forces(&xi).is_err());
 }
