@@ -300,6 +300,15 @@ proptest! {
         let p_b = xi.fixed_rows::<3>(0).into_owned();
         assert_relative_eq!(pose.translation, p_b + r_b * arm.translation, epsilon = 1e-12);
         assert_relative_eq!(pose.rotation, r_b * arm.rotation, epsilon = 1e-12);
+        // Every DH frame in the world likewise, frame 5 the end effector; there is no frame 6.
+        let k = m.kinematics(&xi).unwrap();
+        let body = m.arm_frames(&q).unwrap();
+        for (i, b) in body.iter().enumerate() {
+            let f = k.arm_frame(i).unwrap();
+            assert_relative_eq!(f.translation, p_b + r_b * b.translation, epsilon = 1e-12);
+            assert_relative_eq!(f.rotation, r_b * b.rotation, epsilon = 1e-12);
+        }
+        prop_assert!(k.arm_frame(6).is_none());
     }
 
     /// The arm base is mounted at `arm_base_rpy = [roll, pitch, yaw]` (rad), rotated by
