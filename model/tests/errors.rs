@@ -140,6 +140,67 @@ fn unphysical_parameters_are_rejected_by_name() {
     assert_eq!(invalid_name(p), "rotor_arm");
 }
 
+/// The inertia checks at their tolerances: a tensor asymmetric by more than 1e-12 of its
+/// largest element is refused, one within rounding of that is not; the zero tensor is not
+/// positive definite (it is symmetric); each principal moment may equal the sum of the other
+/// two (a lamina, also rotated) but not exceed it, whichever axis it is about.
+#[test]
+fn inertia_tensors_are_checked_to_their_tolerances() {
+    let check = |inertia: [[f64; 3]; 3]| -> Result<(), String> {
+        let p = Params {
+            vehicle_inertia: inertia,
+            ..Params::default()
+        };
+        match Model::new(p) {
+            Ok(_) => Ok(()),
+            Err(ModelError::InvalidParameter { name, reason }) => {
+                assert_eq!(name, "vehicle_inertia");
+                Err(reason)
+            }
+            Err(e) => panic!("{e:?}"),
+        }
+    };
+    let diag = |a: f64, b: f64, c: f64| [[a, 0.0, 0.0], [0.0, b, 0.0], [0.0, 0.0, c]];
+    let refused = |inertia, what: &str| match check(inertia) {
+        Err(reason) => assert!(reason.contains(what), "{reason} (expected: {what})"),
+        Ok(()) => panic!("{inertia:?} accepted (expected: {what})"),
+    };
+    // Asymmetry: the largest element is 0.0275, the tolerance 2.75e-14.
+    let mut i = diag(0.0145, 0.0145, 0.0275);
+    i[0][1] = 1e-12;
+    refused(i, "not symmetric");
+    i[0][1] = 1e-15;
+    assert_eq!(check(i), Ok(()));
+    refused(diag(0.0, 0.0, 0.0), "not positive definite");
+    // The triangle inequality of the principal moments.
+    for big in [
+        diag(3e-3, 1e-3, 1e-3),
+        diag(1e-3, 3e-3, 1e-3),
+        diag(1e-3, 1e-3, 3e-3),
+    ] {
+        refused(big, "triangle inequality");
+    }
+    for lamina in [
+        diag(2e-3, 1e-3, 1e-3),
+        diag(1e-3, 2e-3, 1e-3),
+        diag(1e-3, 1e-3, 2e-3),
+    ] {
+        assert_eq!(check(lamina), Ok(()), "{lamina:?}");
+    }
+    let r = nalgebra::Rotation3::from_euler_angles(0.3, -0.7, 1.1);
+    let rotated = r.matrix()
+        * Matrix3::from_diagonal(&Vector3::new(1e-3, 2e-3, 1e-3))
+        * r.matrix().transpose();
+    // Symmetrised (the product is symmetric only up to rounding).
+    let mut a = [[0.0; 3]; 3];
+    for (r, row) in a.iter_mut().enumerate() {
+        for (c, x) in row.iter_mut().enumerate() {
+            *x = 0.5 * (rotated[(r, c)] + rotated[(c, r)]);
+        }
+    }
+    assert_eq!(check(a), Ok(()), "{a:?}");
+}
+
 #[test]
 fn params_round_trip_through_json_and_reject_unknown_fields() {
     let p = Params::default();
