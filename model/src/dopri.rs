@@ -151,6 +151,9 @@ impl<const N: usize> Dopri5<N> {
     /// tries the step size the previous call ended with ([`Dopri5::next_step`]), so a caller that
     /// integrates interval after interval keeps its step size; `f` is evaluated afresh at `t0`
     /// (the caller may have changed the right-hand side's inputs between calls).
+    ///
+    /// Every evaluation of `f` counts in [`Dopri5::stats`], whether the call succeeds or ends
+    /// on an error.
     pub fn integrate<Err, F>(
         &mut self,
         t0: f64,
@@ -163,8 +166,27 @@ impl<const N: usize> Dopri5<N> {
         F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, Err>,
     {
         let mut evaluations = 0;
-        let mut eval = |t: f64, y: &SVector<f64, N>| {
+        let result = self.steps(t0, t1, y, tol, |t, y| {
             evaluations += 1;
+            f(t, y)
+        });
+        self.stats.evaluations += evaluations;
+        result
+    }
+
+    /// The steps of [`Dopri5::integrate`] (which counts the evaluations of `f`).
+    fn steps<Err, F>(
+        &mut self,
+        t0: f64,
+        t1: f64,
+        y: &mut SVector<f64, N>,
+        tol: &Tolerance<N>,
+        mut f: F,
+    ) -> Result<(), IntegrationError<Err>>
+    where
+        F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, Err>,
+    {
+        let mut eval = |t: f64, y: &SVector<f64, N>| {
             f(t, y).map_err(|source| IntegrationError::Rhs { time: t, source })
         };
         let mut t = t0;
@@ -179,7 +201,6 @@ impl<const N: usize> Dopri5<N> {
         let mut rejected_last = false;
         while t < t1 {
             if steps >= self.max_steps {
-                self.stats.evaluations += evaluations;
                 return Err(IntegrationError::TooManySteps {
                     max_steps: self.max_steps,
                     start: t0,
@@ -243,7 +264,6 @@ impl<const N: usize> Dopri5<N> {
             }
         }
         self.next_step = h;
-        self.stats.evaluations += evaluations;
         Ok(())
     }
 }

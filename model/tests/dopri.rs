@@ -195,9 +195,13 @@ fn rejected_steps_are_retried_and_counted() {
 fn a_blow_up_far_from_t_0_ends_on_a_step_too_small() {
     let mut y = SVector::<f64, 1>::new(0.01);
     let mut integrator = Dopri5::new(1.0, 1_000_000);
+    let mut calls = 0;
     let r = integrator.integrate(0.0, 200.0, &mut y, &tol(1e-8), |_, y| {
+        calls += 1;
         Ok::<_, ()>(SVector::<f64, 1>::new(y[0] * y[0]))
     });
+    // The failed call's evaluations count.
+    assert_eq!(integrator.stats.evaluations, calls);
     match r {
         Err(IntegrationError::StepTooSmall { time, step }) => {
             // The numerical solution's singularity lies within the tolerance's reach of 100 s.
@@ -212,6 +216,32 @@ fn a_blow_up_far_from_t_0_ends_on_a_step_too_small() {
         }
         other => panic!("expected StepTooSmall, got {other:?}"),
     }
+}
+
+/// A right-hand side that fails ends the call with its error and the time it failed at; the
+/// evaluations up to it, the failed one too, count.
+#[test]
+fn a_failing_right_hand_side_ends_the_call_and_its_evaluations_count() {
+    let mut y = Vector2::new(1.0, 0.0);
+    let mut integrator = Dopri5::new(0.01, 10_000);
+    let mut calls = 0;
+    let mut last = 0.0;
+    let r = integrator.integrate(0.0, 1.0, &mut y, &tol(1e-6), |t, y| {
+        calls += 1;
+        last = t;
+        if calls == 40 {
+            Err("no")
+        } else {
+            Ok(Vector2::new(y[1], -9.0 * y[0]))
+        }
+    });
+    match r {
+        Err(IntegrationError::Rhs { time, source }) => {
+            assert_eq!((time, source), (last, "no"));
+        }
+        other => panic!("expected Rhs, got {other:?}"),
+    }
+    assert_eq!(integrator.stats.evaluations, 40);
 }
 
 /// The error norm is a root mean square over the components (Hairer's (II.4.11)): N identical
