@@ -745,11 +745,7 @@ fn group_ratio(d: &InnerDecision, range: std::ops::Range<usize>) -> Vec<f64> {
 /// The decision plot's logarithmic axis: from a third of the smallest ratio to three times the
 /// largest, the bound (ratio 1) always inside.
 fn decision_axis(series: &[Vec<f64>]) -> (f64, f64) {
-    let (lo, hi) = series
-        .iter()
-        .flatten()
-        .filter(|x| x.is_finite())
-        .fold((1.0f64, 1.0f64), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    let (lo, hi) = bounds(series.iter().flatten().copied().chain([1.0])).unwrap_or((1.0, 1.0));
     (lo / 3.0, hi * 3.0)
 }
 
