@@ -2,7 +2,10 @@
 """One crate's mutation score, merged over the runs that scripts/mutants kept in
 target/mutants/CRATE/: the whole crate (`all`) or its shards (`shard-K-of-N`), each possibly
 spread over several sessions (`--resume`: the outcomes of the earlier parts are kept in
-RUN/parts/, the full list of the run's mutants in RUN/all-mutants.json).
+RUN/parts/, the full list of the run's mutants in RUN/all-mutants.json), and the runs of one
+source file (`file-*`, scripts/mutants --file, its path in RUN/file) made after that file changed:
+such a run replaces every mutant of its file in the whole-crate or shard runs (the file's
+mutants are named by its path), the latest run of a file counting.
 
 Usage: mutants_report.py DIR CRATE
        mutants_report.py --remaining RUN
@@ -79,15 +82,22 @@ def main() -> int:
         return remaining(pathlib.Path(sys.argv[2]))
     root, crate = pathlib.Path(sys.argv[1]), sys.argv[2]
     runs = sorted(d for d in root.glob("*") if d.is_dir()) if root.is_dir() else []
+    file_runs = [d for d in runs if d.name.startswith("file-")]
+    runs = [d for d in runs if not d.name.startswith("file-")]
     if (root / "all").is_dir():
         runs = [root / "all"]  # a whole-crate run supersedes shards
     if not runs:
         print(f"{crate}: no run in {root}")
         return 1
-    n = dict.fromkeys(("caught", "missed", "timeout", "unviable", "failure"), 0)
-    missed, timeouts, commits, shards, total = [], [], set(), set(), None
-    unfinished, sessions = [], 0
-    for d in runs:
+
+    def started(d):
+        o = d / "mutants.out" / "outcomes.json"
+        return json.loads(o.read_text()).get("start_time") or "" if o.is_file() else ""
+
+    combined = {}
+    commits, shards, total = set(), set(), None
+    unfinished, sessions, replaced = [], 0, []
+    for d in runs + sorted(file_runs, key=started):
         r = run_outcomes(d)
         if r is None:
             print(f"{crate}: {d.name} has no outcomes (stopped, or its baseline failed: "
@@ -95,12 +105,14 @@ def main() -> int:
             return 1
         merged, found, ended, parts = r
         sessions += parts
-        for name, kind in merged.items():
-            n[kind] += 1
-            if kind == "missed":
-                missed.append(name)
-            elif kind == "timeout":
-                timeouts.append(name)
+        if d in file_runs:
+            path = (d / "file").read_text().strip()
+            gone = [k for k in combined if k.startswith(path + ":")]
+            for k in gone:
+                del combined[k]
+            replaced.append(f"{path} ({len(gone)} mutants of earlier runs replaced by "
+                            f"{len(merged)} of {d.name})")
+        combined.update(merged)
         if not ended or (found is not None and len(merged) < found):
             unfinished.append(f"{d.name}: {len(merged)} of {found} mutants")
         commit = (d / "commit").read_text().splitlines() if (d / "commit").is_file() else ["?"]
@@ -116,13 +128,20 @@ def main() -> int:
                 print(f"{crate}: shards of different counts in {root}")
                 return 1
             total = int(m[2])
+    n = dict.fromkeys(("caught", "missed", "timeout", "unviable", "failure"), 0)
+    for kind in combined.values():
+        n[kind] += 1
+    missed = [k for k, kind in combined.items() if kind == "missed"]
+    timeouts = [k for k, kind in combined.items() if kind == "timeout"]
     viable = n["caught"] + n["missed"] + n["timeout"]
     score = 100.0 * (n["caught"] + n["timeout"]) / viable if viable else float("nan")
     cover = "the whole crate" if not shards else f"{len(shards)} of {total} shards"
     if unfinished:
         cover += "; stopped before the end: " + ", ".join(unfinished)
-    if sessions > len(runs):
+    if sessions > len(runs) + len(file_runs):
         cover += f"; in {sessions} parts"
+    if replaced:
+        cover += "; file runs: " + ", ".join(replaced)
     failure = f", failed to run {n['failure']}" if n["failure"] else ""
     print(f"{crate}: caught {n['caught']}, missed {n['missed']}, timeout {n['timeout']}, "
           f"unviable {n['unviable']}{failure}; score {score:.1f} % of {viable} viable "
