@@ -127,6 +127,60 @@ fn rbf_at_one_width_is_exp_minus_half() {
     }
 }
 
+/// `along_case_study(n, 0)` for every n from 1 to 300: n finite centres, the first at the path's
+/// start and the last at its end (the walk along the samples stops on the path's last segment
+/// even where `spacing * (n - 1)` rounds above the total arc length), width the spacing
+/// `total / (n - 1)`, and for one centre the whole path length (not `total / 0`).
+#[test]
+fn rbf_along_case_study_any_count() {
+    let traj = aerial_arm_control::CaseStudy::default();
+    let duration = traj.params().move_duration;
+    let (start, end) = (traj.at(0.0).position, traj.at(duration).position);
+    // The path length (m), from 20 000 chords (the construction uses 2000).
+    let fine: Vec<Vector3<f64>> = (0..=20_000)
+        .map(|k| traj.at(duration * k as f64 / 20_000.0).position)
+        .collect();
+    let fine_total: f64 = fine.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    let total = RbfConfig::along_case_study(2, Vector3::zeros()).width;
+    assert_relative_eq!(total, fine_total, max_relative = 1e-4);
+    for n in 1..=300 {
+        let rbf = RbfConfig::along_case_study(n, Vector3::zeros());
+        assert_eq!(rbf.centres.len(), n);
+        assert!(
+            rbf.centres.iter().flatten().all(|x| x.is_finite()),
+            "n = {n}"
+        );
+        assert_relative_eq!(Vector3::from(rbf.centres[0]), start, epsilon = 1e-9);
+        let spacing = if n == 1 {
+            total
+        } else {
+            total / (n - 1) as f64
+        };
+        assert_relative_eq!(rbf.width, spacing, max_relative = 1e-12);
+        if n > 1 {
+            assert_relative_eq!(Vector3::from(rbf.centres[n - 1]), end, epsilon = 1e-9);
+        }
+    }
+}
+
+/// A configuration file that omits `radial` gets the paper's network (`true`), one that omits
+/// `normalised` gets the paper's (36) (`false`).
+#[test]
+fn rbf_config_defaults_of_a_file() {
+    let mut rbf = RbfConfig::along_case_study(3, Vector3::zeros());
+    rbf.radial = false;
+    rbf.normalised = true;
+    let mut json = serde_json::to_value(&rbf).unwrap();
+    let back: RbfConfig = serde_json::from_value(json.clone()).unwrap();
+    assert!(!back.radial && back.normalised);
+    let map = json.as_object_mut().unwrap();
+    map.remove("radial");
+    map.remove("normalised");
+    let back: RbfConfig = serde_json::from_value(json).unwrap();
+    assert!(back.radial && !back.normalised);
+    assert_eq!(back.centres, rbf.centres);
+}
+
 /// `along_case_study(25, offset)`: 25 centres on the vehicle's path (the case-study
 /// end-effector path shifted by `offset`), from its start to its end, equally spaced by arc length
 /// (consecutive chord ratio max/min < 1.1, measured 1.028; arc ratio < 1.01), width equal to the

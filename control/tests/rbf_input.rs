@@ -158,6 +158,11 @@ fn fit_residual(
         })
         .collect();
     let a = DMatrix::from_fn(train, n, |r, c| rows[r].0[c]);
+    // nalgebra's SVD iterates without end on a NaN; a basis that is not finite fails here.
+    assert!(
+        a.iter().all(|x| x.is_finite()),
+        "the RBF basis is not finite on the sample points"
+    );
     let svd = a.svd(true, true);
     let mut sum2 = 0.0;
     let mut count = 0.0;
