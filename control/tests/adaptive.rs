@@ -127,6 +127,56 @@ fn rbf_at_one_width_is_exp_minus_half() {
     }
 }
 
+/// `RbfConfig::validate` refuses a width or half-range that is not finite and positive and a
+/// centre or region centre that is not finite, naming the field; the case-study network passes.
+#[test]
+fn rbf_validate_names_the_bad_field() {
+    let ok = RbfConfig::along_case_study(3, Vector3::zeros());
+    assert!(ok.validate().is_ok());
+    type Edit = fn(&mut RbfConfig);
+    let cases: [(&str, Edit); 9] = [
+        ("rbf.width", |r| r.width = 0.0),
+        ("rbf.width", |r| r.width = f64::NAN),
+        ("rbf.centres", |r| r.centres[2][2] = f64::INFINITY),
+        ("rbf.configuration.width", |r| r.configuration.width = -1.0),
+        ("rbf.configuration.width", |r| {
+            r.configuration.width = f64::INFINITY
+        }),
+        ("rbf.configuration.half_range", |r| {
+            r.configuration.half_range[0] = 0.0
+        }),
+        ("rbf.configuration.half_range", |r| {
+            r.configuration.half_range[6] = f64::NAN
+        }),
+        ("rbf.configuration.region_centre", |r| {
+            r.configuration.region_centre[3] = f64::NAN
+        }),
+        ("rbf.configuration.centres", |r| {
+            let last = r.configuration.centres.len() - 1;
+            r.configuration.centres[last][6] = f64::NEG_INFINITY
+        }),
+    ];
+    for (name, edit) in cases {
+        let mut bad = ok.clone();
+        edit(&mut bad);
+        assert_eq!(bad.validate().expect_err(name).name, name);
+    }
+}
+
+/// The normalised network far from every centre, where every radial value underflows to 0:
+/// the values stay 0 (their sum is not divided by), the bias term 1.
+#[test]
+fn normalised_network_far_from_every_centre() {
+    let mut rbf = RbfConfig::along_case_study(5, Vector3::zeros());
+    rbf.normalised = true;
+    let far = basis(&rbf, &at(&Vector3::new(1e3, -1e3, 1e3)));
+    assert_eq!(far, vec![0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    // Near the path they are normalised (the sum of the radial values is 1).
+    let c = Vector3::from(rbf.centres[2]);
+    let near = basis(&rbf, &at(&c));
+    assert_relative_eq!(near[..5].iter().sum::<f64>(), 1.0, epsilon = 1e-12);
+}
+
 /// `along_case_study(n, 0)` for every n from 1 to 300: n finite centres, the first at the path's
 /// start and the last at its end (the walk along the samples stops on the path's last segment
 /// even where `spacing * (n - 1)` rounds above the total arc length), width the spacing
