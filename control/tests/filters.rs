@@ -182,3 +182,39 @@ fn state_accessors_round_trip() {
     assert_eq!(copy.output(), lp.output());
     assert_eq!(copy.update(&x, h), lp.update(&x, h));
 }
+
+/// `is_finite` of each filter is false when any one part of its state is not finite (the time
+/// constant, the output, the previous sample), each alone, and true for a finite state before
+/// and after samples.
+#[test]
+fn is_finite_sees_each_part_of_the_state() {
+    let (x, nan) = (
+        Vector3::new(1.0, 2.0, 3.0),
+        Vector3::new(0.0, f64::NAN, 0.0),
+    );
+    let mut d = FilteredDerivative::<3>::new(0.03);
+    assert!(d.is_finite());
+    d.update(&x, 0.004);
+    d.update(&(x * 2.0), 0.004);
+    assert!(d.is_finite());
+    assert!(!FilteredDerivative::<3>::new(f64::NAN).is_finite());
+    assert!(!FilteredDerivative::<3>::new(f64::INFINITY).is_finite());
+    let mut out_bad = FilteredDerivative::<3>::new(0.03);
+    out_bad.reset_to(&x, &nan);
+    assert!(!out_bad.is_finite());
+    let mut prev_bad = FilteredDerivative::<3>::new(0.03);
+    prev_bad.reset_to(&nan, &x);
+    assert!(!prev_bad.is_finite());
+    let mut fine = FilteredDerivative::<3>::new(0.03);
+    fine.reset_to(&x, &x);
+    assert!(fine.is_finite());
+
+    let mut lp = LowPass::<3>::new(0.02);
+    assert!(lp.is_finite());
+    lp.update(&x, 0.004);
+    assert!(lp.is_finite());
+    assert!(!LowPass::<3>::new(f64::NAN).is_finite());
+    let mut lp_bad = LowPass::<3>::new(0.02);
+    lp_bad.reset_to(&nan);
+    assert!(!lp_bad.is_finite());
+}
