@@ -127,6 +127,45 @@ fn rbf_at_one_width_is_exp_minus_half() {
     }
 }
 
+/// The reversed update law (a negative control of the Lyapunov decision): its rate, its
+/// update direction and its Euler step are those of (37) negated, from the same weights.
+#[test]
+fn reversed_update_law_negates_the_rate() {
+    let rbf = RbfConfig::along_case_study(4, Vector3::zeros());
+    let beta = std::array::from_fn(|i| 2.0 + i as f64);
+    let b = std::array::from_fn(|i| 0.5 + 0.1 * i as f64);
+    let mut plain = Adaptive::new(rbf.clone(), beta, b, None);
+    let mut reversed = Adaptive::new(rbf, beta, b, None);
+    reversed.reverse_update_law();
+    let xi = at(&Vector3::new(0.3, -0.2, 1.0));
+    let err = Vector11::from_fn(|i, _| 0.1 * (i as f64 - 5.0));
+    let err_dot = Vector11::from_fn(|i, _| 0.05 * (3.0 - i as f64));
+    let (r, q) = (
+        plain.rate(&xi, &err, &err_dot),
+        reversed.rate(&xi, &err, &err_dot),
+    );
+    assert!(r.iter().any(|x| x.abs() > 1e-3));
+    assert!(r.iter().zip(&q).all(|(x, y)| *y == -*x));
+    assert_eq!(
+        reversed.update_direction(&err, &err_dot),
+        -plain.update_direction(&err, &err_dot)
+    );
+    assert_eq!(
+        plain.update_direction(&err, &err_dot),
+        plain.sliding(&err, &err_dot)
+    );
+    plain.update(&xi, &err, &err_dot, 0.004);
+    reversed.update(&xi, &err, &err_dot, 0.004);
+    assert!(plain.weights().iter().any(|x| x.abs() > 1e-6));
+    assert!(
+        plain
+            .weights()
+            .iter()
+            .zip(reversed.weights())
+            .all(|(x, y)| *y == -*x)
+    );
+}
+
 /// `RbfConfig::validate` refuses a width or half-range that is not finite and positive and a
 /// centre or region centre that is not finite, naming the field; the case-study network passes.
 #[test]

@@ -797,3 +797,41 @@ fn actuator_limits_refuse_a_negative_or_non_finite_window() {
     }
     assert_eq!(ActuatorLimits::default().anti_windup_window, 0.2);
 }
+
+/// `v_o_position_forms`: per axis the `Q_P` of `V_o` (45), the solution of `Q A + A^T Q = -I`
+/// for the CLIK's `A = [[0, 1], [-K_p,k, -K_v,k]]` (checked by substitution), positive
+/// definite; for both presets and a gain set with different axes.
+#[test]
+fn v_o_position_forms_solve_the_lyapunov_equation() {
+    let mut odd = config(Preset::Default);
+    odd.gains.clik_p = [2.0, 7.5, 0.3, 1.0, 1.0, 1.0];
+    odd.gains.clik_v = [3.0, 0.8, 9.0, 2.0, 2.0, 2.0];
+    for cfg in [config(Preset::Default), config(Preset::Paper), odd] {
+        let c = Controller::new(cfg.clone()).unwrap();
+        for (k, q) in c.v_o_position_forms().iter().enumerate() {
+            let a = nalgebra::Matrix2::new(0.0, 1.0, -cfg.gains.clik_p[k], -cfg.gains.clik_v[k]);
+            let residual = q * a + a.transpose() * q + nalgebra::Matrix2::identity();
+            assert!(residual.norm() < 1e-12, "axis {k}: {residual}");
+            assert_eq!(q[(0, 1)], q[(1, 0)]);
+            assert!(q.cholesky().is_some(), "axis {k}: {q}");
+        }
+    }
+}
+
+/// `reversed_update_law` in the configuration reaches the estimator: on the same measurements
+/// the first update's weights are those of the plain controller negated (the errors that drive
+/// them do not depend on the estimate at the first step).
+#[test]
+fn reversed_update_law_reaches_the_estimator() {
+    let mut plain = Controller::new(config(Preset::Default)).unwrap();
+    let mut reversed = Controller::new(ControllerConfig {
+        reversed_update_law: true,
+        ..config(Preset::Default)
+    })
+    .unwrap();
+    run(&mut plain, 0, 1);
+    run(&mut reversed, 0, 1);
+    let (w, v) = (plain.adaptive().weights(), reversed.adaptive().weights());
+    assert!(w.iter().any(|x| x.abs() > 1e-9), "no adaptation to compare");
+    assert!(w.iter().zip(v).all(|(x, y)| *y == -*x));
+}
