@@ -198,6 +198,96 @@ fn preset_structure() {
     assert_eq!(ControllerConfig::default(), d);
 }
 
+/// `validate` checks every other field of the configuration, naming it: each edit below alone
+/// is refused with that name (and by `Controller::new`), and the values at the edge of the
+/// ranges that are allowed (a zero low-pass, no projection, a filtered CLIK tilt) pass.
+#[test]
+fn validate_names_each_field() {
+    use aerial_arm_control::ActuatorLimits;
+    type Edit = fn(&mut ControllerConfig);
+    let cases: [(&str, Edit); 21] = [
+        ("nominal_factor", |c| c.nominal_factor = 0.0),
+        ("filter_time_constant", |c| {
+            c.filter_time_constant = f64::NAN
+        }),
+        ("reference_filter_time_constant", |c| {
+            c.reference_filter_time_constant = -0.03
+        }),
+        ("gains.beta", |c| c.gains.beta = 0.0),
+        ("beta_factors[5]", |c| c.beta_factors[4] = -1.0),
+        ("beta_factors[11]", |c| c.beta_factors[10] = f64::INFINITY),
+        ("reference_lowpass_time_constant", |c| {
+            c.reference_lowpass_time_constant = -0.01
+        }),
+        ("reference_lowpass_time_constant", |c| {
+            c.reference_lowpass_time_constant = f64::INFINITY
+        }),
+        ("reference_lowpass_time_constant", |c| {
+            c.reference_lowpass_time_constant = f64::NAN
+        }),
+        ("min_thrust", |c| c.min_thrust = 0.0),
+        ("dls_threshold", |c| c.dls_threshold = f64::NAN),
+        ("rbf.width", |c| c.rbf.width = -1.0),
+        ("projection_radius", |c| c.projection_radius = Some(0.0)),
+        ("clik_tilt.time_constant", |c| {
+            c.clik_tilt = ClikTilt::Filtered { time_constant: 0.0 }
+        }),
+        ("actuator_limits", |c| {
+            c.actuator_limits = Some(ActuatorLimits {
+                thrust_min: -1.0,
+                ..Default::default()
+            })
+        }),
+        ("actuator_limits", |c| {
+            c.actuator_limits = Some(ActuatorLimits {
+                thrust_min: 15.0,
+                ..Default::default()
+            })
+        }),
+        ("actuator_limits", |c| {
+            c.actuator_limits = Some(ActuatorLimits {
+                joint_torque_max: 0.0,
+                ..Default::default()
+            })
+        }),
+        ("actuator_limits", |c| {
+            c.actuator_limits = Some(ActuatorLimits {
+                thrust_max: f64::INFINITY,
+                ..Default::default()
+            })
+        }),
+        ("mass_adaptation", |c| {
+            c.mass_adaptation.as_mut().unwrap().payload_rate = f64::NAN
+        }),
+        ("params", |c| c.params.vehicle_mass = -1.0),
+        ("params", |c| c.params.gravity = f64::NAN),
+    ];
+    let ok = ControllerConfig::preset(Preset::Default);
+    for (name, edit) in cases {
+        let mut c = ok.clone();
+        edit(&mut c);
+        let e = c.validate().expect_err(name);
+        assert_eq!(e.name, name, "{e}");
+        assert!(Controller::new(c).is_err(), "{name}");
+    }
+    type Allowed = fn(&mut ControllerConfig);
+    let allowed: [Allowed; 4] = [
+        |c| c.reference_lowpass_time_constant = 0.0,
+        |c| c.projection_radius = None,
+        |c| {
+            c.clik_tilt = ClikTilt::Filtered {
+                time_constant: 0.05,
+            }
+        },
+        |c| c.actuator_limits = Some(ActuatorLimits::default()),
+    ];
+    for edit in allowed {
+        let mut c = ok.clone();
+        edit(&mut c);
+        assert!(c.validate().is_ok(), "{c:?}");
+    }
+}
+
 /// `validate` (and so `Controller::new`) rejects a non-positive or non-finite period, a `b`
 /// ratio outside (0, 1), and a NaN or infinite gain anywhere in `Gains`, naming the parameter.
 #[test]
