@@ -696,3 +696,50 @@ fn mass_adaptation_gains_use_the_payloads_own_rate() {
     let preset = MassAdaptation::preset(&p);
     assert_eq!((preset.rate, preset.payload_rate), (25.0, 75.0));
 }
+
+/// `mass_energy` is `1/2 theta_hat^T Gamma^-1 theta_hat` (kg^2 over the gains), term by term;
+/// zero when the mass regressor is off, whatever the weights.
+#[test]
+fn mass_energy_is_the_weighted_square() {
+    let mut a = mass_adaptive([1.0; NDOF], 2.0);
+    assert_eq!(a.mass_energy(), 0.0);
+    let theta = [0.1, -0.05, 0.02, 0.3, -0.2, 0.01, 0.15];
+    a.set_theta(&theta);
+    let by_hand: f64 = (0..MASS_PARAMETERS)
+        .map(|p| 0.5 * theta[p] * theta[p] / a.gamma()[p])
+        .sum();
+    assert!(by_hand > 1e-3);
+    assert_relative_eq!(a.mass_energy(), by_hand, max_relative = 1e-14);
+    let mut off = Adaptive::new(
+        RbfConfig::along_case_study(3, Vector3::zeros()),
+        [4.0; NDOF],
+        [1.0; NDOF],
+        None,
+    );
+    off.set_weights(&vec![1.0; off.weights().len()]).unwrap();
+    assert_eq!(off.mass_energy(), 0.0);
+}
+
+/// `basis_at` is the network's basis (36) at `xi` (the RBF values, then the bias term), and an
+/// estimator read back from its serialised form (the basis scratch is not serialised) updates
+/// exactly as the original.
+#[test]
+fn basis_at_and_a_deserialised_estimator() {
+    let rbf = RbfConfig::along_case_study(4, Vector3::zeros());
+    let a = Adaptive::new(rbf.clone(), [4.0; NDOF], [1.0; NDOF], Some(50.0));
+    let xi = at(&Vector3::new(0.5, 0.1, 2.0));
+    let b = a.basis_at(&xi);
+    assert_eq!(b, basis(&rbf, &xi));
+    assert_eq!(b.len(), 5);
+    assert!(b[..4].iter().all(|v| *v > 0.0 && *v < 1.0) && b[4] == 1.0);
+
+    let mut a = a;
+    let (err, err_dot) = (Vector11::repeat(0.2), Vector11::repeat(-0.05));
+    a.update(&xi, &err, &err_dot, 0.004);
+    let mut back: Adaptive = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
+    assert_eq!(back.weights(), a.weights());
+    assert_eq!(back.rate(&xi, &err, &err_dot), a.rate(&xi, &err, &err_dot));
+    back.update(&xi, &err, &err_dot, 0.004);
+    a.update(&xi, &err, &err_dot, 0.004);
+    assert_eq!(back.weights(), a.weights());
+}
