@@ -743,3 +743,68 @@ fn basis_at_and_a_deserialised_estimator() {
     a.update(&xi, &err, &err_dot, 0.004);
     assert_eq!(back.weights(), a.weights());
 }
+
+/// One projected step by hand (Astrom and Wittenmark's projection operator, then the clip to
+/// the ball), channel by channel: on the sphere pushed outward the rate loses its radial part,
+/// `chi + dt (g lambda - (g chi.lambda / |chi|^2) chi)`, then is scaled back to the radius;
+/// on the sphere pushed inward, and inside the ball, the plain step `chi + dt g lambda`.
+/// `g = s_i / beta_i`. (The bound alone, which the clip keeps, is `projection_keeps_weights_in_ball`.)
+#[test]
+fn a_projected_step_by_hand() {
+    let rbf = RbfConfig::along_case_study(3, Vector3::zeros());
+    let n = rbf.basis_len();
+    let (r, dt) = (1.5, 0.5);
+    let beta = std::array::from_fn(|i| 3.0 + i as f64);
+    let mut a = Adaptive::new(rbf, beta, [1.0; NDOF], Some(r));
+    assert_eq!(a.beta(), &beta);
+    let mut chi = vec![0.0; NDOF * n];
+    chi[0] = r; // channel 0 on the sphere, pushed outward
+    chi[n] = -r; // channel 1 on the sphere, pushed inward
+    chi[2 * n + 1] = 0.5; // channel 2 inside
+    a.set_weights(&chi).unwrap();
+    let xi = at(&Vector3::new(0.2, 0.0, 0.5));
+    let l = a.basis_at(&xi);
+    assert!(l.iter().all(|v| *v > 0.05), "{l:?}");
+    let (err, err_dot) = (Vector11::repeat(0.3), Vector11::repeat(0.1));
+    let s = a.sliding(&err, &err_dot);
+    a.update(&xi, &err, &err_dot, dt);
+    let clip = |c: Vec<f64>| {
+        let norm = c.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm > r {
+            c.iter().map(|x| x * r / norm).collect()
+        } else {
+            c
+        }
+    };
+    for i in 0..NDOF {
+        let c = &chi[i * n..(i + 1) * n];
+        let g = s[i] / beta[i];
+        assert!(g > 0.0);
+        let outward = g * dot(c, &l);
+        let norm2 = dot(c, c);
+        let expected: Vec<f64> = if norm2 >= r * r && outward > 0.0 {
+            assert_eq!(i, 0);
+            let radial = outward / norm2;
+            clip(
+                (0..n)
+                    .map(|h| c[h] + dt * (g * l[h] - radial * c[h]))
+                    .collect(),
+            )
+        } else {
+            clip((0..n).map(|h| c[h] + dt * g * l[h]).collect())
+        };
+        let got = &a.weights()[i * n..(i + 1) * n];
+        for h in 0..n {
+            assert_relative_eq!(got[h], expected[h], epsilon = 1e-14, max_relative = 1e-12);
+        }
+    }
+    // The outward channel ends on the sphere, turned from where the plain step would go.
+    let got0 = &a.weights()[..n];
+    assert_relative_eq!(dot(got0, got0).sqrt(), r, max_relative = 1e-12);
+    let g0 = s[0] / beta[0];
+    let plain = clip((0..n).map(|h| chi[h] + dt * g0 * l[h]).collect());
+    assert!(got0.iter().zip(&plain).any(|(x, y)| (x - y).abs() > 1e-3));
+    // The inward channel is not clipped: its step leaves the sphere inward.
+    let got1 = &a.weights()[n..2 * n];
+    assert!(dot(got1, got1).sqrt() < r);
+}
