@@ -350,3 +350,39 @@ fn validate_rejects_bad_values() {
     c.lyapunov_b_ratio = 0.999;
     assert!(c.validate().is_ok());
 }
+
+/// The fields `preset` derives: the thrust floor is a tenth of the weight (0.1 x 2.3 kg x
+/// 9.81 m/s^2), each channel's `beta_i = beta * beta_factors[i]`, for both presets.
+#[test]
+fn preset_derived_fields() {
+    for preset in [Preset::Paper, Preset::Default] {
+        let c = ControllerConfig::preset(preset);
+        assert!((c.params.total_mass() - 2.3).abs() < 1e-12);
+        assert!(
+            (c.min_thrust - 0.1 * 2.3 * 9.81).abs() < 1e-12,
+            "{}",
+            c.min_thrust
+        );
+        let beta = c.channel_beta();
+        for (i, (b, f)) in beta.iter().zip(&c.beta_factors).enumerate() {
+            assert_eq!(*b, c.gains.beta * f, "channel {i}");
+        }
+        if preset == Preset::Default {
+            assert_eq!(beta[2], c.gains.beta * 0.01);
+            assert_eq!(beta[0], c.gains.beta);
+        }
+    }
+}
+
+/// The two test-only negative controls do not survive a configuration file: read back, a
+/// configuration has the predicted tilt unscaled (1) and the update law's own sign.
+#[test]
+fn negative_controls_are_not_read_from_a_file() {
+    let mut c = ControllerConfig::preset(Preset::Default);
+    c.predicted_tilt_scale = 0.5;
+    c.reversed_update_law = true;
+    let back: ControllerConfig = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+    assert_eq!(back.predicted_tilt_scale, 1.0);
+    assert!(!back.reversed_update_law);
+    assert_eq!(back, ControllerConfig::preset(Preset::Default));
+}
