@@ -5,10 +5,10 @@
 mod common;
 
 use aerial_arm_control::{
-    CaseStudy, ClikTilt, ControlError, Controller, ControllerConfig, ControllerState, Measurement,
-    Output, Preset,
+    CaseStudy, Clik, ClikTilt, ControlError, Controller, ControllerConfig, ControllerState,
+    Measurement, Output, Preset, Sigma, TiltInput, Zeta, thrust_and_tilt,
 };
-use aerial_arm_model::{RotorAllocation, Vector11, generalised_input, index};
+use aerial_arm_model::{MASS_PARAMETERS, Q0, RotorAllocation, Vector11, generalised_input, index};
 use approx::assert_relative_eq;
 use nalgebra::{SVector, UnitQuaternion, Vector3};
 use proptest::prelude::*;
@@ -834,4 +834,219 @@ fn reversed_update_law_reaches_the_estimator() {
     let (w, v) = (plain.adaptive().weights(), reversed.adaptive().weights());
     assert!(w.iter().any(|x| x.abs() > 1e-9), "no adaptation to compare");
     assert!(w.iter().zip(v).all(|(x, y)| *y == -*x));
+}
+
+/// `zeta = [p_b; psi; q]` of a measurement (m, rad).
+fn measured_zeta(y: &Measurement) -> Zeta {
+    let mut z = Zeta::zeros();
+    z.fixed_rows_mut::<3>(0).copy_from(&y.p_b);
+    z[3] = y.phi_b[0];
+    z.fixed_rows_mut::<5>(4).copy_from(&y.q);
+    z
+}
+
+/// Runs `config` for 25 steps on the case-study reference and an oscillating measurement
+/// (amplitude 0.05 m or rad, so the tilt moves), beside a CLIK of the same gains started at the
+/// first measurement and advanced by the same `zeta_r''`. At each step `tilt(k, y, previous
+/// zeta_r'', clik psi)` gives the tilt the controller's CLIK must see (docs/SPEC.md §2,
+/// `ClikTilt`); the controller's CLIK output must equal that CLIK's for it (1e-12 relative).
+fn assert_clik_sees(
+    config: ControllerConfig,
+    mut tilt: impl FnMut(usize, &Measurement, &Zeta, f64) -> TiltInput,
+) {
+    let model = common::default_model();
+    let xi0 = common::initial_xi(&model);
+    let traj = CaseStudy::default();
+    let mut mirror = Clik::new(model.clone(), config.clik_gains(), Zeta::zeros());
+    let mut c = Controller::new(config).unwrap();
+    let mut previous = Zeta::zeros();
+    for k in 0..25 {
+        let y = measurement(&xi0, k, 0.05);
+        if k == 0 {
+            mirror.reset(measured_zeta(&y));
+        }
+        let r = traj.at(k as f64 * H);
+        let out = c.step(&r, &y).unwrap().diagnostics.clik;
+        let input = tilt(k, &y, &previous, mirror.state().0[3]);
+        let expected = mirror.evaluate(&r, &input).unwrap();
+        for (name, a, b) in [
+            ("zeta_r", out.zeta, expected.zeta),
+            ("zeta_r'", out.zeta_dot, expected.zeta_dot),
+            ("zeta_r''", out.zeta_ddot, expected.zeta_ddot),
+        ] {
+            assert!(
+                common::close(&a, &b, 1e-12, 1e-12),
+                "step {k}: {name} {a:?}, expected {b:?} for {input:?}"
+            );
+        }
+        mirror.advance(&expected.zeta_ddot, H);
+        previous = expected.zeta_ddot;
+    }
+}
+
+/// `ClikTilt::Filtered { tau }`: the CLIK sees the measured tilt through the backward-Euler
+/// low-pass `y_k = (tau y_{k-1} + h x_k) / (tau + h)` (first output = first input) with its own
+/// time constant (0.15 s here, not the 1 s the other modes give the unused filter), the lag
+/// `(sigma - y) / tau` as the tilt rate, and no tilt acceleration.
+#[test]
+fn filtered_tilt_is_the_low_pass_and_its_lag_rate() {
+    let tau = 0.15;
+    let config = ControllerConfig {
+        clik_tilt: ClikTilt::Filtered { time_constant: tau },
+        ..config(Preset::Default)
+    };
+    let mut low: Option<Sigma> = None;
+    assert_clik_sees(config, |_, y, _, _| {
+        let sigma = Sigma::new(y.phi_b[1], y.phi_b[2]);
+        let lp = low.map_or(sigma, |l| (l * tau + sigma * H) / (tau + H));
+        low = Some(lp);
+        TiltInput {
+            sigma: lp,
+            sigma_dot: (sigma - lp) / tau,
+            sigma_ddot: Sigma::zeros(),
+        }
+    });
+}
+
+/// `ClikTilt::Predicted` with the test-only `predicted_tilt_scale` at 0.5: the tilt (23)-(25)
+/// of the thrust direction `a + g0 e_z` of the previous sample's `zeta_r''` at the CLIK's yaw,
+/// halved, with no tilt rate or acceleration (0 at the first sample, where `zeta_r''` is 0).
+#[test]
+fn predicted_tilt_is_the_previous_thrust_direction_times_the_scale() {
+    let scale = 0.5;
+    let config = ControllerConfig {
+        predicted_tilt_scale: scale,
+        ..config(Preset::Default)
+    };
+    assert!(matches!(config.clik_tilt, ClikTilt::Predicted));
+    let g0 = config.params.gravity;
+    let mut tilted = 0;
+    assert_clik_sees(config, |_, _, previous, psi| {
+        let f = Vector3::new(previous[0], previous[1], previous[2] + g0);
+        let (_, theta, phi) = thrust_and_tilt(&f, psi);
+        if theta.abs().max(phi.abs()) > 1e-6 {
+            tilted += 1;
+        }
+        TiltInput {
+            sigma: Sigma::new(theta, phi) * scale,
+            ..TiltInput::default()
+        }
+    });
+    // The reference must tilt the thrust for the scale to matter.
+    assert!(tilted >= 20, "only {tilted} of 25 steps predicted a tilt");
+}
+
+/// The mass regressor's gains `Gamma_p = rate / s_p` (`payload_rate` for the payload) with
+/// `s_p` the largest `|W_p|^2` of `W = (c M)^-1 Y(xi, 0, 0)` at rest (`c` the nominal factor,
+/// 0.8 here so that `c M` and `M / c` differ) over the operating region: `q0` and each joint
+/// moved by +0.5 rad or -0.5 rad alone (11 postures), each with roll and pitch in
+/// {-0.3, 0, 0.3} rad (9 tilts). Computed here from the model's public mass matrix and
+/// regressor, and compared to 1e-12 relative; each gain must also differ by more than 1e-6
+/// relative from the same maximum taken over any one posture or tilt fewer (so the whole grid
+/// decides it).
+#[test]
+fn mass_gains_are_the_rates_over_the_largest_regressor_norm_of_the_grid() {
+    let base = config(Preset::Default);
+    let m = base
+        .mass_adaptation
+        .clone()
+        .expect("default preset adapts masses");
+    let config = ControllerConfig {
+        nominal_factor: 0.8,
+        ..base
+    };
+    let c = Controller::new(config.clone()).unwrap();
+    let model = common::default_model();
+    let point = Vector3::from(m.payload_point);
+    // norms[posture][tilt][p] = |W_p|^2.
+    let mut norms = Vec::new();
+    for posture in 0..11 {
+        let mut q = SVector::<f64, 5>::from(Q0);
+        if posture > 0 {
+            q[(posture - 1) / 2] += [0.5, -0.5][(posture - 1) % 2];
+        }
+        let mut row = Vec::new();
+        for theta in [-0.3, 0.0, 0.3] {
+            for phi in [-0.3, 0.0, 0.3] {
+                let mut xi = Vector11::zeros();
+                xi[index::THETA] = theta;
+                xi[index::PHI] = phi;
+                xi.fixed_rows_mut::<5>(6).copy_from(&q);
+                let kin = model.kinematics(&xi).unwrap();
+                let y = kin
+                    .mass_regressor(&Vector11::zeros(), &Vector11::zeros(), &point)
+                    .unwrap();
+                let w = (kin.mass_matrix() * 0.8).lu().solve(&y).unwrap();
+                row.push(std::array::from_fn::<f64, MASS_PARAMETERS, _>(|p| {
+                    w.column(p).norm_squared()
+                }));
+            }
+        }
+        norms.push(row);
+    }
+    let max_over = |skip_posture: Option<usize>, skip_tilt: Option<usize>| {
+        let mut s = [1e-6f64; MASS_PARAMETERS];
+        for (i, row) in norms.iter().enumerate() {
+            for (j, n) in row.iter().enumerate() {
+                if Some(i) != skip_posture && Some(j) != skip_tilt {
+                    for p in 0..MASS_PARAMETERS {
+                        s[p] = s[p].max(n[p]);
+                    }
+                }
+            }
+        }
+        s
+    };
+    let rate = |p: usize| {
+        if p == MASS_PARAMETERS - 1 {
+            m.payload_rate
+        } else {
+            m.rate
+        }
+    };
+    let scale = max_over(None, None);
+    let gamma = c.adaptive().gamma();
+    for p in 0..MASS_PARAMETERS {
+        assert_relative_eq!(gamma[p], rate(p) / scale[p], max_relative = 1e-12);
+    }
+    // The grid points that set some maximum: dropping any of them changes a gain.
+    let decisive = |s: [f64; MASS_PARAMETERS]| {
+        (0..MASS_PARAMETERS).any(|p| (s[p] - scale[p]).abs() > 1e-6 * scale[p])
+    };
+    let postures: Vec<usize> = (0..11)
+        .filter(|&i| decisive(max_over(Some(i), None)))
+        .collect();
+    let tilts: Vec<usize> = (0..9)
+        .filter(|&j| decisive(max_over(None, Some(j))))
+        .collect();
+    assert!(
+        postures.len() >= 3 && tilts.len() >= 2,
+        "the maxima are set by postures {postures:?} and tilts {tilts:?} only"
+    );
+}
+
+/// `Controller::config` gives back the configuration it was built with (not a default), and
+/// `Controller::started` follows new (false), step (true), reset (false) and restore (the saved
+/// flag).
+#[test]
+fn config_and_started_report_the_controller() {
+    let config = ControllerConfig {
+        nominal_factor: 0.8,
+        clik_tilt: ClikTilt::Level,
+        ..config(Preset::Paper)
+    };
+    let mut c = Controller::new(config.clone()).unwrap();
+    assert_eq!(c.config(), &config);
+    assert_ne!(c.config(), &ControllerConfig::default());
+    assert!(!c.started());
+    let fresh = c.state();
+    run(&mut c, 0, 2);
+    assert!(c.started());
+    let running = c.state();
+    c.reset();
+    assert!(!c.started());
+    assert!(c.restore(&running));
+    assert!(c.started());
+    assert!(c.restore(&fresh));
+    assert!(!c.started());
 }
