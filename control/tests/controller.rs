@@ -1050,3 +1050,197 @@ fn config_and_started_report_the_controller() {
     assert!(c.restore(&fresh));
     assert!(!c.started());
 }
+
+/// The sign, per channel, of what the actuator limits withheld (requested minus delivered, in
+/// the rows of eq. (11)), worked out here from the outputs: the collective's deficit
+/// `T - sum f` along the requested force `u_f = T R(psi, theta_r, phi_r) e_z` (23)-(25); the body
+/// torques' `T(phi)^T R_b (mu_requested - mu_delivered)` (8), (31), with the delivered wrench of
+/// the allocation; a clipped joint torque's, the sign of the clip. `plus` gives instead the
+/// deficit with `T + sum f` and `mu_requested + mu_delivered`, the sign a wrong deficit would
+/// have. Entries within 1e-9 of 0 are `None` (undecided).
+fn withheld_signs(y: &Measurement, out: &Output, plus: bool) -> [Option<f64>; 11] {
+    use aerial_arm_control::thrust_vector;
+    use aerial_arm_model::{Params, euler_rate_matrix, rotation_zyx};
+    let d = &out.diagnostics;
+    let delivered =
+        RotorAllocation::from_params(&Params::default()).wrench(&out.command.rotor_thrust);
+    let s = if plus { 1.0 } else { -1.0 };
+    let u_f = thrust_vector(
+        d.thrust,
+        y.phi_b[0],
+        d.xi_r[index::THETA],
+        d.xi_r[index::PHI],
+    );
+    let collective = u_f * ((d.thrust + s * delivered.thrust) / d.thrust);
+    let torques = euler_rate_matrix(&y.phi_b).transpose()
+        * (rotation_zyx(&y.phi_b) * (d.body_torque + s * delivered.torque));
+    let mut deficit = [0.0; 11];
+    deficit[..3].copy_from_slice(collective.as_slice());
+    deficit[3..6].copy_from_slice(torques.as_slice());
+    deficit[6..].copy_from_slice(out.command.joint_torque.as_slice());
+    deficit.map(|x| (x.abs() > 1e-9).then_some(x.signum()))
+}
+
+/// Anti-windup with a zero window stops a channel's update exactly at the samples where a limit
+/// cut it and its update pushes the way the cut withheld (`push_i deficit_i > 0`; every
+/// position channel under a roll/pitch cut): checked against [`withheld_signs`] at every
+/// sample of three limit sets (the collective cut from above and from below, the yaw torque
+/// cut by a narrow thrust band, the joint torques clipped). Each set must decide some
+/// channel where the wrong deficit sign would decide it the other way.
+#[test]
+fn anti_windup_stops_the_channels_the_deficit_signs_say() {
+    use aerial_arm_control::ActuatorLimits;
+    let model = common::default_model();
+    let xi0 = common::initial_xi(&model);
+    let traj = CaseStudy::default();
+    // Decisions the wrong deficit sign would reverse: [collective rows, torque rows].
+    let mut opposite = [0; 2];
+    for (name, thrust_min, thrust_max, joint_torque_max) in [
+        ("collective cut from above", 0.5, 5.0, 1e3),
+        ("collective cut from below", 6.5, 20.0, 1e3),
+        ("narrow thrust band", 5.5, 5.9, 1e3),
+        ("joint torques clipped", 0.5, 20.0, 0.1),
+    ] {
+        let mut cfg = config(Preset::Paper);
+        assert_eq!(cfg.reference_lowpass_time_constant, 0.0);
+        cfg.actuator_limits = Some(ActuatorLimits {
+            thrust_min,
+            thrust_max,
+            joint_torque_max,
+            anti_windup: true,
+            anti_windup_window: 0.0,
+        });
+        let mut c = Controller::new(cfg).unwrap();
+        let (mut decided, mut cut) = (0, 0);
+        for k in 0..150 {
+            let y = measurement(&xi0, k, 0.01);
+            let out = c.step(&traj.at(k as f64 * H), &y).unwrap();
+            let d = &out.diagnostics;
+            let push = c.adaptive().update_direction(&d.xi_err, &d.xi_err_dot);
+            let signs = withheld_signs(&y, &out, false);
+            let wrong = withheld_signs(&y, &out, true);
+            let tilt_cut = d.cut_channels[index::THETA];
+            for i in 0..11 {
+                if !d.cut_channels[i] {
+                    assert!(!d.frozen_channels[i], "{name}, step {k}: {i} stopped uncut");
+                    continue;
+                }
+                cut += 1;
+                let by =
+                    |s: Option<f64>| (tilt_cut && i < 3) || s.is_some_and(|s| push[i] * s > 0.0);
+                if signs[i].is_none() || push[i].abs() < 1e-9 {
+                    continue;
+                }
+                decided += 1;
+                assert_eq!(
+                    d.frozen_channels[i],
+                    by(signs[i]),
+                    "{name}, step {k}: channel {i}, push {}, deficit sign {:?}",
+                    push[i],
+                    signs[i]
+                );
+                opposite[usize::from(i >= 3)] += usize::from(by(wrong[i]) != by(signs[i]));
+            }
+        }
+        eprintln!("{name}: {cut} channel samples cut, {decided} decided");
+        assert!(decided > 0, "{name}: {cut} cut, none decided");
+    }
+    eprintln!("the wrong deficit sign reverses {opposite:?} decisions (collective, torques)");
+    assert!(opposite.iter().all(|n| *n > 0), "{opposite:?}");
+}
+
+/// `V_o` of eq. (45) in the diagnostics, recomputed from the CLIK's errors at each sample:
+/// `(eta_d - eta_e)^2 + |eps_d - eps_e|^2 + |omega_d - omega_e|^2 + sum_k e_k^T Q_P,k e_k` with
+/// `e_k = [e_P,k; e_P,k']` (1e-12 relative). It is 0 at the first sample (at rest on the
+/// reference), and each of its terms is above 1e-15 at some later sample (so each is checked).
+#[test]
+fn v_o_is_eq_45_of_the_clik_errors() {
+    let model = common::default_model();
+    let xi0 = common::initial_xi(&model);
+    let traj = CaseStudy::default();
+    let mut c = Controller::new(config(Preset::Default)).unwrap();
+    let mut largest = [0.0f64; 4];
+    for k in 0..100 {
+        let r = traj.at(k as f64 * H);
+        let y = if k == 0 {
+            Measurement::exact(&xi0, &Vector11::zeros())
+        } else {
+            measurement(&xi0, k, 0.01)
+        };
+        let d = c.step(&r, &y).unwrap().diagnostics;
+        let (qd, qe) = (r.orientation, d.clik.orientation);
+        let terms = [
+            (qd.w - qe.w).powi(2),
+            (qd.imag() - qe.imag()).norm_squared(),
+            d.clik.v_err.fixed_rows::<3>(3).norm_squared(),
+            (0..3)
+                .map(|i| {
+                    let e = nalgebra::Vector2::new(d.clik.e_p[i], d.clik.v_err[i]);
+                    e.dot(&(c.v_o_position_forms()[i] * e))
+                })
+                .sum(),
+        ];
+        let v_o: f64 = terms.iter().sum();
+        if k == 0 {
+            assert!(
+                d.v_o.abs() < 1e-20,
+                "V_o {} at rest on the reference",
+                d.v_o
+            );
+        }
+        assert_relative_eq!(d.v_o, v_o, max_relative = 1e-12, epsilon = 1e-20);
+        for (l, t) in largest.iter_mut().zip(terms) {
+            *l = l.max(t);
+        }
+    }
+    // Each term far above the 1e-12 relative tolerance on these V_o (about 2e-9 at most).
+    assert!(largest.iter().all(|t| *t > 1e-15), "{largest:?}");
+}
+
+/// The roll/pitch rows of `alpha`: the PD form (28)-(29)
+/// `K_v (sigma_r' - sigma') + K_p (sigma_r - sigma)` (the `default` preset), plus the
+/// feed-forward `sigma_r''` of (26)-(27) (the `paper` preset), with `sigma_r'` and
+/// `sigma_r''` the filtered derivatives (time constant `reference_filter_time_constant`) of
+/// the diagnostics' `sigma_r`, recomputed here (1e-9 relative). The feed-forward term must
+/// exceed 1e-3 rad/s^2 somewhere.
+#[test]
+fn attitude_law_rows_are_eqs_26_to_29() {
+    use aerial_arm_control::FilteredDerivative;
+    let model = common::default_model();
+    let xi0 = common::initial_xi(&model);
+    let traj = CaseStudy::default();
+    for preset in [Preset::Paper, Preset::Default] {
+        let cfg = config(preset);
+        let g = cfg.gains.clone();
+        let tau = cfg.reference_filter_time_constant;
+        let feed_forward = matches!(preset, Preset::Paper);
+        let mut c = Controller::new(cfg).unwrap();
+        let mut d1 = FilteredDerivative::<2>::new(tau);
+        let mut d2 = FilteredDerivative::<2>::new(tau);
+        let mut largest: f64 = 0.0;
+        for k in 0..100 {
+            let y = measurement(&xi0, k, 0.05);
+            let d = c.step(&traj.at(k as f64 * H), &y).unwrap().diagnostics;
+            let sigma_r = Sigma::new(d.xi_r[index::THETA], d.xi_r[index::PHI]);
+            let sigma_r_dot = d1.update(&sigma_r, H);
+            let sigma_r_ddot = d2.update(&sigma_r_dot, H);
+            let given = Sigma::new(d.xi_r_dot[index::THETA], d.xi_r_dot[index::PHI]);
+            assert!(
+                common::close(&sigma_r_dot, &given, 1e-12, 1e-12),
+                "step {k}"
+            );
+            let sigma = Sigma::new(y.phi_b[1], y.phi_b[2]);
+            let sigma_dot = Sigma::new(y.dphi_b[1], y.dphi_b[2]);
+            let pd = Sigma::new(g.pitch_v, g.roll_v).component_mul(&(sigma_r_dot - sigma_dot))
+                + Sigma::new(g.pitch_p, g.roll_p).component_mul(&(sigma_r - sigma));
+            let expected = if feed_forward { sigma_r_ddot + pd } else { pd };
+            let alpha = Sigma::new(d.alpha[index::THETA], d.alpha[index::PHI]);
+            assert!(
+                common::close(&alpha, &expected, 1e-9, 1e-12),
+                "{preset:?}, step {k}: alpha {alpha:?}, expected {expected:?}"
+            );
+            largest = largest.max(sigma_r_ddot.norm());
+        }
+        assert!(largest > 1e-3, "{preset:?}: sigma_r'' at most {largest}");
+    }
+}
