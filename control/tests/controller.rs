@@ -1244,3 +1244,18 @@ fn attitude_law_rows_are_eqs_26_to_29() {
         assert!(largest > 1e-3, "{preset:?}: sigma_r'' at most {largest}");
     }
 }
+
+/// "Over most of the window" is strictly more than half: with `window = h` a first withheld
+/// sample gives the share `h / (window + h)` = 1/2 exactly, which does not stop the channel;
+/// a second gives 3/4, which does.
+#[test]
+fn anti_windup_share_of_one_half_does_not_stop() {
+    use aerial_arm_control::anti_windup_frozen;
+    let w = withheld_one(2, false, 1.0, 1.0);
+    let (frozen, share) = anti_windup_frozen(&w, &[0.0; 11], H, H);
+    assert_eq!(share[2], 0.5);
+    assert!(!frozen[2]);
+    let (frozen, share) = anti_windup_frozen(&w, &share, H, H);
+    assert_eq!(share[2], 0.75);
+    assert!(frozen[2]);
+}

@@ -290,3 +290,19 @@ fn invalid_parameters_rejected() {
             < 1e-12
     );
 }
+
+/// `CaseStudy::params` gives back the parameters it was built with, not the defaults.
+#[test]
+fn params_are_the_ones_given() {
+    let t = lemniscate(0.3, 0.2, 2.0, 0.1, 0.4);
+    assert_eq!(t.params().shape, Shape::Lemniscate);
+    assert_eq!(
+        (
+            t.params().amplitude_x,
+            t.params().amplitude_y,
+            t.params().turns
+        ),
+        (0.3, 0.2, 2.0)
+    );
+    assert_ne!(t.params(), &CaseStudyParams::default());
+}
