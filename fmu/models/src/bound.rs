@@ -399,4 +399,28 @@ mod tests {
         values.real[1] = 5.0;
         assert_eq!(input.read(&values), [1.0, 5.0, 3.0]);
     }
+
+    /// An input table must be writable from the FMU's values: an output entry (a real array,
+    /// which would otherwise be declared as inputs without complaint) fails loudly.
+    #[test]
+    #[should_panic(expected = "input `z[1]` is read-only")]
+    fn a_read_only_input_fails_loudly() {
+        let mut t: Table<f64> = Table::default();
+        t.array_out("z", "m/s", "Z", |x: &f64| [*x, -x]);
+        Declaring::new("M", "").inputs(t, 1.0);
+    }
+
+    /// The same for a parameter table.
+    #[test]
+    #[should_panic(expected = "parameter `y` is read-only")]
+    fn a_read_only_parameter_fails_loudly() {
+        use aerial_arm_params::Parameters;
+        let mut t: Table<f64> = Table::default();
+        t.scalar_out("y", "m", "Y", |x: &f64| 2.0 * x);
+        Declaring::new("M", "").parameters(Parameters {
+            model: "M",
+            table: t,
+            defaults: 1.0,
+        });
+    }
 }
