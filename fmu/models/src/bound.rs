@@ -423,4 +423,28 @@ mod tests {
             defaults: 1.0,
         });
     }
+
+    /// `Bound::vr` is the value reference the declaration gave the variable: inputs after
+    /// outputs, so that none of them is 0.
+    #[test]
+    fn vr_is_the_declared_value_reference() {
+        let mut d = Declaring::new("M", "");
+        let out = d.outputs(outputs(), false);
+        let mut t: Table<[f64; 2]> = Table::default();
+        t.array("u", "N", "U", |u: &[f64; 2]| *u, |u, v| *u = v);
+        let input = d.inputs(t, [0.0; 2]);
+        let d = d.finish(()).described;
+        for (bound, name) in [(out.vr("y"), "y"), (out.vr("big"), "big")] {
+            assert_eq!(bound, d.declaration.variable(name).unwrap().value_reference);
+        }
+        for name in ["z[2]", "u[1]", "u[2]"] {
+            let vr = if name.starts_with('u') {
+                input.vr(name)
+            } else {
+                out.vr(name)
+            };
+            assert_eq!(vr, d.declaration.variable(name).unwrap().value_reference);
+            assert_ne!(vr, 0, "{name}");
+        }
+    }
 }
