@@ -425,3 +425,38 @@ fn a_state_without_components_starts_them_instead_of_panicking() {
     );
     j.free();
 }
+
+/// The components' Boolean outputs reach the closed loop's copies: the plant's
+/// `payload_held` is false before the pick-up (at 0.102 s, inside a step) and true after it, and with the
+/// controller's actuator limits on (4.5 N per rotor, below the 5.6 N of hover) the
+/// controller's `saturated` is true at every sample.
+#[test]
+fn component_boolean_outputs_reach_the_closed_loop() {
+    let k = kit();
+    let i = k.instantiate();
+    i.setup(0.0, None);
+    for (name, x) in [
+        ("plant.payload_mass", 0.05),
+        ("plant.payload_pick_time", 0.102),
+        ("controller.thrust_max", 4.5),
+    ] {
+        assert_eq!(i.set_real(name, x), Status::Ok, "{name}");
+    }
+    assert_eq!(
+        i.set_boolean("controller.actuator_limits_enabled", true),
+        Status::Ok
+    );
+    i.enter();
+    assert_eq!(i.exit(), Status::Ok);
+    let mut t = 0.0;
+    for _ in 0..50 {
+        assert_eq!(i.step(t, 0.004), Status::Ok, "t = {t}: {:?}", i.errors());
+        t += 0.004;
+        let held = i.get_boolean("plant.payload_held");
+        assert_eq!(held, t > 0.102, "payload_held at t = {t}");
+        assert!(
+            i.get_boolean("controller.saturated"),
+            "saturated at t = {t}"
+        );
+    }
+}
