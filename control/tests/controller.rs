@@ -836,15 +836,6 @@ fn reversed_update_law_reaches_the_estimator() {
     assert!(w.iter().zip(v).all(|(x, y)| *y == -*x));
 }
 
-/// `zeta = [p_b; psi; q]` of a measurement (m, rad).
-fn measured_zeta(y: &Measurement) -> Zeta {
-    let mut z = Zeta::zeros();
-    z.fixed_rows_mut::<3>(0).copy_from(&y.p_b);
-    z[3] = y.phi_b[0];
-    z.fixed_rows_mut::<5>(4).copy_from(&y.q);
-    z
-}
-
 /// Runs `config` for 25 steps on the case-study reference and an oscillating measurement
 /// (amplitude 0.05 m or rad, so the tilt moves), beside a CLIK of the same gains started at the
 /// first measurement and advanced by the same `zeta_r''`. At each step `tilt(k, y, previous
@@ -863,7 +854,7 @@ fn assert_clik_sees(
     for k in 0..25 {
         let y = measurement(&xi0, k, 0.05);
         if k == 0 {
-            mirror.reset(measured_zeta(&y));
+            mirror.reset(aerial_arm_model::zeta_sigma_from_xi(&y.xi()).0);
         }
         let r = traj.at(k as f64 * H);
         let out = c.step(&r, &y).unwrap().diagnostics.clik;
