@@ -37,13 +37,25 @@ fn strs(v: &[String]) -> Vec<&str> {
 /// The closed loop's rows as the testkit's master records them (the commands, then the true
 /// `xi`), at every communication point of `h` for `steps` steps.
 fn run_closed_loop(i: &Instance<'_>, h: f64, steps: usize) -> Vec<(f64, Vec<f64>)> {
+    run_closed_loop_from(i, 0.0, h, steps, &[])
+}
+
+/// [`run_closed_loop`] from the start time `t0` (s), each row followed by the closed loop's
+/// `extra` outputs.
+fn run_closed_loop_from(
+    i: &Instance<'_>,
+    t0: f64,
+    h: f64,
+    steps: usize,
+    extra: &[&str],
+) -> Vec<(f64, Vec<f64>)> {
     let names = [
         prefixed("controller", &command_names()),
         prefixed("plant", &true_xi_names()),
     ]
     .concat();
-    let names = strs(&names);
-    let mut t = 0.0;
+    let names = [strs(&names), extra.to_vec()].concat();
+    let mut t = t0;
     let mut rows = Vec::with_capacity(steps + 1);
     for k in 0..=steps {
         rows.push((t, i.get_reals(&names)));
@@ -459,4 +471,216 @@ fn component_boolean_outputs_reach_the_closed_loop() {
             "saturated at t = {t}"
         );
     }
+}
+
+/// A communication step that ends just past a sample instant (1 µs, 250 times the closed
+/// loop's resolution of 1e-6 periods) is split at that instant: one step of 4.001 ms is the
+/// same calls to the components as a step to the instant and a step of 1 µs, bit for bit, and
+/// so is the loop after it. Taken as one step, the plant would hold the commands of sample 0
+/// through 1 µs of sample 1.
+#[test]
+fn a_step_ending_just_past_a_sample_instant_is_split_there() {
+    let (p, d) = (0.004, 1e-6);
+    let k = kit();
+    let run = |split: bool| {
+        let i = k.initialized();
+        if split {
+            assert_eq!(i.step(0.0, p), Status::Ok, "{:?}", i.errors());
+            assert_eq!(i.step(p, d), Status::Ok, "{:?}", i.errors());
+        } else {
+            assert_eq!(i.step(0.0, p + d), Status::Ok, "{:?}", i.errors());
+        }
+        run_closed_loop_from(&i, p + d, p, 20, &[])
+    };
+    let (one, two) = (run(false), run(true));
+    assert_eq!(bits(&one), bits(&two));
+    assert_ne!(bits(&one)[0], bits(&one)[20], "the rows move");
+}
+
+/// A run that starts at t0 = 2.8 ms keeps the sample grid t0 + k 4 ms (t0 is 0.7 periods, so
+/// that `t - t0` and `t + t0` land on different instants): 8 ms communication steps are split
+/// at the instant inside each and give the 4 ms loop at their points (to the rounding of the
+/// time, as in `any_communication_step_gives_the_loop_of_the_period`), and `max_e_p`, `max_e_o`
+/// are the maxima of `e_p_norm`, `e_o_norm` over the instants from `transient` on.
+#[test]
+fn a_run_from_a_non_zero_start_keeps_its_sample_grid() {
+    let (t0, transient) = (0.0028, 0.1);
+    let k = kit();
+    let errors = ["e_p_norm", "e_o_norm", "max_e_p", "max_e_o"];
+    let run = |h: f64, steps: usize| {
+        let i = k.instantiate();
+        assert_eq!(i.setup(t0, None), Status::Ok);
+        assert_eq!(i.set_real("transient", transient), Status::Ok);
+        assert_eq!(
+            (i.enter(), i.exit()),
+            (Status::Ok, Status::Ok),
+            "{:?}",
+            i.errors()
+        );
+        run_closed_loop_from(&i, t0, h, steps, &errors)
+    };
+    let fine = run(0.004, 200);
+    let coarse = run(0.008, 100);
+    let loop_part = |rows: &[(f64, Vec<f64>)]| -> Vec<(f64, Vec<f64>)> {
+        rows.iter().map(|(t, r)| (*t, r[..20].to_vec())).collect()
+    };
+    let (u, xi) = largest_difference(
+        loop_part(&coarse).iter(),
+        loop_part(&fine).iter().step_by(2),
+    );
+    assert!(u < 1e-9 && xi < 1e-12, "commands differ by {u}, xi by {xi}");
+    let (mut max_p, mut max_o) = (0.0_f64, 0.0_f64);
+    for (t, r) in &fine {
+        if *t >= transient {
+            max_p = max_p.max(r[20]);
+            max_o = max_o.max(r[21]);
+        }
+        assert_eq!((r[22], r[23]), (max_p, max_o), "t = {t}");
+    }
+    assert!(
+        max_p > 1e-4 && max_o > 1e-4,
+        "the errors move: {max_p} {max_o}"
+    );
+}
+
+/// Setting an Integer or Enumeration other than `controller.preset` (`trajectory.shape`,
+/// `plant.noise_seed`, to the paper preset's value 2) leaves the controller parameters that
+/// follow the preset at the default preset's values.
+#[test]
+fn only_the_preset_moves_the_preset_followers() {
+    let default = aerial_arm_params::preset_config(1);
+    let paper = aerial_arm_params::preset_config(2);
+    assert_ne!(paper.gains.pitch_p, default.gains.pitch_p);
+    let k = kit();
+    let i = k.instantiate();
+    i.setup(0.0, None);
+    for name in ["trajectory.shape", "plant.noise_seed"] {
+        assert_eq!(
+            i.set_integer(name, 2),
+            Status::Ok,
+            "{name}: {:?}",
+            i.errors()
+        );
+    }
+    i.enter();
+    assert_eq!(i.get_integer("trajectory.shape"), 2);
+    assert_eq!(i.get_integer("plant.noise_seed"), 2);
+    assert_eq!(i.get_real("controller.k_thetaP"), default.gains.pitch_p);
+    // The preset itself does move them (the test can tell).
+    assert_eq!(i.set_integer("controller.preset", 2), Status::Ok);
+    assert_eq!(i.get_real("controller.k_thetaP"), paper.gains.pitch_p);
+}
+
+/// A controller period of 0 s (the parameter's declared minimum, so the FMI layer lets it
+/// through) is refused by the closed loop itself, in its own name, before any component runs.
+#[test]
+fn a_zero_controller_period_is_refused_by_name() {
+    let k = kit();
+    let i = k.instantiate();
+    i.setup(0.0, None);
+    assert_eq!(i.set_real("controller.period", 0.0), Status::Ok);
+    let s = match i.enter() {
+        Status::Ok => i.exit(),
+        s => s,
+    };
+    i.assert_error(s, &["controller.period = 0 s must be finite and > 0"]);
+    i.free();
+}
+
+/// The master's tolerance (fmi2SetupExperiment) reaches the plant: a closed loop given 1e-12
+/// is, bit for bit, one given none whose plant's `default_tolerance` is 1e-12, and not the
+/// loop at the default tolerance of 1e-8. (At 1e-4 the plant's integrator takes the same
+/// steps as at 1e-8 over these 0.2 s: that pair would not tell.)
+#[test]
+fn the_masters_tolerance_reaches_the_plant() {
+    let k = kit();
+    let run = |tolerance: Option<f64>, default: Option<f64>| {
+        let i = k.instantiate();
+        assert_eq!(i.setup_with(tolerance, 0.0, None), Status::Ok);
+        if let Some(x) = default {
+            assert_eq!(i.set_real("plant.default_tolerance", x), Status::Ok);
+        }
+        assert_eq!(
+            (i.enter(), i.exit()),
+            (Status::Ok, Status::Ok),
+            "{:?}",
+            i.errors()
+        );
+        bits(&run_closed_loop(&i, 0.004, 50))
+    };
+    let given = run(Some(1e-12), None);
+    assert_eq!(given, run(None, Some(1e-12)));
+    assert_ne!(given, run(None, None));
+}
+
+/// A component's warning is the closed loop's: the plant started at pitch 90 degrees warns
+/// that its Euler rates are undefined, and the closed loop returns fmi2Warning and logs the
+/// plant's message, in the plant's name (warnings are logged with logging on).
+#[test]
+fn a_component_warning_is_the_closed_loops() {
+    let k = kit();
+    let i = k.instantiate_logging(true);
+    i.setup(0.0, None);
+    assert_eq!(
+        i.set_real("plant.initial_phi_b[2]", std::f64::consts::FRAC_PI_2),
+        Status::Ok
+    );
+    let statuses = [i.enter(), i.exit(), i.step(0.0, 0.004)];
+    assert!(
+        statuses
+            .iter()
+            .all(|s| matches!(s, Status::Ok | Status::Warning)),
+        "{statuses:?}: {:?}",
+        i.errors()
+    );
+    assert!(statuses.contains(&Status::Warning), "{statuses:?}");
+    let warned: Vec<String> = i
+        .records()
+        .into_iter()
+        .filter(|r| testkit::status(r.status) == Status::Warning)
+        .filter_map(|r| r.message)
+        .collect();
+    assert!(
+        warned
+            .iter()
+            .any(|m| m.contains("plant: ") && m.contains("pitch")),
+        "{warned:?}"
+    );
+}
+
+/// A forged closed-loop state whose kept exchange does not fit the components (the
+/// trajectory's outputs one short, its Booleans and the time intact) is refused.
+#[test]
+fn a_state_whose_exchange_does_not_fit_is_refused() {
+    let k = kit();
+    let i = k.initialized();
+    assert_eq!(i.step(0.0, 0.004), Status::Ok);
+    // A get after the step makes the exchange at 4 ms, which the state keeps.
+    let _ = i.get_real("e_p_norm");
+    let mut st = i.get_state();
+    let blob = i.serialize(st);
+    i.free_state(&mut st);
+    let forged = testkit::blob::edit(&blob, |v| {
+        let text = v["model"]
+            .as_str()
+            .expect("the closed loop's state is JSON text");
+        let mut m: serde_json::Value = serde_json::from_str(text).expect("JSON");
+        let e = &mut m["exchanged"];
+        assert!(e["time"].is_f64(), "an exchange is kept: {e}");
+        e["reals"][0]
+            .as_array_mut()
+            .expect("the trajectory's outputs")
+            .pop();
+        v["model"] = serde_json::Value::String(m.to_string());
+    });
+    let (s, mut st) = i.deserialize(&forged);
+    let s = if s == Status::Ok {
+        let s = i.set_state(st);
+        i.free_state(&mut st);
+        s
+    } else {
+        s
+    };
+    i.assert_error(s, &["exchanged outputs do not fit the components"]);
+    i.free();
 }
