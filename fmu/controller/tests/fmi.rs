@@ -768,3 +768,41 @@ fn a_state_restored_into_a_fresh_instance_continues_the_run() {
     assert_eq!(b.set_state(s), Status::Ok, "{:?}", b.errors());
     assert_eq!(&b.run_from(4, 4, h)[..], &reference[4..]);
 }
+
+/// The desired orientation `q_ed` (docs: "within rounding of a unit quaternion the value is used
+/// as given ... otherwise it is normalised; far from unit norm it is an error"): 1.1 times a
+/// unit quaternion gives that unit quaternion's outputs (to the rounding of the division); a
+/// norm of 0.5, 1.5 (the window's edges, exact in binary) or 2 is an error naming `q_ed`.
+#[test]
+fn q_ed_off_unit_norm_is_normalised_and_far_off_refused() {
+    let k = kit();
+    let q = nalgebra::UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3);
+    let q = [q.w, q.i, q.j, q.k];
+    let names = ["q_ed[1]", "q_ed[2]", "q_ed[3]", "q_ed[4]"];
+    let commands = command_names();
+    let commands: Vec<&str> = commands.iter().map(String::as_str).collect();
+    let outputs_at = |x: [f64; 4]| {
+        let i = k.instantiate();
+        assert_eq!((i.setup(0.0, None), i.enter()), (Status::Ok, Status::Ok));
+        assert_eq!(i.set_reals(&names, &x), Status::Ok);
+        i.get_reals(&commands)
+    };
+    let differ = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs() / x.abs().max(1.0))
+            .fold(0.0, f64::max)
+    };
+    let unit = outputs_at(q);
+    let scaled = outputs_at(q.map(|c| 1.1 * c));
+    assert!(differ(&unit, &scaled) <= 1e-9, "{unit:?} {scaled:?}");
+    // The commands do depend on q_ed: the identity gives others.
+    assert!(differ(&unit, &outputs_at([1.0, 0.0, 0.0, 0.0])) > 1e-6);
+    for w in [0.5, 1.5, 2.0] {
+        let i = k.instantiate();
+        assert_eq!((i.setup(0.0, None), i.enter()), (Status::Ok, Status::Ok));
+        assert_eq!(i.set_reals(&names, &[w, 0.0, 0.0, 0.0]), Status::Ok);
+        let (s, _) = i.get_reals_vr(&[i.vr("rotor_thrust[1]")]);
+        i.assert_error(s, &["q_ed", "is not a unit quaternion"]);
+    }
+}
