@@ -146,6 +146,28 @@ fn a_get_after_the_step_returns_the_held_sample() {
     assert_eq!(j.outputs(), held, "no sample instant at 2 ms");
 }
 
+/// A step that ends 1 µs past a sample instant (250 times the resolution of 1e-6 periods, far
+/// less than the period) takes that sample inside the step: a get at its end, with fresh
+/// inputs, returns the held sample 1 and does not evaluate a sample there (the next is 4 ms on).
+#[test]
+fn a_get_just_past_a_sample_instant_returns_the_held_sample() {
+    let k = kit();
+    let (p, d) = (0.004, 1e-6);
+    let i = k.initialized();
+    assert_eq!(i.step(0.0, p + d), Status::Ok, "{:?}", i.errors());
+    let held = i.outputs();
+    let z = i.get_real("p_b[3]");
+    assert_eq!(i.set_real("p_b[3]", z + 0.01), Status::Ok);
+    assert_eq!(i.outputs(), held, "no sample instant at 4.001 ms");
+    // At the sample instant itself the same fresh inputs do give a new sample (the test can
+    // tell a sample from a hold).
+    let j = k.initialized();
+    assert_eq!(j.step(0.0, p), Status::Ok);
+    let before = j.outputs();
+    assert_eq!(j.set_real("p_b[3]", z + 0.01), Status::Ok);
+    assert_ne!(j.outputs(), before, "sample 1 at 4 ms");
+}
+
 /// Row `k` of a run: the commands and the true xi, bitwise.
 fn row_bits(rows: &[(f64, Vec<f64>)]) -> Vec<Vec<u64>> {
     rows.iter()
