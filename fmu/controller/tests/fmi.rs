@@ -109,7 +109,8 @@ fn direct_feedthrough() {
 }
 
 /// A step spanning more than MAX_SAMPLES_PER_STEP samples is refused with a message (no
-/// hang); a long step within the limit runs every sample.
+/// hang); a long step within the limit runs every sample, up to exactly the limit: a step of
+/// 100000 periods from the start (its samples t_0 .. t_99999) runs, one period more is refused.
 #[test]
 fn a_step_spanning_too_many_samples_is_refused() {
     let k = kit();
@@ -121,6 +122,19 @@ fn a_step_spanning_too_many_samples_is_refused() {
     );
     let i = k.initialized();
     assert_eq!(i.step(0.0, 1.0), Status::Ok, "{:?}", i.errors());
+    // MAX_SAMPLES_PER_STEP, as the documentation gives it ("at most 100000 samples per step").
+    let limit = 100_000.0;
+    // From a start time of 1 s, so that the count is of samples after the start.
+    let from_one = || {
+        let i = k.instantiate();
+        i.init_with(1.0, None);
+        i
+    };
+    let i = from_one();
+    let s = i.step(1.0, (limit + 1.0) * 0.004);
+    i.assert_error(s, &["spans 100001 samples"]);
+    let i = from_one();
+    assert_eq!(i.step(1.0, limit * 0.004), Status::Ok, "{:?}", i.errors());
 }
 
 /// Zero-order hold: a get after fmi2DoStep returns the output of the sample just taken (it is
