@@ -657,30 +657,15 @@ fn a_state_whose_exchange_does_not_fit_is_refused() {
     assert_eq!(i.step(0.0, 0.004), Status::Ok);
     // A get after the step makes the exchange at 4 ms, which the state keeps.
     let _ = i.get_real("e_p_norm");
-    let mut st = i.get_state();
-    let blob = i.serialize(st);
-    i.free_state(&mut st);
-    let forged = testkit::blob::edit(&blob, |v| {
-        let text = v["model"]
-            .as_str()
-            .expect("the closed loop's state is JSON text");
-        let mut m: serde_json::Value = serde_json::from_str(text).expect("JSON");
+    let forged = testkit::blob::edit_model(&i.state_bytes(), |m| {
         let e = &mut m["exchanged"];
         assert!(e["time"].is_f64(), "an exchange is kept: {e}");
         e["reals"][0]
             .as_array_mut()
             .expect("the trajectory's outputs")
             .pop();
-        v["model"] = serde_json::Value::String(m.to_string());
     });
-    let (s, mut st) = i.deserialize(&forged);
-    let s = if s == Status::Ok {
-        let s = i.set_state(st);
-        i.free_state(&mut st);
-        s
-    } else {
-        s
-    };
+    let s = i.try_restore_bytes(&forged);
     i.assert_error(s, &["exchanged outputs do not fit the components"]);
     i.free();
 }

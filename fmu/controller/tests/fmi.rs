@@ -461,29 +461,14 @@ fn forged_state_with_too_few_gains_is_rejected() {
     let k = kit();
     let i = k.initialized();
     assert_eq!(i.step(0.0, 0.004), Status::Ok);
-    let mut s = i.get_state();
-    let bytes = i.serialize(s);
-    assert_eq!(i.free_state(&mut s), Status::Ok);
-    let forged = testkit::blob::edit(&bytes, |v| {
-        let text = v["model"]
-            .as_str()
-            .expect("the controller's state is JSON text");
-        let mut m: serde_json::Value = serde_json::from_str(text).expect("JSON");
+    let forged = testkit::blob::edit_model(&i.state_bytes(), |m| {
         let gains = m["gains"]
             .as_array_mut()
             .expect("the gains of the last sample");
         assert!(gains.len() > 1, "{gains:?}");
         gains.pop();
-        v["model"] = serde_json::Value::String(m.to_string());
     });
-    let (st, mut p) = i.deserialize(&forged);
-    let st = if st == Status::Ok {
-        let r = i.set_state(p);
-        i.free_state(&mut p);
-        r
-    } else {
-        st
-    };
+    let st = i.try_restore_bytes(&forged);
     i.assert_error(st, &["controller state rejected", "finite gains"]);
 }
 

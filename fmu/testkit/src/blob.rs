@@ -53,3 +53,15 @@ pub fn edit(blob: &[u8], edit: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
         version(blob),
     )
 }
+
+/// The blob with the model's own state (the payload's `model` field, JSON text) edited by
+/// `edit_model` and re-framed.
+pub fn edit_model(blob: &[u8], edit_model: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
+    edit(blob, |v| {
+        let text = v["model"].as_str().expect("the model's state is JSON text");
+        let mut m: serde_json::Value =
+            serde_json::from_str(text).expect("the model's state is JSON");
+        edit_model(&mut m);
+        v["model"] = serde_json::Value::String(m.to_string());
+    })
+}

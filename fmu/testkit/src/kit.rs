@@ -662,6 +662,18 @@ impl<'k> Instance<'k> {
         b
     }
 
+    /// Restores serialized bytes the FMU may refuse (a forged state): deserialize, then set and
+    /// free the state if that was OK. The status of the first call that was not OK, else OK.
+    pub fn try_restore_bytes(&self, bytes: &[u8]) -> Status {
+        let (st, mut s) = self.deserialize(bytes);
+        if st != Status::Ok {
+            return st;
+        }
+        let set = self.set_state(s);
+        self.free_state(&mut s);
+        set
+    }
+
     /// Restores serialized bytes (deserialize, set, free); asserts OK.
     #[track_caller]
     pub fn restore_bytes(&self, bytes: &[u8]) {

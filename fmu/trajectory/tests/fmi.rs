@@ -209,22 +209,13 @@ fn a_forged_model_state_is_refused() {
     let k = kit();
     let i = k.initialized();
     assert_eq!(i.step(0.0, 0.004), Status::Ok);
-    let mut s = i.get_state();
-    let bytes = i.serialize(s);
-    assert_eq!(i.free_state(&mut s), Status::Ok);
+    let bytes = i.state_bytes();
     let text = std::str::from_utf8(testkit::blob::payload(&bytes)).expect("JSON");
     assert!(
         text.contains(r#""model":"""#),
         "an empty model state: {text}"
     );
     let forged = testkit::blob::forge(&bytes, r#""model":"""#, r#""model":"{}""#);
-    let (st, mut p) = i.deserialize(&forged);
-    let st = if st == Status::Ok {
-        let r = i.set_state(p);
-        i.free_state(&mut p);
-        r
-    } else {
-        st
-    };
+    let st = i.try_restore_bytes(&forged);
     i.assert_error(st, &["stateless", "unexpected model state"]);
 }
