@@ -519,10 +519,12 @@ fn a_run_from_a_non_zero_start_keeps_its_sample_grid() {
         );
         run_closed_loop_from(&i, t0, h, steps, &errors)
     };
+    // Each row: the loop's commands and true xi, then `errors`.
+    let n = command_names().len() + true_xi_names().len();
     let fine = run(0.004, 200);
     let coarse = run(0.008, 100);
     let loop_part = |rows: &[(f64, Vec<f64>)]| -> Vec<(f64, Vec<f64>)> {
-        rows.iter().map(|(t, r)| (*t, r[..20].to_vec())).collect()
+        rows.iter().map(|(t, r)| (*t, r[..n].to_vec())).collect()
     };
     let (u, xi) = largest_difference(
         loop_part(&coarse).iter(),
@@ -532,10 +534,10 @@ fn a_run_from_a_non_zero_start_keeps_its_sample_grid() {
     let (mut max_p, mut max_o) = (0.0_f64, 0.0_f64);
     for (t, r) in &fine {
         if *t >= transient {
-            max_p = max_p.max(r[20]);
-            max_o = max_o.max(r[21]);
+            max_p = max_p.max(r[n]);
+            max_o = max_o.max(r[n + 1]);
         }
-        assert_eq!((r[22], r[23]), (max_p, max_o), "t = {t}");
+        assert_eq!((r[n + 2], r[n + 3]), (max_p, max_o), "t = {t}");
     }
     assert!(
         max_p > 1e-4 && max_o > 1e-4,
