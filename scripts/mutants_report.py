@@ -9,8 +9,16 @@ mutants are named by its path), the latest run of a file counting.
 
 Usage: mutants_report.py DIR CRATE
        mutants_report.py --remaining RUN
+       mutants_report.py --save RUN RECORD
+       mutants_report.py --restore RECORD RUN
 The second form prints, one per line, an anchored regex (cargo-mutants' --re) for each mutant of
 the run RUN not yet caught, timed out or found unviable: what a resumed run has left to test.
+--save writes the record of the run RUN, small enough to commit (mutation/CRATE/RUN.json): the
+commit mutated (and those resumed at), the mutants the run found, each by name and the SHA-256 of
+its diff, and the last outcome of each one tested. --restore makes a run directory from a record,
+which the report reads like the run and `scripts/mutants --resume` goes on with: a new checkout
+has no target/, and a crate whose run takes longer than a session (verification, 20-30 h on 2
+cores) is finished over sessions, shard by shard, from the records.
 Prints the mutants caught, missed, timed out and unviable, the score (caught + timeout) /
 (caught + missed + timeout) (a mutant whose tests time out did not pass them: it hangs), how
 much of the crate the runs cover, the commit each run mutated, and every mutant missed. A
@@ -18,6 +26,7 @@ mutant tested in several parts counts once, with its last outcome. A run stopped
 end (no end time, or fewer mutants tested than it found) is reported as such. Exit status 0
 only when the runs cover the whole crate and the score is at least 90 %.
 """
+import hashlib
 import json
 import pathlib
 import re
@@ -77,9 +86,75 @@ def remaining(d) -> int:
     return 0
 
 
+def diff_sha256(mutant):
+    """The SHA-256 of a mutant's diff (with its context), as a record keeps it."""
+    if "diff_sha256" in mutant:
+        return mutant["diff_sha256"]
+    return hashlib.sha256(mutant["diff"].encode()).hexdigest()
+
+
+def save(d, record) -> int:
+    r = run_outcomes(d)
+    found = run_mutants(d)
+    if r is None or found is None:
+        print(f"--save: {d} has no outcomes or no list of mutants", file=sys.stderr)
+        return 1
+    merged, _, ended, _ = r
+    o = d / "mutants.out" / "outcomes.json"
+    lines = lambda name: (d / name).read_text().split() if (d / name).is_file() else []
+    doc = {
+        "run": d.name,
+        "commit": (d / "commit").read_text().splitlines() if (d / "commit").is_file() else [],
+        "resumed": lines("resumed"),
+        "file": (d / "file").read_text().strip() if (d / "file").is_file() else None,
+        "start_time": json.loads(o.read_text()).get("start_time") if o.is_file() else None,
+        "ended": ended,
+        "mutants": [{"name": m["name"], "diff_sha256": diff_sha256(m)} for m in found],
+        "outcomes": dict(sorted(merged.items())),
+    }
+    record = pathlib.Path(record)
+    record.parent.mkdir(parents=True, exist_ok=True)
+    # One mutant a line, so that a record's change reads as a diff.
+    head = [f"{json.dumps(k)}: {json.dumps(v)}" for k, v in doc.items()
+            if k not in ("mutants", "outcomes")]
+    mutants = ",\n".join(json.dumps(m) for m in doc["mutants"])
+    outcomes = ",\n".join(f"{json.dumps(k)}: {json.dumps(v)}" for k, v in doc["outcomes"].items())
+    record.write_text("{\n" + ",\n".join(head) + ',\n"mutants": [\n' + mutants
+                      + '\n],\n"outcomes": {\n' + outcomes + "\n}\n}\n")
+    return 0
+
+
+def restore(record, d) -> int:
+    doc = json.loads(pathlib.Path(record).read_text())
+    if (d / "mutants.out").exists():
+        print(f"--restore: {d} exists", file=sys.stderr)
+        return 1
+    (d / "mutants.out").mkdir(parents=True)
+    (d / "commit").write_text("\n".join(doc["commit"]) + "\n")
+    if doc["resumed"]:
+        (d / "resumed").write_text("\n".join(doc["resumed"]) + "\n")
+    if doc["file"]:
+        (d / "file").write_text(doc["file"] + "\n")
+    (d / "all-mutants.json").write_text(json.dumps(doc["mutants"]))
+    summary = {v: k for k, v in KINDS.items()}
+    outcomes = [{"scenario": {"Mutant": {"name": n}}, "summary": summary[kind]}
+                for n, kind in doc["outcomes"].items()]
+    (d / "mutants.out" / "outcomes.json").write_text(json.dumps({
+        "start_time": doc["start_time"],
+        # Its end, when the run reached it, is not kept: only whether it did.
+        "end_time": doc["start_time"] or "ended" if doc["ended"] else None,
+        "restored_from": str(record),
+        "outcomes": outcomes}))
+    return 0
+
+
 def main() -> int:
     if sys.argv[1] == "--remaining":
         return remaining(pathlib.Path(sys.argv[2]))
+    if sys.argv[1] == "--save":
+        return save(pathlib.Path(sys.argv[2]), sys.argv[3])
+    if sys.argv[1] == "--restore":
+        return restore(sys.argv[2], pathlib.Path(sys.argv[3]))
     root, crate = pathlib.Path(sys.argv[1]), sys.argv[2]
     runs = sorted(d for d in root.glob("*") if d.is_dir()) if root.is_dir() else []
     file_runs = [d for d in runs if d.name.startswith("file-")]

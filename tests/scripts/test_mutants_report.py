@@ -1,5 +1,6 @@
 """scripts/mutants_report.py on made-up runs: how the parts of a resumed run, and the runs of one
 file made after it changed, merge into a crate's score."""
+import hashlib
 import json
 import pathlib
 import subprocess
@@ -14,7 +15,7 @@ def make_run(d, outcomes, start="2026-12-24T00:00:00Z", ended=True, file=None, p
     out = d / "mutants.out"
     out.mkdir(parents=True)
     names = list(dict.fromkeys([n for p in parts for n in p] + list(outcomes)))
-    (out / "mutants.json").write_text(json.dumps([{"name": n} for n in names]))
+    (out / "mutants.json").write_text(json.dumps([{"name": n, "diff": f"--- {n}\n"} for n in names]))
 
     def doc(o):
         return {"start_time": start, "end_time": "2026-12-24T01:00:00Z" if ended else None,
@@ -95,3 +96,51 @@ def test_remaining_lists_what_a_resume_has_left(tmp_path):
     r = subprocess.run([sys.executable, str(REPORT), "--remaining", str(tmp_path / "all")],
                        capture_output=True, text=True, check=True)
     assert r.stdout.splitlines() == [r"^model/src/a\.rs:2:1: replace f \-> bool with true$"]
+
+
+def remaining(run):
+    return subprocess.run([sys.executable, str(REPORT), "--remaining", str(run)],
+                          capture_output=True, text=True, check=True).stdout.splitlines()
+
+
+def save_and_restore(run, tmp_path):
+    """The run's record (--save), and a new crate directory with the run made from it (--restore)."""
+    record = tmp_path / "mutation" / "model" / f"{run.name}.json"
+    subprocess.run([sys.executable, str(REPORT), "--save", str(run), str(record)], check=True)
+    restored = tmp_path / "restored" / run.name
+    subprocess.run([sys.executable, str(REPORT), "--restore", str(record), str(restored)], check=True)
+    return record, restored
+
+
+def test_a_record_restores_the_score_and_what_is_left(tmp_path):
+    run = tmp_path / "crate" / "all"
+    make_run(run, {"model/src/a.rs:1:1: x": "CaughtMutant", "model/src/a.rs:2:1: y": "MissedMutant",
+                   "model/src/a.rs:4:1: w": "Timeout"},
+             parts=[{"model/src/a.rs:1:1: x": "MissedMutant", "model/src/a.rs:3:1: z": "Unviable",
+                     "model/src/a.rs:5:1: v": "MissedMutant"}])
+    record, restored = save_and_restore(run, tmp_path)
+    doc = json.loads(record.read_text())
+    # The diff's hash, which --resume compares with the tree's mutants: not the name's.
+    assert doc["mutants"][0] == {"name": "model/src/a.rs:1:1: x", "diff_sha256":
+                                 hashlib.sha256(b"--- model/src/a.rs:1:1: x\n").hexdigest()}
+    assert len(record.read_text().splitlines()) > 2 * len(doc["mutants"]), "one mutant a line"
+    _, before = report(tmp_path / "crate")
+    status, after = report(tmp_path / "restored")
+    assert "caught 1, missed 2, timeout 1, unviable 1; score 50.0 % of 4 viable" in before, before
+    assert after.split(";")[0] == before.split(";")[0] and "score 50.0 % of 4 viable" in after, after
+    assert "missed: model/src/a.rs:5:1: v" in after and status == 1, after
+    assert remaining(restored) == remaining(run) == [r"^model/src/a\.rs:5:1: v$", r"^model/src/a\.rs:2:1: y$"]
+
+
+def test_a_restored_unfinished_run_is_still_unfinished(tmp_path):
+    run = tmp_path / "crate" / "shard-0-of-2"
+    make_run(run, {"model/src/a.rs:1:1: x": "CaughtMutant"}, ended=False)
+    _, restored = save_and_restore(run, tmp_path)
+    make_run(tmp_path / "restored" / "shard-1-of-2", {"model/src/b.rs:1:1: x": "CaughtMutant"})
+    status, out = report(tmp_path / "restored")
+    assert "2 of 2 shards; stopped before the end: shard-0-of-2" in out and status == 1, out
+    # A file run's path goes with it: it still replaces its file's mutants.
+    file_run = tmp_path / "crate" / "file-model_src_a.rs"
+    make_run(file_run, {"model/src/a.rs:9:1: x": "MissedMutant"}, file="model/src/a.rs")
+    _, restored_file = save_and_restore(file_run, tmp_path)
+    assert (restored_file / "file").read_text() == "model/src/a.rs\n"
