@@ -1,0 +1,124 @@
+//! When the glue calls [`Slave::on_set`] ("after the importer set a parameter before
+//! initialisation", e.g. the FMUs' `preset`, which rewrites the defaults of the parameters that
+//! follow it): for every parameter set in Instantiated or Initialization Mode (FMI 2.0.4
+//! §2.2.7, fixed and tunable alike), never for an input, and never for a tunable parameter set
+//! between steps (the model exists by then and has read its parameters: a preset's followers
+//! must not be rewritten under it).
+//!
+//! The FMUs of this project cannot tell: their only `on_set` reacts to `preset`, a fixed
+//! Integer parameter that cannot be set after initialisation. So the model here counts the
+//! calls it gets, in two outputs of its own.
+
+use std::sync::OnceLock;
+
+use aerial_arm_fmi2::{Described, Embedded, Slave, SlaveError, Values};
+use aerial_arm_modeldescription::{BaseType, Builder};
+
+/// A model that does nothing but count the `on_set` calls.
+struct Recorder;
+
+/// Value references of the recorder's variables (in the order they are declared).
+struct Vars {
+    fixed: u32,
+    tunable: u32,
+    input: u32,
+    calls: u32,
+    last: u32,
+}
+
+fn vars() -> &'static (Described, Vars) {
+    static D: OnceLock<(Described, Vars)> = OnceLock::new();
+    D.get_or_init(|| {
+        let mut b = Builder::new("OnSetRecorder", "OnSetRecorder", "counts on_set calls");
+        let fixed = b.parameter("fixed", "1", 1.0, "a fixed parameter");
+        let tunable = b.tunable_parameter_in("tunable", "1", 2.0, None, None, "a tunable one");
+        let input = b.inputs("u", "1", &[0.0], "an input")[0];
+        let calls = b.output("calls", "1", false, "on_set calls so far");
+        let last = b.output(
+            "last",
+            "1",
+            false,
+            "value reference of the last on_set call",
+        );
+        let v = Vars {
+            fixed,
+            tunable,
+            input,
+            calls,
+            last,
+        };
+        (Described::new(b.finish()), v)
+    })
+}
+
+impl Slave for Recorder {
+    fn described() -> &'static Described {
+        &vars().0
+    }
+    fn build(_values: &Values, _start_time: f64) -> Result<Self, SlaveError> {
+        Ok(Recorder)
+    }
+    fn calculate(&mut self, _values: &mut Values, _time: f64) -> Result<(), SlaveError> {
+        Ok(())
+    }
+    fn do_step(&mut self, _values: &mut Values, _time: f64, _h: f64) -> Result<(), SlaveError> {
+        Ok(())
+    }
+    fn on_set(values: &mut Values, t: BaseType, vr: u32) {
+        let v = &vars().1;
+        assert_eq!(t, BaseType::Real, "the recorder has Real variables only");
+        values.real[v.calls as usize] += 1.0;
+        values.real[v.last as usize] = f64::from(vr);
+    }
+    fn save(&self) -> Vec<u8> {
+        Vec::new()
+    }
+    fn restore(&mut self, _state: &[u8]) -> Result<(), SlaveError> {
+        Ok(())
+    }
+}
+
+/// The recorder's (calls, last) outputs.
+fn calls(e: &mut Embedded<Recorder>) -> (f64, f64) {
+    let v = &vars().1;
+    let mut out = [0.0; 2];
+    e.get_real(&[v.calls, v.last], &mut out).unwrap();
+    (out[0], out[1])
+}
+
+#[test]
+fn on_set_follows_each_parameter_set_before_initialisation_and_nothing_else() {
+    let v = &vars().1;
+    let mut e = Embedded::<Recorder>::new("recorder");
+    // Instantiated: both parameters, each call once, in order; the input none.
+    e.set_real(&[v.tunable, v.fixed], &[3.0, 4.0]).unwrap();
+    e.set_real(&[v.input], &[5.0]).unwrap();
+    e.setup_experiment(None, 0.0, None).unwrap();
+    e.enter_initialization_mode().unwrap();
+    assert_eq!(calls(&mut e), (2.0, f64::from(v.fixed)), "Instantiated");
+    // Initialization Mode: the same.
+    e.set_real(&[v.input], &[6.0]).unwrap();
+    assert_eq!(
+        calls(&mut e),
+        (2.0, f64::from(v.fixed)),
+        "input in Initialization Mode"
+    );
+    e.set_real(&[v.tunable], &[7.0]).unwrap();
+    assert_eq!(
+        calls(&mut e),
+        (3.0, f64::from(v.tunable)),
+        "Initialization Mode"
+    );
+    e.exit_initialization_mode().unwrap();
+    // Step Complete: the tunable parameter and the input may be set; neither calls on_set.
+    e.do_step(0.0, 0.1).unwrap();
+    e.set_real(&[v.tunable], &[8.0]).unwrap();
+    e.set_real(&[v.input], &[9.0]).unwrap();
+    e.do_step(0.1, 0.1).unwrap();
+    assert_eq!(calls(&mut e), (3.0, f64::from(v.tunable)), "Step Complete");
+    // The values were written all the same.
+    let mut out = [0.0; 3];
+    e.get_real(&[v.fixed, v.tunable, v.input], &mut out)
+        .unwrap();
+    assert_eq!(out, [4.0, 8.0, 9.0]);
+}
