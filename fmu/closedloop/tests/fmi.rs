@@ -497,6 +497,46 @@ fn a_step_ending_just_past_a_sample_instant_is_split_there() {
     assert_ne!(bits(&one)[0], bits(&one)[20], "the rows move");
 }
 
+/// Communication steps shorter than the closed loop's resolution (1e-6 periods, 4 ns) add up:
+/// the components wait until the steps since their last one exceed it, and then step from their
+/// own time (the FMI time check of each component allows 1e-9 (1 + |t|) s, less than 4 ns near
+/// t = 0). Three steps of 1 ns and then 4 ms steps, or 3 000 of 1 ns (3 µs) and then 4 ms
+/// steps, each status OK, give the loop of plain 4 ms steps, shifted by those 3 ns or 3 µs.
+#[test]
+fn steps_shorter_than_the_resolution_add_up() {
+    let (p, tiny) = (0.004, 1e-9);
+    let k = kit();
+    let plain = run_closed_loop(&k.initialized(), p, 20);
+    for n in [3_usize, 3_000] {
+        let i = k.initialized();
+        let mut t = 0.0;
+        for _ in 0..n {
+            assert_eq!(i.step(t, tiny), Status::Ok, "t = {t}: {:?}", i.errors());
+            t += tiny;
+        }
+        let shifted = run_closed_loop_from(&i, t, p, 20, &[]);
+        let n_u = command_names().len();
+        let (mut u, mut xi) = (0.0_f64, 0.0_f64);
+        for ((_, a), (_, b)) in shifted.iter().zip(&plain) {
+            for (k, (x, y)) in a.iter().zip(b).enumerate() {
+                let d = (x - y).abs();
+                if k < n_u {
+                    u = u.max(d)
+                } else {
+                    xi = xi.max(d)
+                }
+            }
+        }
+        // The commands are the same samples (1.9e-9 and 2.8e-12 measured); xi moved on by the
+        // shift at the loop's speeds, below 2 m/s and rad/s (5e-11 and 1.7e-6 measured).
+        assert!(
+            u < 1e-6 && xi < 2.0 * t,
+            "{n} steps of 1 ns: commands differ by {u}, xi by {xi}"
+        );
+        assert_ne!(shifted[0].1, shifted[20].1, "the rows move");
+    }
+}
+
 /// A run that starts at t0 = 2.8 ms keeps the sample grid t0 + k 4 ms (t0 is 0.7 periods, so
 /// that `t - t0` and `t + t0` land on different instants): 8 ms communication steps are split
 /// at the instant inside each and give the 4 ms loop at their points (to the rounding of the

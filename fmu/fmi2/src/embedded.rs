@@ -45,6 +45,12 @@ impl<M: Slave> Embedded<M> {
         self.inst.state
     }
 
+    /// The instance's time (s): where its last step ended, the start time before any step
+    /// (what `fmi2GetRealStatus(fmi2LastSuccessfulTime)` returns).
+    pub fn time(&self) -> f64 {
+        self.inst.time()
+    }
+
     /// Runs `body` as the function `f`: the calling sequence checked first; an error moves the
     /// instance to its error state (as behind the C ABI) and is returned with the instance's
     /// name and the function's.

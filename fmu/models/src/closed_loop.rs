@@ -352,6 +352,11 @@ struct Components {
 }
 
 impl Components {
+    /// The components' time (s): they step together, so the plant's is theirs.
+    fn time(&self) -> f64 {
+        self.plant.time()
+    }
+
     fn get_reals(&mut self, k: usize, vrs: &[u32], out: &mut [f64]) -> Result<(), SlaveError> {
         match k {
             TRAJECTORY => self.trajectory.get_real(vrs, out),
@@ -705,7 +710,11 @@ impl Slave for ClosedLoop {
     fn do_step(&mut self, values: &mut Values, time: f64, h: f64) -> Result<(), SlaveError> {
         let end = time + h;
         let eps = self.resolution();
-        let mut t = time;
+        // From the components' own time: a step that ends less than the resolution past it
+        // leaves them there, and the next step takes them on from there, so that such steps
+        // add up. (From `time` instead, the components would refuse the next step once they
+        // lag by more than their time check allows, 1e-9 (1 + |t|) s: below 4 ns near t = 0.)
+        let mut t = self.components()?.time();
         while t < end - eps {
             // The next sample instant strictly inside the step, else the step's end.
             let k = ((t + eps - self.start_time) / self.period).floor() + 1.0;
