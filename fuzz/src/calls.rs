@@ -167,7 +167,7 @@ pub fn run(fmus: &[u8], input: Input) {
                 }
                 Call::Step { on_time, t, h } => {
                     let t = if *on_time { f.time() } else { *t };
-                    f.check("fmi2DoStep", (api.do_step)(c, t, step_size(*h), 1));
+                    f.do_step(t, step_size(*h), *on_time);
                 }
                 Call::Steps(n) => {
                     for _ in 0..n % 8 {

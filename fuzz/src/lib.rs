@@ -124,9 +124,29 @@ impl Fuzzed {
 
     /// `fmi2DoStep` from the FMU's time by `h`.
     pub fn step(&self, h: f64) -> fmi2Status {
-        let t = self.time();
+        self.do_step(self.time(), h, true)
+    }
+
+    /// `fmi2DoStep` from `t` by `h`. From the FMU's own time (`own`: `t` is what
+    /// `fmi2LastSuccessfulTime` returned), a refusal for the time is the FMU disagreeing with
+    /// itself (a composite whose components fell out of step with it, as the closed loop's did
+    /// after steps shorter than its resolution): it fails the execution.
+    pub fn do_step(&self, t: f64, h: f64, own: bool) -> fmi2Status {
+        if own {
+            self.book.clear();
+        }
         // SAFETY: a live instance.
-        self.check("fmi2DoStep", unsafe { (self.api.do_step)(self.c, t, h, 1) })
+        let s = self.check("fmi2DoStep", unsafe { (self.api.do_step)(self.c, t, h, 1) });
+        if own && s > 1 {
+            let records = self.book.records();
+            assert!(
+                !records
+                    .iter()
+                    .any(|r| r.text().contains("does not match the FMU's time")),
+                "a step from the FMU's own time {t} s by {h} s was refused for its time: {records:?}"
+            );
+        }
+        s
     }
 
     /// Reads every output (through `fmi2GetReal` and `fmi2GetBoolean`).
