@@ -33,7 +33,8 @@ pub enum Call {
         t: f64,
         h: f64,
     },
-    /// `n % 8` steps of 4 ms.
+    /// `n % 8` steps from the FMU's time: of 4 ms (the controller's period) for `n < 128`, else
+    /// of `1 + (n / 8) % 16` ns, below and around the closed loop's resolution (4 ns).
     Steps(u8),
     ReadAll,
     SaveState,
@@ -170,8 +171,13 @@ pub fn run(fmus: &[u8], input: Input) {
                     f.do_step(t, step_size(*h), *on_time);
                 }
                 Call::Steps(n) => {
+                    let h = if *n < 128 {
+                        0.004
+                    } else {
+                        1e-9 * f64::from(1 + (n / 8) % 16)
+                    };
                     for _ in 0..n % 8 {
-                        if f.step(0.004) > 1 {
+                        if f.step(h) > 1 {
                             break;
                         }
                     }
