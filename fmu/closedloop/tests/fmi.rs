@@ -409,33 +409,75 @@ fn a_tuned_controller_gain_reaches_the_controller_at_the_next_sample() {
 /// fuzz/regressions/closed_loop_state-components-missing): a closed-loop state whose
 /// `components` key is gone (one bit flipped, checksum recomputed) reads as "never started";
 /// the next step then indexed the tunable parameters it had never forwarded and panicked
-/// (fmi2Fatal). It must start the components from the restored values instead.
+/// (fmi2Fatal). Components not started would start at the start time, and this state is at
+/// 4 ms: it is refused. (Before, it was accepted and the next step from the FMU's own time
+/// was refused for its time, which the closed_loop_state fuzzer found once it checked such
+/// steps: fuzz/regressions/closed_loop_state-components-behind.)
 #[test]
-fn a_state_without_components_starts_them_instead_of_panicking() {
+fn a_state_without_components_past_the_start_is_refused() {
     let k = kit();
-    let i = k.instantiate();
-    i.setup(0.0, None);
-    i.enter();
-    assert_eq!(i.exit(), Status::Ok, "{:?}", i.errors());
+    let i = k.initialized();
     assert_eq!(i.step(0.0, 0.004), Status::Ok);
-    let mut st = i.get_state();
-    let blob = i.serialize(st);
-    i.free_state(&mut st);
+    let blob = i.state_bytes();
     i.free();
     let forged = testkit::blob::forge(&blob, r#"\"components\":"#, r#"\"componentz\":"#);
-    let j = k.instantiate();
-    let (s, mut st) = j.deserialize(&forged);
-    assert_eq!(s, Status::Ok, "{:?}", j.errors());
-    assert_eq!(j.set_state(st), Status::Ok, "{:?}", j.errors());
-    j.free_state(&mut st);
-    // Tuned parameters pending, components not started: the step must not panic.
-    let s = j.step(0.004, 0.004);
-    assert!(
-        matches!(s, Status::Ok | Status::Error),
-        "{s:?}: {:?}",
-        j.errors()
+    let j = k.initialized();
+    let s = j.try_restore_bytes(&forged);
+    j.assert_error(
+        s,
+        &["its components are at 0 s, the closed loop at 0.004 s"],
     );
     j.free();
+}
+
+/// The closed loop's time and its components': a state whose components are behind by less
+/// than the resolution and more than a step's time check allows (saved after a 3 ns step)
+/// restores and steps on as the original does,
+/// bit for bit; one whose closed-loop time is forged a period ahead of its components, or whose
+/// trajectory is forged a period behind the other two, is refused, naming the times.
+#[test]
+fn a_state_is_refused_when_its_components_are_not_at_its_time() {
+    let k = kit();
+    let i = k.initialized();
+    assert_eq!(i.step(0.0, 0.004), Status::Ok);
+    assert_eq!(i.step(0.004, 3e-9), Status::Ok);
+    let blob = i.state_bytes();
+    let t = 0.004 + 3e-9;
+    let names = prefixed("plant", &true_xi_names());
+    let restored = k.initialized();
+    assert_eq!(
+        restored.try_restore_bytes(&blob),
+        Status::Ok,
+        "{:?}",
+        restored.errors()
+    );
+    for j in [&i, &restored] {
+        assert_eq!(j.step(t, 0.004), Status::Ok, "{:?}", j.errors());
+    }
+    let bits = |j: &Instance<'_>| -> Vec<u64> {
+        j.get_reals(&strs(&names))
+            .iter()
+            .map(|x| x.to_bits())
+            .collect()
+    };
+    assert_eq!(bits(&i), bits(&restored));
+
+    let ahead = testkit::blob::edit(&blob, |v| v["time"] = 0.008.into());
+    let j = k.initialized();
+    let s = j.try_restore_bytes(&ahead);
+    j.assert_error(
+        s,
+        &["its components are at 0.004 s, the closed loop at 0.008 s"],
+    );
+    let behind = testkit::blob::edit_model(&blob, |m| {
+        m["components"][0]["time"] = 0.0.into();
+    });
+    let j = k.initialized();
+    let s = j.try_restore_bytes(&behind);
+    j.assert_error(
+        s,
+        &["components are at different times (trajectory 0 s, controller 0.004 s, plant 0.004 s)"],
+    );
 }
 
 /// The components' Boolean outputs reach the closed loop's copies: the plant's

@@ -474,15 +474,14 @@ impl<M: Slave> Instance<M> {
                 "communicationStepSize = {h} must be finite and > 0"
             )));
         }
-        let tol = 1e-9 * (1.0 + t.abs().max(self.time.abs()));
-        if !t.is_finite() || (t - self.time).abs() > tol {
+        if !time_matches(t, self.time) {
             return Err(err(format!(
                 "currentCommunicationPoint = {t} s does not match the FMU's time {} s",
                 self.time
             )));
         }
         if let Some(stop) = self.stop_time
-            && t + h > stop + tol
+            && t + h > stop + time_tolerance(t, self.time)
         {
             return Err(err(format!(
                 "a step from {t} s by {h} s passes the stop time {stop} s of fmi2SetupExperiment"
@@ -590,6 +589,7 @@ impl<M: Slave> Instance<M> {
                 let mut m = M::build(&s.values, s.start_time)?;
                 m.set_tolerance(s.tolerance)?;
                 m.restore(bytes)?;
+                m.check_time(s.time)?;
                 Ok(Some(m))
             }
             None if matches!(
@@ -712,6 +712,18 @@ impl<M: Slave> Instance<M> {
         snapshot.magic = snapshot_magic(&self.described.guid);
         Ok(snapshot)
     }
+}
+
+/// How far (s) a time `t` may be from the instance's time `own` and still be taken as it: 1e-9
+/// (1 + |t|) s, which allows the rounding of a master's `t += h`.
+fn time_tolerance(t: f64, own: f64) -> f64 {
+    1e-9 * (1.0 + t.abs().max(own.abs()))
+}
+
+/// Whether a step's `currentCommunicationPoint` `t` (s) is the instance's time `own` (s), to
+/// within 1e-9 (1 + |t|) s.
+pub fn time_matches(t: f64, own: f64) -> bool {
+    t.is_finite() && (t - own).abs() <= time_tolerance(t, own)
 }
 
 #[cfg(test)]

@@ -29,7 +29,7 @@ mod state;
 pub use built::{Built, Release, release_all};
 pub use embedded::Embedded;
 pub use functions::{Api, cabi};
-pub use instance::Snapshot;
+pub use instance::{Snapshot, time_matches};
 pub use slave::{Described, Slave, SlaveError, Values};
 pub use state::{Function, State, Status};
 

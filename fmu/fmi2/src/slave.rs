@@ -224,4 +224,11 @@ pub trait Slave: Sized + 'static {
     /// Restores a state saved by [`Slave::save`] of a model built from the same values;
     /// validates it (never trusts it).
     fn restore(&mut self, state: &[u8]) -> Result<(), SlaveError>;
+
+    /// Called after [`Slave::restore`] with the restored instance's time (s): a model that
+    /// keeps a clock of its own (a composite's components) refuses a state in which that clock
+    /// is not where the instance's time puts it, as its next step would be refused.
+    fn check_time(&self, _time: f64) -> Result<(), SlaveError> {
+        Ok(())
+    }
 }

@@ -23,7 +23,7 @@
 //! Controller FMU. Outputs: the end-effector errors of Figs. 4-5 (`e_p`, `e_o`, their norms
 //! and maxima after `transient`), then every output of the three FMUs under its prefix.
 
-use aerial_arm_fmi2::{Described, Embedded, Slave, SlaveError, Status, Values};
+use aerial_arm_fmi2::{Described, Embedded, Slave, SlaveError, Status, Values, time_matches};
 use aerial_arm_modeldescription::{BaseType, Builder, Causality, Declaration, SimpleType};
 use aerial_arm_params::{NamedValue, preset_config};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -774,6 +774,23 @@ impl Slave for ClosedLoop {
         serde_json::to_vec(&saved).expect("a closed-loop state always serialises")
     }
 
+    /// The components are at the closed loop's time, or less than its resolution behind (a
+    /// step shorter than that leaves them where they are); not started, they start at the
+    /// start time, so the closed loop must be there.
+    fn check_time(&self, time: f64) -> Result<(), SlaveError> {
+        let at = self
+            .components
+            .as_ref()
+            .map_or(self.start_time, Components::time);
+        let behind = time - at;
+        if time_matches(time, at) || (behind > 0.0 && behind <= self.resolution()) {
+            return Ok(());
+        }
+        Err(SlaveError::error(format!(
+            "closed-loop state rejected: its components are at {at} s, the closed loop at {time} s"
+        )))
+    }
+
     fn restore(&mut self, state: &[u8]) -> Result<(), SlaveError> {
         let s: Saved = serde_json::from_slice(state)
             .map_err(|e| SlaveError::error(format!("closed-loop state does not parse: {e}")))?;
@@ -786,6 +803,16 @@ impl Slave for ClosedLoop {
             c.trajectory.restore(states[TRAJECTORY].get())?;
             c.controller.restore(states[CONTROLLER].get())?;
             c.plant.restore(states[PLANT].get())?;
+            // They step together: each must take the step from the plant's time.
+            let t = c.time();
+            if !(time_matches(t, c.trajectory.time()) && time_matches(t, c.controller.time())) {
+                return Err(SlaveError::error(format!(
+                    "closed-loop state rejected: its components are at different times \
+                     (trajectory {} s, controller {} s, plant {t} s)",
+                    c.trajectory.time(),
+                    c.controller.time()
+                )));
+            }
             let v = &fmu().vars;
             if let Some(e) = &s.exchanged {
                 let ok = (0..3).all(|k| {
