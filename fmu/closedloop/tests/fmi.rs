@@ -433,8 +433,10 @@ fn a_state_without_components_past_the_start_is_refused() {
 /// The closed loop's time and its components': a state whose components are behind by less
 /// than the resolution and more than a step's time check allows (saved after a 3 ns step)
 /// restores and steps on as the original does,
-/// bit for bit; one whose closed-loop time is forged a period ahead of its components, or whose
-/// trajectory is forged a period behind the other two, is refused, naming the times.
+/// bit for bit, and so does one left behind by a step of one resolution; one in Step Complete
+/// whose closed-loop time is forged a period ahead of its components, or whose trajectory is
+/// forged a period behind the other two, is refused, naming the times (in the error state it
+/// restores).
 #[test]
 fn a_state_is_refused_when_its_components_are_not_at_its_time() {
     let k = kit();
@@ -462,6 +464,18 @@ fn a_state_is_refused_when_its_components_are_not_at_its_time() {
     };
     assert_eq!(bits(&i), bits(&restored));
 
+    // Four periods, then a step of one resolution: the components stay behind by its rounded
+    // value (4.0000000014e-9 s, more than the resolution), which the state must accept.
+    let i = k.initialized();
+    for n in 0..4 {
+        assert_eq!(i.step(f64::from(n) * 0.004, 0.004), Status::Ok);
+    }
+    assert_eq!(i.step(0.016, 4e-9), Status::Ok);
+    let edge = i.state_bytes();
+    let j = k.initialized();
+    assert_eq!(j.try_restore_bytes(&edge), Status::Ok, "{:?}", j.errors());
+    assert_eq!(j.step(0.016 + 4e-9, 0.004), Status::Ok, "{:?}", j.errors());
+
     let ahead = testkit::blob::edit(&blob, |v| v["time"] = 0.008.into());
     let j = k.initialized();
     let s = j.try_restore_bytes(&ahead);
@@ -469,6 +483,11 @@ fn a_state_is_refused_when_its_components_are_not_at_its_time() {
         s,
         &["its components are at 0.004 s, the closed loop at 0.008 s"],
     );
+    // In the error state (a step failed after the components moved on), the same restores:
+    // it cannot step.
+    let failed = testkit::blob::edit(&ahead, |v| v["state"] = "Error".into());
+    let j = k.initialized();
+    assert_eq!(j.try_restore_bytes(&failed), Status::Ok, "{:?}", j.errors());
     let behind = testkit::blob::edit_model(&blob, |m| {
         m["components"][0]["time"] = 0.0.into();
     });

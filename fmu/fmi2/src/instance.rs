@@ -589,7 +589,9 @@ impl<M: Slave> Instance<M> {
                 let mut m = M::build(&s.values, s.start_time)?;
                 m.set_tolerance(s.tolerance)?;
                 m.restore(bytes)?;
-                m.check_time(s.time)?;
+                if matches!(s.state, State::StepComplete) {
+                    m.check_time(s.time)?;
+                }
                 Ok(Some(m))
             }
             None if matches!(

@@ -225,9 +225,11 @@ pub trait Slave: Sized + 'static {
     /// validates it (never trusts it).
     fn restore(&mut self, state: &[u8]) -> Result<(), SlaveError>;
 
-    /// Called after [`Slave::restore`] with the restored instance's time (s): a model that
-    /// keeps a clock of its own (a composite's components) refuses a state in which that clock
-    /// is not where the instance's time puts it, as its next step would be refused.
+    /// Called after [`Slave::restore`] of a state in Step Complete (one the instance steps on
+    /// from) with its time (s): a model that keeps a clock of its own (a composite's
+    /// components) refuses a state in which that clock is not where the instance's time puts
+    /// it, as its next step would be refused. (A state saved after a failed step, in the error
+    /// state, may hold components that moved on: it restores, and cannot step.)
     fn check_time(&self, _time: f64) -> Result<(), SlaveError> {
         Ok(())
     }

@@ -753,8 +753,9 @@ impl Slave for ClosedLoop {
 
     fn save(&self) -> Vec<u8> {
         // A closed loop that never computed has no components yet: it is saved without them
-        // and starts them from its values when restored. A component that cannot be saved
-        // (after a fatal error) is saved as not started.
+        // and starts them from its values when restored (at the start time, where it is). A
+        // component that cannot be saved (after a fatal error) is saved as not started: the
+        // state of a failed closed loop, which restores but cannot step.
         let saved = match self.save_components() {
             Some(Ok(components)) => Saved {
                 components: Some(components),
@@ -774,16 +775,28 @@ impl Slave for ClosedLoop {
         serde_json::to_vec(&saved).expect("a closed-loop state always serialises")
     }
 
-    /// The components are at the closed loop's time, or less than its resolution behind (a
-    /// step shorter than that leaves them where they are); not started, they start at the
-    /// start time, so the closed loop must be there.
+    /// The components step together from the plant's time, and are at the closed loop's time
+    /// or behind it by what a step leaves (at most the resolution, by `do_step`'s own test, so
+    /// that the rounding agrees); not started, they start at the start time, so the closed loop
+    /// must be there.
     fn check_time(&self, time: f64) -> Result<(), SlaveError> {
+        if let Some(c) = &self.components {
+            let t = c.time();
+            if !(time_matches(t, c.trajectory.time()) && time_matches(t, c.controller.time())) {
+                return Err(SlaveError::error(format!(
+                    "closed-loop state rejected: its components are at different times \
+                     (trajectory {} s, controller {} s, plant {t} s)",
+                    c.trajectory.time(),
+                    c.controller.time()
+                )));
+            }
+        }
         let at = self
             .components
             .as_ref()
             .map_or(self.start_time, Components::time);
-        let behind = time - at;
-        if time_matches(time, at) || (behind > 0.0 && behind <= self.resolution()) {
+        let left_behind = at <= time && at >= time - self.resolution();
+        if left_behind || time_matches(time, at) {
             return Ok(());
         }
         Err(SlaveError::error(format!(
@@ -803,16 +816,6 @@ impl Slave for ClosedLoop {
             c.trajectory.restore(states[TRAJECTORY].get())?;
             c.controller.restore(states[CONTROLLER].get())?;
             c.plant.restore(states[PLANT].get())?;
-            // They step together: each must take the step from the plant's time.
-            let t = c.time();
-            if !(time_matches(t, c.trajectory.time()) && time_matches(t, c.controller.time())) {
-                return Err(SlaveError::error(format!(
-                    "closed-loop state rejected: its components are at different times \
-                     (trajectory {} s, controller {} s, plant {t} s)",
-                    c.trajectory.time(),
-                    c.controller.time()
-                )));
-            }
             let v = &fmu().vars;
             if let Some(e) = &s.exchanged {
                 let ok = (0..3).all(|k| {
