@@ -39,22 +39,33 @@ pub struct Input {
 const HEADER: usize = 24;
 
 thread_local! {
-    /// The valid blob of each (FMU, number of steps), made once: an execution then costs a
-    /// mutation and a deserialisation, not a simulation.
-    static BLOBS: RefCell<HashMap<(u8, u8), Option<Vec<u8>>>> = RefCell::new(HashMap::new());
+    /// The valid blob of each (FMU, steps), made once: an execution then costs a mutation and
+    /// a deserialisation, not a simulation.
+    static BLOBS: RefCell<HashMap<(u8, u8), Vec<u8>>> = RefCell::new(HashMap::new());
 }
 
-fn valid_blob(fmu: u8, steps: u8) -> Option<Vec<u8>> {
+/// The state of the FMU after `steps % 8` steps of 4 ms and, for `steps >= 128`, one of
+/// `1 + (steps / 8) % 16` ns (below and around the closed loop's resolution, 4 ns), serialised.
+/// A state the FMU made must serialise: a refusal fails the execution.
+fn valid_blob(fmu: u8, steps: u8) -> Vec<u8> {
     BLOBS.with(|b| {
         b.borrow_mut()
             .entry((fmu, steps))
             .or_insert_with(|| {
                 let mut f = Fuzzed::new(fmu, false);
                 f.init();
-                for _ in 0..steps {
+                for _ in 0..steps % 8 {
                     f.step(0.004);
                 }
-                f.serialize()
+                if steps >= 128 {
+                    f.step(1e-9 * f64::from(1 + (steps / 8) % 16));
+                }
+                f.serialize().unwrap_or_else(|| {
+                    panic!(
+                        "the FMU's own state (steps {steps}) does not serialise: {:?}",
+                        f.book.records()
+                    )
+                })
             })
             .clone()
     })
@@ -62,7 +73,7 @@ fn valid_blob(fmu: u8, steps: u8) -> Option<Vec<u8>> {
 
 /// Runs one execution on one of `fmus` (selector bytes of [`crate::fmu`]).
 pub fn run(fmus: &[u8], input: Input) {
-    let (fmu, steps) = (fmus[usize::from(input.fmu) % fmus.len()], input.steps % 8);
+    let (fmu, steps) = (fmus[usize::from(input.fmu) % fmus.len()], input.steps);
     let bytes = match input.blob {
         Blob::Raw(b) => b,
         Blob::Mutated {
@@ -72,9 +83,7 @@ pub fn run(fmus: &[u8], input: Input) {
             fix_length,
             fix_checksum,
         } => {
-            let Some(mut b) = valid_blob(fmu, steps) else {
-                return;
-            };
+            let mut b = valid_blob(fmu, steps);
             let n = b.len() as u32;
             for (at, x) in flips.iter().take(16) {
                 b[(*at % n) as usize] ^= *x;
@@ -107,11 +116,9 @@ pub fn run(fmus: &[u8], input: Input) {
     // blob they were mutated from.
     if let Some(path) = std::env::var_os("AERIAL_ARM_FUZZ_DUMP") {
         let _ = std::fs::write(&path, &bytes);
-        if let Some(valid) = valid_blob(fmu, steps) {
-            let mut p = path;
-            p.push(".valid");
-            let _ = std::fs::write(p, valid);
-        }
+        let mut p = path;
+        p.push(".valid");
+        let _ = std::fs::write(p, valid_blob(fmu, steps));
     }
     // Into a fresh instance (fmi_calls deserialises into instances in every state).
     let mut target = Fuzzed::new(fmu, false);

@@ -569,9 +569,12 @@ impl<M: Slave> Instance<M> {
             check_value(v, x)
                 .map_err(|why| err(format!("the FMU state holds `{}` = {x}{why}", v.name)))?;
         }
-        // The time runs from the start time to (within a step's tolerance) the stop time.
+        // The time runs from the start time to the stop time, each within a step's tolerance
+        // (a step may start that much before the start time).
         let stop = s.stop_time.unwrap_or(f64::INFINITY);
-        if !(s.start_time <= s.time && s.time <= stop + 1e-9 * (1.0 + stop.abs())) {
+        if !(s.start_time - time_tolerance(s.time, s.start_time) <= s.time
+            && s.time <= stop + 1e-9 * (1.0 + stop.abs()))
+        {
             return Err(err(format!(
                 "the FMU state's time {} s is outside [{} s, {stop} s]",
                 s.time, s.start_time

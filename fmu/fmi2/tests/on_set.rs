@@ -122,3 +122,26 @@ fn on_set_follows_each_parameter_set_before_initialisation_and_nothing_else() {
         .unwrap();
     assert_eq!(out, [4.0, 8.0, 9.0]);
 }
+
+/// A step may start before the start time by less than the step's time tolerance (1e-9 (1 +
+/// |t|) s), and so end before it: the state saved there restores. (The restore refused it,
+/// "the FMU state's time -2.7e-11 s is outside [0 s, inf s]": found by fmi_calls once it
+/// required an instance's own states to restore.)
+#[test]
+fn a_state_just_before_the_start_time_restores() {
+    let mut e = Embedded::<Recorder>::new("recorder");
+    e.setup_experiment(None, 0.0, None).unwrap();
+    e.enter_initialization_mode().unwrap();
+    e.exit_initialization_mode().unwrap();
+    e.do_step(-5e-10, 1e-10).unwrap();
+    assert!(e.time() < 0.0);
+    let saved = e.save().unwrap();
+    e.restore(&saved).unwrap();
+    assert_eq!(e.time(), -5e-10 + 1e-10);
+    // Beyond the tolerance, a forged one is refused.
+    let at = saved.find("\"time\":").unwrap() + 7;
+    let end = at + saved[at..].find(',').unwrap();
+    let forged = format!("{}-1e-8{}", &saved[..at], &saved[end..]);
+    let why = e.restore(&forged).unwrap_err().message;
+    assert!(why.contains("is outside [0 s, inf s]"), "{why}");
+}
