@@ -2,8 +2,9 @@
 //! with random value references (valid, just past the end, huge), counts and values (NaN, inf,
 //! out of range), fmi2DoStep with random times and steps, the mode changes in any order, FMU
 //! states saved, restored, freed, serialised and deserialised, debug logging. No call may
-//! return fmi2Fatal (a panic), outputs returned with fmi2OK or fmi2Warning are finite, and the
-//! instance is freed at the end in whatever state it reached.
+//! return fmi2Fatal (a panic), outputs returned with fmi2OK or fmi2Warning are finite, a state
+//! the instance made (saved, or serialised) restores, a step from its own time is not refused
+//! for its time, and the instance is freed at the end in whatever state it reached.
 use aerial_arm_modeldescription::BaseType;
 use libfuzzer_sys::arbitrary::{self, Arbitrary};
 
@@ -193,8 +194,11 @@ pub fn run(fmus: &[u8], input: Input) {
                 }
                 Call::RestoreState(k) => {
                     if !f.states.is_empty() {
+                        // A state this instance made restores, whatever happened since.
                         let st = f.states[usize::from(*k) % f.states.len()];
-                        f.check("fmi2SetFMUstate", (api.set_fmu_state)(c, st));
+                        f.book.clear();
+                        let s = f.check("fmi2SetFMUstate", (api.set_fmu_state)(c, st));
+                        assert!(s <= 1, "its own FMU state refused: {:?}", f.book.records());
                     }
                 }
                 Call::FreeState(k) => {
@@ -204,8 +208,15 @@ pub fn run(fmus: &[u8], input: Input) {
                     }
                 }
                 Call::SerializeRoundTrip => {
+                    // A state it serialised deserialises and restores.
                     if let Some(bytes) = f.serialize() {
-                        f.deserialize_and_set(&bytes);
+                        f.book.clear();
+                        let set = f.deserialize_and_set(&bytes);
+                        assert!(
+                            set,
+                            "its own serialised state refused: {:?}",
+                            f.book.records()
+                        );
                     }
                 }
                 Call::Deserialize(bytes) => {

@@ -589,7 +589,21 @@ impl<M: Slave> Instance<M> {
         }
         match &s.model {
             Some(bytes) => {
-                let mut m = M::build(&s.values, s.start_time)?;
+                let built = M::build(&s.values, s.start_time);
+                // Before initialisation ends, the model is built afresh from the values at the
+                // next computation: values that no model can be built from (set after the last
+                // one) leave the state without a model, and its next computation fails as the
+                // saved instance's would have. So does the error state (such values make
+                // fmi2ExitInitializationMode fail), where nothing computes.
+                if built.is_err()
+                    && matches!(
+                        s.state,
+                        State::Instantiated | State::InitializationMode | State::Error
+                    )
+                {
+                    return Ok(None);
+                }
+                let mut m = built?;
                 m.set_tolerance(s.tolerance)?;
                 m.restore(bytes)?;
                 if matches!(s.state, State::StepComplete) {

@@ -55,7 +55,11 @@ impl Slave for Recorder {
     fn described() -> &'static Described {
         &vars().0
     }
-    fn build(_values: &Values, _start_time: f64) -> Result<Self, SlaveError> {
+    /// Refuses a negative `fixed` (values that no model can be built from).
+    fn build(values: &Values, _start_time: f64) -> Result<Self, SlaveError> {
+        if values.real(vars().1.fixed) < 0.0 {
+            return Err(SlaveError::error("fixed < 0"));
+        }
         Ok(Recorder)
     }
     fn calculate(&mut self, _values: &mut Values, _time: f64) -> Result<(), SlaveError> {
@@ -144,4 +148,39 @@ fn a_state_just_before_the_start_time_restores() {
     let forged = format!("{}-1e-8{}", &saved[..at], &saved[end..]);
     let why = e.restore(&forged).unwrap_err().message;
     assert!(why.contains("is outside [0 s, inf s]"), "{why}");
+}
+
+/// A state saved in Initialization Mode after a parameter was set to a value that no model can
+/// be built from restores, and fails where the saved instance would have: at its next
+/// computation. (It was refused, and could not be serialised: found by fmi_calls with an
+/// own-state-restores property, for the plant's `links[2].inertia`.)
+#[test]
+fn a_state_with_values_no_model_takes_restores_before_initialisation_ends() {
+    let v = &vars().1;
+    let mut e = Embedded::<Recorder>::new("recorder");
+    e.setup_experiment(None, 0.0, None).unwrap();
+    e.enter_initialization_mode().unwrap();
+    calls(&mut e); // builds the model
+    e.set_real(&[v.fixed], &[-1.0]).unwrap();
+    let saved = e.save().unwrap();
+    let mut r = Embedded::<Recorder>::new("restored");
+    r.restore(&saved).unwrap();
+    for i in [&mut e, &mut r] {
+        let mut out = [0.0];
+        let why = i.get_real(&[v.calls], &mut out).unwrap_err().message;
+        assert!(why.contains("fixed < 0"), "{why}");
+    }
+    // In the error state that fmi2ExitInitializationMode leaves with such values, the same.
+    let mut e = Embedded::<Recorder>::new("recorder");
+    e.setup_experiment(None, 0.0, None).unwrap();
+    e.enter_initialization_mode().unwrap();
+    calls(&mut e);
+    e.set_real(&[v.fixed], &[-1.0]).unwrap();
+    assert!(e.exit_initialization_mode().is_err());
+    let saved = e.save().unwrap();
+    let mut r = Embedded::<Recorder>::new("restored");
+    r.restore(&saved).unwrap();
+    let mut out = [0.0];
+    r.get_real(&[v.fixed], &mut out).unwrap();
+    assert_eq!(out, [-1.0]);
 }
