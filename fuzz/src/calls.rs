@@ -8,7 +8,7 @@
 use aerial_arm_modeldescription::BaseType;
 use libfuzzer_sys::arbitrary::{self, Arbitrary};
 
-use crate::{Fuzzed, step_size};
+use crate::{Fuzzed, short_step, step_size};
 
 /// One FMI call.
 #[derive(Arbitrary, Debug)]
@@ -172,11 +172,7 @@ pub fn run(fmus: &[u8], input: Input) {
                     f.do_step(t, step_size(*h), *on_time);
                 }
                 Call::Steps(n) => {
-                    let h = if *n < 128 {
-                        0.004
-                    } else {
-                        1e-9 * f64::from(1 + (n / 8) % 16)
-                    };
+                    let h = if *n < 128 { 0.004 } else { short_step(*n) };
                     for _ in 0..n % 8 {
                         if f.step(h) > 1 {
                             break;

@@ -249,6 +249,12 @@ impl Drop for Fuzzed {
     }
 }
 
+/// A step below and around the closed loop's resolution (4 ns), from a fuzzed byte `n`:
+/// `1 + (n / 8) % 16` ns.
+pub fn short_step(n: u8) -> f64 {
+    1e-9 * f64::from(1 + (n / 8) % 16)
+}
+
 /// A communication step from a fuzzed number: at most 10 ms, so that an execution stays short
 /// (a step spanning many samples is refused or slow by design, and tested elsewhere); zero,
 /// negative and non-finite steps kept as they are (error paths).

@@ -58,7 +58,7 @@ fn valid_blob(fmu: u8, steps: u8) -> Vec<u8> {
                     f.step(0.004);
                 }
                 if steps >= 128 {
-                    f.step(1e-9 * f64::from(1 + (steps / 8) % 16));
+                    f.step(crate::short_step(steps));
                 }
                 f.serialize().unwrap_or_else(|| {
                     panic!(
