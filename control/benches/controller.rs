@@ -32,6 +32,17 @@ fn step(c: &mut Criterion) {
     let mut ctrl = Controller::new(ControllerConfig::preset(Preset::Default)).unwrap();
     ctrl.step(&traj.at(0.0), &y).unwrap();
     g.bench_function("reference", |b| b.iter(|| traj.at(black_box(27.3))));
+    // Construction, which every restore of the controller FMU's state pays (its model is built
+    // afresh from the restored values).
+    for (name, preset) in [
+        ("new_default", Preset::Default),
+        ("new_paper", Preset::Paper),
+    ] {
+        let config = ControllerConfig::preset(preset);
+        g.bench_function(name, |b| {
+            b.iter(|| Controller::new(black_box(config.clone())).unwrap())
+        });
+    }
     g.finish();
 }
 

@@ -234,6 +234,9 @@ pub struct Controller {
     /// Each channel's recent share of samples at which a limit cut its command in the
     /// direction its update would push ([`anti_windup_frozen`]).
     withheld_share: [f64; NDOF],
+    /// The mass regressor's scale (`mass_scale`) when it is on: a function of the model
+    /// parameters, the nominal factor and the mass adaptation alone, for [`Controller::new_like`].
+    mass_scale: Option<[f64; aerial_arm_model::MASS_PARAMETERS]>,
 }
 
 /// Eq. (22): the force `u_f = R_b [0, 0, f_z]` (N) of thrust `f_z` (N) at yaw `psi`, pitch
@@ -279,6 +282,27 @@ impl Controller {
     /// A controller; it starts (initialises the CLIK at the measured configuration) on its
     /// first step.
     pub fn new(config: ControllerConfig) -> Result<Self, ConfigError> {
+        Self::construct(config, None)
+    }
+
+    /// [`Controller::new`] of `config`, given a controller built before: it takes from `like`
+    /// what depends only on configuration the two share, so the result is that of `new(config)`.
+    /// That is the mass regressor's scale (`mass_scale`, 99 evaluations of the regressor: about
+    /// 170 us of the 173 us of a construction in the default preset), when the two have the
+    /// same model parameters, nominal factor and mass adaptation. For a state restored (the FMU
+    /// builds its controller afresh from the restored values) and for new gains.
+    pub fn new_like(config: ControllerConfig, like: &Controller) -> Result<Self, ConfigError> {
+        let shared = config.params == like.config.params
+            && config.nominal_factor == like.config.nominal_factor
+            && config.mass_adaptation == like.config.mass_adaptation;
+        Self::construct(config, like.mass_scale.filter(|_| shared))
+    }
+
+    /// [`Controller::new`], with the mass scale when it is known.
+    fn construct(
+        config: ControllerConfig,
+        known_scale: Option<[f64; aerial_arm_model::MASS_PARAMETERS]>,
+    ) -> Result<Self, ConfigError> {
         config.validate()?;
         let model = Model::new(config.params.clone())
             .map_err(|e| ConfigError::new("params", e.to_string()))?;
@@ -291,9 +315,14 @@ impl Controller {
             std::array::from_fn(|i| channels[i].b),
             config.projection_radius,
         );
+        let mut mass_scale = None;
         if let Some(m) = &config.mass_adaptation {
-            let scale = Self::mass_scale(&model, config.nominal_factor, m)?;
+            let scale = match known_scale {
+                Some(scale) => scale,
+                None => Self::mass_scale(&model, config.nominal_factor, m)?,
+            };
             adaptive = adaptive.with_mass(m.clone(), &scale);
+            mass_scale = Some(scale);
         }
         if config.reversed_update_law {
             adaptive.reverse_update_law();
@@ -313,6 +342,7 @@ impl Controller {
             last_zeta_ddot: Zeta::zeros(),
             started: false,
             withheld_share: [0.0; NDOF],
+            mass_scale,
             config,
         })
     }

@@ -461,6 +461,54 @@ fn reset_equals_fresh() {
     }
 }
 
+/// `new_like` makes the controller `new` makes, whatever it is given to build like: a
+/// controller of the same configuration (the mass scale reused), of other gains (reused), of
+/// other model parameters, nominal factor or mass adaptation (recomputed), without the mass
+/// regressor (nothing to reuse), and a configuration without it given one with it. Equal
+/// adaptation gains `Gamma_p` (the scale's image), and the same outputs over 30 samples.
+#[test]
+fn new_like_makes_what_new_makes() {
+    let base = config(Preset::Default);
+    assert!(
+        base.mass_adaptation.is_some(),
+        "the default preset adapts the masses"
+    );
+    let mut gains = base.clone();
+    gains.gains.pitch_p *= 1.5;
+    let mut heavier = base.clone();
+    heavier.params.links[2].mass *= 1.3;
+    let mut nominal = base.clone();
+    nominal.nominal_factor = 0.8;
+    let mut rate = base.clone();
+    if let Some(m) = &mut rate.mass_adaptation {
+        m.payload_point[0] += 0.05;
+    }
+    let paper = config(Preset::Paper);
+    assert!(paper.mass_adaptation.is_none());
+    let likes = [&base, &gains, &heavier, &nominal, &rate, &paper];
+    for target in [&base, &gains, &heavier, &nominal, &rate, &paper] {
+        let mut fresh = Controller::new(target.clone()).unwrap();
+        let expected = run(&mut fresh, 0, 30);
+        for like in likes {
+            let mut used = Controller::new(like.clone()).unwrap();
+            run(&mut used, 0, 5);
+            let mut c = Controller::new_like(target.clone(), &used).unwrap();
+            assert_eq!(
+                c.adaptive().gamma(),
+                fresh.adaptive().gamma(),
+                "Gamma_p of a controller built like another"
+            );
+            assert_eq!(run(&mut c, 0, 30), expected);
+        }
+    }
+    // The scales differ where the parameters do, or the checks above could not fail.
+    let gamma = |c: &ControllerConfig| *Controller::new(c.clone()).unwrap().adaptive().gamma();
+    for other in [&heavier, &nominal, &rate] {
+        assert_ne!(gamma(other), gamma(&base));
+    }
+    assert_eq!(gamma(&gains), gamma(&base));
+}
+
 /// `evaluate` changes nothing and gives what `step` gives; `step` is `evaluate` then `commit`.
 /// Before the start too (evaluated as if started at the measurement). The diagnostics' `V_i` is
 /// `inner_lyapunov` of the step's errors with the weights before the update, plus the mass
