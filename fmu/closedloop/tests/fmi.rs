@@ -772,3 +772,41 @@ fn a_state_whose_exchange_does_not_fit_is_refused() {
     i.assert_error(s, &["exchanged outputs do not fit the components"]);
     i.free();
 }
+
+/// A state is restored with the values it holds, whatever the instance ran before: a state of a
+/// closed loop whose controller has a 30 % heavier link (another mass scale), restored into a
+/// running closed loop of the default parameters (its components are built like the running
+/// ones, `Slave::restore_like`, which may reuse only what the parameters determine), continues
+/// the heavier run bit for bit, and the other way round. The two runs differ, or the check
+/// could not fail.
+#[test]
+fn a_state_of_other_parameters_restored_in_place_continues_its_run() {
+    let k = kit();
+    let name = "controller.model.link[3].mass";
+    let heavier = || {
+        let i = k.instantiate();
+        let m = testkit::checks::start_f64(k.var(name));
+        assert_eq!(i.set_real(name, 1.3 * m), Status::Ok);
+        i.init();
+        i
+    };
+    let h = 0.004;
+    let bits = |rows: Vec<(f64, Vec<f64>)>| -> Vec<Vec<u64>> {
+        rows.into_iter()
+            .map(|(_, r)| r.iter().map(|x| x.to_bits()).collect())
+            .collect()
+    };
+    let plain = bits(run_closed_loop(&k.initialized(), h, 24));
+    let heavy = bits(run_closed_loop(&heavier(), h, 24));
+    assert_ne!(plain[12..], heavy[12..], "the heavier link changes the run");
+    for (from, into, expected) in [
+        (heavier(), k.initialized(), &heavy),
+        (k.initialized(), heavier(), &plain),
+    ] {
+        run_closed_loop(&from, h, 12);
+        run_closed_loop(&into, h, 5);
+        into.restore_bytes(&from.state_bytes());
+        let rows = bits(run_closed_loop_from(&into, into.time(), h, 12, &[]));
+        assert_eq!(rows[..], expected[12..]);
+    }
+}

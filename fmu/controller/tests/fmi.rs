@@ -823,6 +823,66 @@ fn a_state_restored_into_a_fresh_instance_continues_the_run() {
     assert_eq!(&b.run_from(4, 4, h)[..], &reference[4..]);
 }
 
+/// A link 30 % heavier in the controller's model: another mass scale of the mass regressor.
+const HEAVIER: (&str, f64) = ("model.link[3].mass", 1.3);
+
+/// An instance whose controller model has the heavier link, initialised.
+fn heavier(k: &Kit) -> Instance<'_> {
+    let i = k.instantiate();
+    let (name, factor) = HEAVIER;
+    assert_eq!(i.set_real(name, factor * start(k, name)), Status::Ok);
+    i.init();
+    i
+}
+
+/// A state is restored with the values it holds, whatever the instance ran before: a state of
+/// an instance with a heavier link, restored into a running instance of the default parameters
+/// (the glue builds the restored controller like the running one's, `Slave::build_like`, which
+/// may reuse only what the parameters determine: the mass scale), continues the heavier run bit
+/// for bit; and the default state, restored into the heavier instance, the default run. The two
+/// runs differ, or the check could not fail.
+#[test]
+fn a_state_of_other_parameters_restored_in_place_continues_its_run() {
+    let k = kit();
+    let h = k.step_size();
+    let plain = k.initialized().run(24);
+    let heavy = heavier(&k).run(24);
+    assert_ne!(plain[12..], heavy[12..], "the heavier link changes the run");
+    for (from, into, expected) in [
+        (heavier(&k), k.initialized(), &heavy),
+        (k.initialized(), heavier(&k), &plain),
+    ] {
+        from.run(12);
+        into.run(5);
+        into.restore_bytes(&from.state_bytes());
+        assert_eq!(&into.run_from(12, 12, h)[..], &expected[12..]);
+        // fmi2GetFMUstate / fmi2SetFMUstate (no serialisation) alike.
+        let mut s = from.get_state();
+        let other = k.initialized();
+        other.run(3);
+        assert_eq!(other.set_state(s), Status::Ok, "{:?}", other.errors());
+        assert_eq!(&other.run_from(12, 12, h)[..], &expected[12..]);
+        assert_eq!(from.free_state(&mut s), Status::Ok);
+    }
+}
+
+/// Parameters set in Initialization Mode after an output was computed there (which built the
+/// controller from the values then, and the next build is made like it): the run is the run of
+/// the parameters set before initialisation.
+#[test]
+fn parameters_set_after_a_get_in_initialization_mode_take_effect() {
+    let k = kit();
+    let expected = heavier(&k).run(24);
+    let i = k.instantiate();
+    assert_eq!((i.setup(0.0, None), i.enter()), (Status::Ok, Status::Ok));
+    let before = i.outputs();
+    let (name, factor) = HEAVIER;
+    assert_eq!(i.set_real(name, factor * start(&k, name)), Status::Ok);
+    assert_ne!(i.outputs(), before, "the heavier link's hover thrust");
+    assert_eq!(i.exit(), Status::Ok, "{:?}", i.errors());
+    assert_eq!(i.run(24), expected);
+}
+
 /// The desired orientation `q_ed` (docs: "within rounding of a unit quaternion the value is used
 /// as given ... otherwise it is normalised; far from unit norm it is an error"): 1.1 times a
 /// unit quaternion gives that unit quaternion's outputs (to the rounding of the division); a

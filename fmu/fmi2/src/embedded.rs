@@ -189,6 +189,14 @@ impl<M: Slave> Embedded<M> {
         self.call(Function::SetFMUstate, |i| i.restore_json(json))
     }
 
+    /// [`Embedded::restore`] into a new instance (of [`Embedded::new`]), building its model like
+    /// that of `like`, an instance of the same FMU ([`Slave::build_like`]): the same result, for
+    /// less, when a composite restores its components in place of those it has.
+    pub fn restore_like(&mut self, json: &str, like: &Embedded<M>) -> Result<(), SlaveError> {
+        let model = like.inst.model();
+        self.call(Function::SetFMUstate, |i| i.restore_json_like(json, model))
+    }
+
     /// The warnings and events the instance logged since the last call, with its name.
     pub fn messages(&mut self) -> Vec<(Status, String)> {
         self.inst

@@ -251,7 +251,7 @@ impl<M: Slave> Instance<M> {
 
     /// Builds the model from the values, at the start time, with the master's tolerance.
     fn build(&self) -> Result<M, SlaveError> {
-        let mut m = M::build(&self.values, self.start_time)?;
+        let mut m = build_like(&self.values, self.start_time, self.model.as_ref())?;
         m.set_tolerance(self.tolerance)?;
         Ok(m)
     }
@@ -502,6 +502,11 @@ impl<M: Slave> Instance<M> {
         Ok(())
     }
 
+    /// The model, once built.
+    pub(crate) fn model(&self) -> Option<&M> {
+        self.model.as_ref()
+    }
+
     /// `fmi2LastSuccessfulTime`.
     pub(crate) fn time(&self) -> f64 {
         self.time
@@ -525,6 +530,12 @@ impl<M: Slave> Instance<M> {
     /// Checks that a snapshot belongs to this FMU and rebuilds its model (which validates the
     /// model state); does not change the instance.
     fn rebuild(&self, s: &Snapshot) -> Result<Option<M>, SlaveError> {
+        self.rebuild_like(s, self.model.as_ref())
+    }
+
+    /// [`Instance::rebuild`], with a model of the FMU to build like ([`Slave::build_like`]):
+    /// the instance's, or, for an instance restored in place of another, that one's.
+    fn rebuild_like(&self, s: &Snapshot, like: Option<&M>) -> Result<Option<M>, SlaveError> {
         if s.magic != snapshot_magic(&self.described.guid) {
             return Err(err("not an FMU state of this FMU (bad magic)"));
         }
@@ -589,7 +600,7 @@ impl<M: Slave> Instance<M> {
         }
         match &s.model {
             Some(bytes) => {
-                let built = M::build(&s.values, s.start_time);
+                let built = build_like(&s.values, s.start_time, like);
                 // Before initialisation ends, the model is built afresh from the values at the
                 // next computation: values that no model can be built from (set after the last
                 // one) leave the state without a model, and its next computation fails as the
@@ -605,7 +616,10 @@ impl<M: Slave> Instance<M> {
                 }
                 let mut m = built?;
                 m.set_tolerance(s.tolerance)?;
-                m.restore(bytes)?;
+                match like {
+                    Some(like) => m.restore_like(bytes, like)?,
+                    None => m.restore(bytes)?,
+                }
                 if matches!(s.state, State::StepComplete) {
                     m.check_time(s.time)?;
                 }
@@ -655,6 +669,19 @@ impl<M: Slave> Instance<M> {
     pub(crate) fn restore_json(&mut self, json: &str) -> Result<(), SlaveError> {
         let s = self.parse_payload(json.as_bytes())?;
         let model = self.rebuild(&s)?;
+        self.restore_built(&s, model);
+        Ok(())
+    }
+
+    /// [`Instance::restore_json`], building the model like `like` (another instance's model,
+    /// [`Slave::build_like`]) rather than like its own.
+    pub(crate) fn restore_json_like(
+        &mut self,
+        json: &str,
+        like: Option<&M>,
+    ) -> Result<(), SlaveError> {
+        let s = self.parse_payload(json.as_bytes())?;
+        let model = self.rebuild_like(&s, like)?;
         self.restore_built(&s, model);
         Ok(())
     }
@@ -730,6 +757,18 @@ impl<M: Slave> Instance<M> {
             .map_err(|e| err(format!("serialized FMU state does not parse: {e}")))?;
         snapshot.magic = snapshot_magic(&self.described.guid);
         Ok(snapshot)
+    }
+}
+
+/// [`Slave::build_like`] when there is a model to build like, else [`Slave::build`].
+fn build_like<M: Slave>(
+    values: &Values,
+    start_time: f64,
+    like: Option<&M>,
+) -> Result<M, SlaveError> {
+    match like {
+        Some(like) => M::build_like(values, start_time, like),
+        None => M::build(values, start_time),
     }
 }
 

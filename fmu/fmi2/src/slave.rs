@@ -173,6 +173,16 @@ pub trait Slave: Sized + 'static {
     /// `fmi2ExitInitializationMode`, and in Initialization Mode to compute initial outputs.
     fn build(values: &Values, start_time: f64) -> Result<Self, SlaveError>;
 
+    /// [`Slave::build`], given a model of the same FMU built before (the instance's current
+    /// one), from which it may take what depends only on values the two share, as a cache: the
+    /// result must be the model `build` makes. The glue builds a model afresh at every
+    /// computation in Initialization Mode and for every FMU state it restores or deserialises,
+    /// so a model that is costly to build (the controller's mass scale) saves that here. The
+    /// default builds afresh.
+    fn build_like(values: &Values, start_time: f64, _like: &Self) -> Result<Self, SlaveError> {
+        Self::build(values, start_time)
+    }
+
     /// Computes the outputs at `time` (s) into `values` from the inputs in `values` and the
     /// model's state, without advancing the state (outputs with direct feedthrough are
     /// evaluated here).
@@ -224,6 +234,14 @@ pub trait Slave: Sized + 'static {
     /// Restores a state saved by [`Slave::save`] of a model built from the same values;
     /// validates it (never trusts it).
     fn restore(&mut self, state: &[u8]) -> Result<(), SlaveError>;
+
+    /// [`Slave::restore`], given a model of the same FMU (the instance's current one), from which
+    /// it may take what depends only on values the two share, as [`Slave::build_like`] does: the
+    /// result must be that of `restore`. For a composite, whose restore builds its components.
+    /// The default restores.
+    fn restore_like(&mut self, state: &[u8], _like: &Self) -> Result<(), SlaveError> {
+        self.restore(state)
+    }
 
     /// Called after [`Slave::restore`] of a state in Step Complete (one the instance steps on
     /// from) with its time (s): a model that keeps a clock of its own (a composite's

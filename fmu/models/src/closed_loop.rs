@@ -805,6 +805,19 @@ impl Slave for ClosedLoop {
     }
 
     fn restore(&mut self, state: &[u8]) -> Result<(), SlaveError> {
+        self.restore_with(state, None)
+    }
+
+    /// Builds the components like those of `like` (the controller's mass scale is costly).
+    fn restore_like(&mut self, state: &[u8], like: &Self) -> Result<(), SlaveError> {
+        self.restore_with(state, like.components.as_ref())
+    }
+}
+
+impl ClosedLoop {
+    /// [`Slave::restore`], the components' models built like those of `like` when given
+    /// ([`Embedded::restore_like`]).
+    fn restore_with(&mut self, state: &[u8], like: Option<&Components>) -> Result<(), SlaveError> {
         let s: Saved = serde_json::from_slice(state)
             .map_err(|e| SlaveError::error(format!("closed-loop state does not parse: {e}")))?;
         if let Some(states) = &s.components {
@@ -813,9 +826,20 @@ impl Slave for ClosedLoop {
                 controller: Embedded::new("controller"),
                 plant: Embedded::new("plant"),
             };
-            c.trajectory.restore(states[TRAJECTORY].get())?;
-            c.controller.restore(states[CONTROLLER].get())?;
-            c.plant.restore(states[PLANT].get())?;
+            match like {
+                Some(l) => {
+                    c.trajectory
+                        .restore_like(states[TRAJECTORY].get(), &l.trajectory)?;
+                    c.controller
+                        .restore_like(states[CONTROLLER].get(), &l.controller)?;
+                    c.plant.restore_like(states[PLANT].get(), &l.plant)?;
+                }
+                None => {
+                    c.trajectory.restore(states[TRAJECTORY].get())?;
+                    c.controller.restore(states[CONTROLLER].get())?;
+                    c.plant.restore(states[PLANT].get())?;
+                }
+            }
             let v = &fmu().vars;
             if let Some(e) = &s.exchanged {
                 let ok = (0..3).all(|k| {
@@ -853,9 +877,7 @@ impl Slave for ClosedLoop {
         self.params_set = true;
         Ok(())
     }
-}
 
-impl ClosedLoop {
     /// The serialised state of each component (`None` when they were never started).
     fn save_components(&self) -> Option<Result<[Box<RawValue>; 3], SlaveError>> {
         let c = self.components.as_ref()?;

@@ -366,7 +366,7 @@ impl Controller {
             return Ok(None);
         }
         let t = seconds(self.sample_time(self.next));
-        let mut c = Ctrl::new(fmu().vars.params.read(values)).map_err(|e| {
+        let mut c = Ctrl::new_like(fmu().vars.params.read(values), &self.ctrl).map_err(|e| {
             SlaveError::error(format!(
                 "t = {t} s: the tuned gains cannot be applied at this sample: {e}"
             ))
@@ -417,6 +417,31 @@ impl Controller {
         })
     }
 
+    /// [`Slave::build`], like the controller `like` when given ([`Ctrl::new_like`]).
+    fn build_with(
+        values: &Values,
+        start_time: f64,
+        like: Option<&Ctrl>,
+    ) -> Result<Self, SlaveError> {
+        let v = &fmu().vars;
+        let config = v.params.read(values);
+        let ctrl = match like {
+            Some(like) => Ctrl::new_like(config, like),
+            None => Ctrl::new(config),
+        }
+        .map_err(|e| SlaveError::error(e.to_string()))?;
+        Ok(Controller {
+            gains: v.params.tunable_values(ctrl.config()),
+            ctrl,
+            start_time,
+            next: 0,
+            evaluated: None,
+            // The inputs as they are now are the first sample's, until the master sets others.
+            fresh: true,
+            events: Vec::new(),
+        })
+    }
+
     fn commit(&mut self, e: Evaluated) {
         if let Some(c) = e.ctrl {
             self.ctrl = *c;
@@ -444,19 +469,13 @@ impl Slave for Controller {
     }
 
     fn build(values: &Values, start_time: f64) -> Result<Self, SlaveError> {
-        let v = &fmu().vars;
-        let ctrl =
-            Ctrl::new(v.params.read(values)).map_err(|e| SlaveError::error(e.to_string()))?;
-        Ok(Controller {
-            gains: v.params.tunable_values(ctrl.config()),
-            ctrl,
-            start_time,
-            next: 0,
-            evaluated: None,
-            // The inputs as they are now are the first sample's, until the master sets others.
-            fresh: true,
-            events: Vec::new(),
-        })
+        Self::build_with(values, start_time, None)
+    }
+
+    /// The controller built like `like`'s ([`Ctrl::new_like`]: its mass scale is reused when
+    /// the model parameters are the same, 170 of the 173 us a build takes).
+    fn build_like(values: &Values, start_time: f64, like: &Self) -> Result<Self, SlaveError> {
+        Self::build_with(values, start_time, Some(&like.ctrl))
     }
 
     fn calculate(&mut self, values: &mut Values, time: f64) -> Result<(), SlaveError> {
@@ -537,7 +556,7 @@ impl Slave for Controller {
         }
         if s.gains != self.gains {
             let config = v.params.with_tunable(self.ctrl.config(), &s.gains);
-            self.ctrl = Ctrl::new(config).map_err(|e| {
+            self.ctrl = Ctrl::new_like(config, &self.ctrl).map_err(|e| {
                 SlaveError::error(format!("controller state rejected: its gains: {e}"))
             })?;
         }
