@@ -32,8 +32,8 @@ fn step(c: &mut Criterion) {
     let mut ctrl = Controller::new(ControllerConfig::preset(Preset::Default)).unwrap();
     ctrl.step(&traj.at(0.0), &y).unwrap();
     g.bench_function("reference", |b| b.iter(|| traj.at(black_box(27.3))));
-    // Construction, which every restore of the controller FMU's state pays (its model is built
-    // afresh from the restored values).
+    // Construction afresh: what a restore of the controller FMU's state paid while the glue built
+    // its model afresh; it now builds like the instance's own (`Controller::new_like`).
     for (name, preset) in [
         ("new_default", Preset::Default),
         ("new_paper", Preset::Paper),

@@ -290,7 +290,7 @@ impl Controller {
     /// That is the mass regressor's scale (`mass_scale`, 99 evaluations of the regressor: about
     /// 170 us of the 173 us of a construction in the default preset), when the two have the
     /// same model parameters, nominal factor and mass adaptation. For a state restored (the FMU
-    /// builds its controller afresh from the restored values) and for new gains.
+    /// builds its controller from the restored values, like the one it runs) and for new gains.
     pub fn new_like(config: ControllerConfig, like: &Controller) -> Result<Self, ConfigError> {
         let shared = config.params == like.config.params
             && config.nominal_factor == like.config.nominal_factor

@@ -479,14 +479,14 @@ fn new_like_makes_what_new_makes() {
     heavier.params.links[2].mass *= 1.3;
     let mut nominal = base.clone();
     nominal.nominal_factor = 0.8;
-    let mut rate = base.clone();
-    if let Some(m) = &mut rate.mass_adaptation {
+    let mut payload_point = base.clone();
+    if let Some(m) = &mut payload_point.mass_adaptation {
         m.payload_point[0] += 0.05;
     }
     let paper = config(Preset::Paper);
     assert!(paper.mass_adaptation.is_none());
-    let likes = [&base, &gains, &heavier, &nominal, &rate, &paper];
-    for target in [&base, &gains, &heavier, &nominal, &rate, &paper] {
+    let likes = [&base, &gains, &heavier, &nominal, &payload_point, &paper];
+    for target in likes {
         let mut fresh = Controller::new(target.clone()).unwrap();
         let expected = run(&mut fresh, 0, 30);
         for like in likes {
@@ -499,11 +499,19 @@ fn new_like_makes_what_new_makes() {
                 "Gamma_p of a controller built like another"
             );
             assert_eq!(run(&mut c, 0, 30), expected);
+            // Built like one built like another: the scale it reused (or computed) is kept.
+            for then in likes {
+                let twice = Controller::new_like(then.clone(), &c).unwrap();
+                assert_eq!(
+                    twice.adaptive().gamma(),
+                    Controller::new(then.clone()).unwrap().adaptive().gamma()
+                );
+            }
         }
     }
     // The scales differ where the parameters do, or the checks above could not fail.
     let gamma = |c: &ControllerConfig| *Controller::new(c.clone()).unwrap().adaptive().gamma();
-    for other in [&heavier, &nominal, &rate] {
+    for other in [&heavier, &nominal, &payload_point] {
         assert_ne!(gamma(other), gamma(&base));
     }
     assert_eq!(gamma(&gains), gamma(&base));

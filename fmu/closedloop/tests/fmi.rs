@@ -808,5 +808,33 @@ fn a_state_of_other_parameters_restored_in_place_continues_its_run() {
         into.restore_bytes(&from.state_bytes());
         let rows = bits(run_closed_loop_from(&into, into.time(), h, 12, &[]));
         assert_eq!(rows[..], expected[12..]);
+        // fmi2GetFMUstate / fmi2SetFMUstate (no serialisation) alike.
+        let mut s = from.get_state();
+        let other = k.initialized();
+        run_closed_loop(&other, h, 3);
+        assert_eq!(other.set_state(s), Status::Ok, "{:?}", other.errors());
+        let rows = bits(run_closed_loop_from(&other, other.time(), h, 12, &[]));
+        assert_eq!(rows[..], expected[12..]);
+        assert_eq!(from.free_state(&mut s), Status::Ok);
     }
+    // A state refused at its last component (the plant's state forged to another GUID, after
+    // the trajectory and the controller restored) leaves nothing of itself: the running loop,
+    // restarted from a state it saved before (as FMI prescribes after fmi2Error), goes on as if
+    // the call had not been made.
+    let from = heavier();
+    run_closed_loop(&from, h, 12);
+    let forged = testkit::blob::edit_model(&from.state_bytes(), |m| {
+        m["components"][2]["guid"] = "{forged}".into();
+    });
+    let into = k.initialized();
+    run_closed_loop(&into, h, 12);
+    let mut s = into.get_state();
+    let (st, mut d) = into.deserialize(&forged);
+    into.assert_error(st, &["plant", "another FMU"]);
+    assert!(d.is_null());
+    assert_eq!(into.free_state(&mut d), Status::Ok);
+    assert_eq!(into.set_state(s), Status::Ok, "{:?}", into.errors());
+    let rows = bits(run_closed_loop_from(&into, into.time(), h, 12, &[]));
+    assert_eq!(rows[..], plain[12..]);
+    assert_eq!(into.free_state(&mut s), Status::Ok);
 }

@@ -472,8 +472,9 @@ impl Slave for Controller {
         Self::build_with(values, start_time, None)
     }
 
-    /// The controller built like `like`'s ([`Ctrl::new_like`]: its mass scale is reused when
-    /// the model parameters are the same, 170 of the 173 us a build takes).
+    /// The controller built like `like`'s ([`Ctrl::new_like`]: its mass scale, 170 of the 173 us
+    /// a build takes, is reused when the model parameters, nominal factor and mass adaptation
+    /// are the same).
     fn build_like(values: &Values, start_time: f64, like: &Self) -> Result<Self, SlaveError> {
         Self::build_with(values, start_time, Some(&like.ctrl))
     }
