@@ -8,7 +8,9 @@ use aerial_arm_verification::master::Fmus;
 use aerial_arm_verification::report::RunSummary;
 use aerial_arm_verification::run::{Outcome, run};
 use aerial_arm_verification::scenario::Scenario;
-use aerial_arm_verification::{campaign, checks, decide, decide_static};
+use aerial_arm_verification::{
+    campaign, checks, decide, decide_per_run, decide_run, decide_static,
+};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -1065,4 +1067,79 @@ fn the_clik_error_is_not_called_e_p() {
         "{:?}",
         rec.names
     );
+}
+
+/// The scenario's `lyapunov_min_decrease_fraction` decides: on a 6 s run of the case study, with
+/// the required fraction 0, the measured fraction itself (the boundary passes), and 1 (above
+/// it, as V_i does not decrease at every step), the Lyapunov check gains the criterion, which
+/// holds exactly when the measured fraction reaches the required one; where it does not, the
+/// check fails and says so, and where it does, the verdict is the one without the requirement.
+/// (The comparison's three mutants survived the mutation run of shard 0 of 16, 2026-12-24.)
+#[test]
+fn the_required_decrease_fraction_of_v_i_decides() {
+    let mut s = scenario("case-study");
+    s.experiment.stop_time = 6.0;
+    let f = fmus(&s);
+    let rec = run(&s, &f, None, &[], false, "", &|_| {}).unwrap();
+    let lyap = |s: &Scenario| {
+        decide(s, &rec)
+            .into_iter()
+            .find(|c| c.id == "lyapunov")
+            .expect("the Lyapunov check is decided")
+    };
+    let without = lyap(&s);
+    assert!(
+        without
+            .criteria
+            .iter()
+            .all(|c| c.bound_name.as_deref() != Some("lyapunov_min_decrease_fraction"))
+    );
+    let criterion = |c: &checks::CheckResult| {
+        c.criteria
+            .iter()
+            .find(|c| c.bound_name.as_deref() == Some("lyapunov_min_decrease_fraction"))
+            .cloned()
+            .expect("the required fraction is a criterion")
+    };
+    s.checks.lyapunov_min_decrease_fraction = Some(0.5);
+    let measured = criterion(&lyap(&s)).value;
+    assert!(
+        measured > 0.0 && measured < 1.0,
+        "V_i decreases in a fraction {measured} of the steps"
+    );
+    for (min, holds) in [(0.0, true), (measured, true), (1.0, false)] {
+        s.checks.lyapunov_min_decrease_fraction = Some(min);
+        let c = lyap(&s);
+        let k = criterion(&c);
+        assert_eq!((k.value, k.bound, k.holds), (measured, min, holds), "{min}");
+        let says = c.summary.contains("V_i decreases in only");
+        assert_eq!(says, !holds, "{min}: {}", c.summary);
+        assert_eq!(c.passed, holds && without.passed, "{min}: {}", c.summary);
+    }
+}
+
+/// `decide_per_run`, the library's per-run decision of a campaign run, decides the checks a
+/// campaign run gets: those of `decide_run` without a comparison run (the same verdicts), the
+/// tracking one included. (`decide_per_run` returning no checks survived the mutation run of
+/// shard 0 of 16, 2026-12-24: nothing called it.)
+#[test]
+fn decide_per_run_decides_a_campaign_runs_checks() {
+    let mut s = scenario("case-study");
+    s.experiment.stop_time = 6.0;
+    let f = fmus(&s);
+    let rec = run(&s, &f, None, &[], false, "", &|_| {}).unwrap();
+    let end = s.experiment.start_time + s.experiment.transient;
+    let summary = RunSummary::of(&rec, end, &s.checks);
+    let verdicts = |checks: Vec<checks::CheckResult>| -> Vec<(&'static str, bool, String)> {
+        checks
+            .into_iter()
+            .map(|c| (c.id, c.passed, c.summary))
+            .collect()
+    };
+    let per_run = verdicts(decide_per_run(&s, &rec, &summary));
+    assert_eq!(per_run, verdicts(decide_run(&s, &rec, &summary, None)));
+    let ids: Vec<&str> = per_run.iter().map(|c| c.0).collect();
+    for id in ["hurwitz", "lyapunov", "tracking"] {
+        assert!(ids.contains(&id), "{id} in {ids:?}");
+    }
 }
