@@ -1143,3 +1143,44 @@ fn decide_per_run_decides_a_campaign_runs_checks() {
         assert!(ids.contains(&id), "{id} in {ids:?}");
     }
 }
+
+/// `aerial-arm run` prints each run's outcome: a 3 s case study "completed" for the run with
+/// the adaptive term and the one without; the paper preset in its place (it diverges within
+/// 1 s) "STOPPED at" its time with the reason, and exits 1. (The outcome's text returning nothing survived the
+/// mutation run of shard 0 of 16, 2026-12-24.)
+#[test]
+fn the_run_command_prints_each_runs_outcome() {
+    let bin = env!("CARGO_BIN_EXE_aerial-arm");
+    let dir = std::env::temp_dir().join(format!("aerial-arm-outcome-{}", std::process::id()));
+    let short = |preset: &'static str| {
+        move |t: String| {
+            t.replace("stop_time = 60.0", "stop_time = 3.0")
+                .replace("preset = \"default\"", &format!("preset = \"{preset}\""))
+        }
+    };
+    let mut lines = Vec::new();
+    for (name, preset, code) in [("short", "default", 0), ("paper", "paper", 1)] {
+        let path = scenario_file(&dir, name, short(preset));
+        // Not --quiet, which prints nothing; the progress bar (stderr) is hidden off a terminal.
+        let out = Command::new(bin)
+            .arg("run")
+            .arg(&path)
+            .arg("--out")
+            .arg(dir.join(name))
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert_eq!(out.status.code(), Some(code), "{name}: {stdout}");
+        lines.push(stdout);
+    }
+    for adaptive in ["on", "off"] {
+        let run = format!("run (adaptive {adaptive}): completed, 3.00 s simulated");
+        assert!(lines[0].contains(&run), "{}", lines[0]);
+    }
+    let stopped = lines[1]
+        .lines()
+        .find(|l| l.contains("run (adaptive on): STOPPED at "))
+        .unwrap_or_else(|| panic!("{}", lines[1]));
+    assert!(stopped.contains("diverged"), "{stopped}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
