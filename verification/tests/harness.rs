@@ -1069,6 +1069,14 @@ fn the_clik_error_is_not_called_e_p() {
     );
 }
 
+/// The case study cut at 6 s and its run with the adaptive term.
+fn six_seconds() -> (Scenario, aerial_arm_verification::run::RunRecord) {
+    let mut s = scenario("case-study");
+    s.experiment.stop_time = 6.0;
+    let rec = run(&s, &fmus(&s), None, &[], false, "", &|_| {}).unwrap();
+    (s, rec)
+}
+
 /// The scenario's `lyapunov_min_decrease_fraction` decides: on a 6 s run of the case study, with
 /// the required fraction 0, the measured fraction itself (the boundary passes), and 1 (above
 /// it, as V_i does not decrease at every step), the Lyapunov check gains the criterion, which
@@ -1077,10 +1085,7 @@ fn the_clik_error_is_not_called_e_p() {
 /// (The comparison's three mutants survived the mutation run of shard 0 of 16, 2026-12-24.)
 #[test]
 fn the_required_decrease_fraction_of_v_i_decides() {
-    let mut s = scenario("case-study");
-    s.experiment.stop_time = 6.0;
-    let f = fmus(&s);
-    let rec = run(&s, &f, None, &[], false, "", &|_| {}).unwrap();
+    let (mut s, rec) = six_seconds();
     let lyap = |s: &Scenario| {
         decide(s, &rec)
             .into_iter()
@@ -1124,10 +1129,7 @@ fn the_required_decrease_fraction_of_v_i_decides() {
 /// shard 0 of 16, 2026-12-24: nothing called it.)
 #[test]
 fn decide_per_run_decides_a_campaign_runs_checks() {
-    let mut s = scenario("case-study");
-    s.experiment.stop_time = 6.0;
-    let f = fmus(&s);
-    let rec = run(&s, &f, None, &[], false, "", &|_| {}).unwrap();
+    let (s, rec) = six_seconds();
     let end = s.experiment.start_time + s.experiment.transient;
     let summary = RunSummary::of(&rec, end, &s.checks);
     let verdicts = |checks: Vec<checks::CheckResult>| -> Vec<(&'static str, bool, String)> {
