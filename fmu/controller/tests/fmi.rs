@@ -920,3 +920,42 @@ fn q_ed_off_unit_norm_is_normalised_and_far_off_refused() {
         i.assert_error(s, &["q_ed", "is not a unit quaternion"]);
     }
 }
+
+/// A state saved in Initialization Mode after parameters changed the controller's layout
+/// (its model was computed before the change: the radial basis functions added to the bias
+/// term, or the bias term taken away) is the instance's own and restores, through fmi2SetFMUstate and serialised;
+/// initialisation then ends as with those parameters set before it. (Found by the fmi_calls
+/// fuzzer, 2026-12-24: the state was refused, and could not be serialised, "controller state
+/// rejected: wrong number of adaptive weights ...", as the glue rebuilt the model from the new
+/// values and restored into it the state of the model of the old ones; before initialisation
+/// ends that model is never used, the next computation builds it afresh.)
+#[test]
+fn a_state_saved_in_initialization_mode_after_a_layout_change_restores() {
+    let k = kit();
+    for (name, x) in [("rbf_radial", true), ("rbf_bias_term", false)] {
+        assert_ne!(
+            checks::start_f64(k.var(name)) != 0.0,
+            x,
+            "{name} changes from its default"
+        );
+        let expected = {
+            let i = k.instantiate();
+            assert_eq!(i.set_boolean(name, x), Status::Ok);
+            i.init();
+            i.run(12)
+        };
+        let i = k.instantiate();
+        assert_eq!((i.setup(0.0, None), i.enter()), (Status::Ok, Status::Ok));
+        let _ = i.outputs();
+        assert_eq!(i.set_boolean(name, x), Status::Ok);
+        let mut s = i.get_state();
+        assert_eq!(i.set_state(s), Status::Ok, "{name}: {:?}", i.errors());
+        let (st, size) = i.serialized_size(s);
+        assert_eq!(st, Status::Ok, "{name}: {:?}", i.errors());
+        assert!(size > 0);
+        i.restore_bytes(&i.serialize(s));
+        assert_eq!(i.free_state(&mut s), Status::Ok);
+        assert_eq!(i.exit(), Status::Ok, "{name}: {:?}", i.errors());
+        assert_eq!(i.run(12), expected, "{name}");
+    }
+}

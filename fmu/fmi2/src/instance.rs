@@ -600,13 +600,22 @@ impl<M: Slave> Instance<M> {
         }
         match &s.model {
             Some(bytes) => {
-                let built = build_like(&s.values, s.start_time, like);
+                let restored = build_like(&s.values, s.start_time, like).and_then(|mut m| {
+                    m.set_tolerance(s.tolerance)?;
+                    match like {
+                        Some(like) => m.restore_like(bytes, like)?,
+                        None => m.restore(bytes)?,
+                    }
+                    Ok(m)
+                });
                 // Before initialisation ends, the model is built afresh from the values at the
-                // next computation: values that no model can be built from (set after the last
-                // one) leave the state without a model, and its next computation fails as the
-                // saved instance's would have. So does the error state (such values make
+                // next computation, and the saved one is not used: values set after the last
+                // computation may be ones no model can be built from, or make a model the saved
+                // state does not fit (another RBF layout). Such a state restores without a
+                // model, and its next computation fails, or builds, as the saved instance's
+                // would have. So does the error state (such values make
                 // fmi2ExitInitializationMode fail), where nothing computes.
-                if built.is_err()
+                if restored.is_err()
                     && matches!(
                         s.state,
                         State::Instantiated | State::InitializationMode | State::Error
@@ -614,12 +623,7 @@ impl<M: Slave> Instance<M> {
                 {
                     return Ok(None);
                 }
-                let mut m = built?;
-                m.set_tolerance(s.tolerance)?;
-                match like {
-                    Some(like) => m.restore_like(bytes, like)?,
-                    None => m.restore(bytes)?,
-                }
+                let m = restored?;
                 if matches!(s.state, State::StepComplete) {
                     m.check_time(s.time)?;
                 }
