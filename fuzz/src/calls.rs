@@ -4,7 +4,8 @@
 //! states saved, restored, freed, serialised and deserialised, debug logging. No call may
 //! return fmi2Fatal (a panic), outputs returned with fmi2OK or fmi2Warning are finite, a state
 //! the instance made (saved, or serialised) restores, a step from its own time is not refused
-//! for its time, and the instance is freed at the end in whatever state it reached.
+//! for its time, a serialised state restored in place goes on as in a new instance, and the
+//! instance is freed at the end in whatever state it reached.
 use aerial_arm_modeldescription::BaseType;
 use libfuzzer_sys::arbitrary::{self, Arbitrary};
 
@@ -204,7 +205,9 @@ pub fn run(fmus: &[u8], input: Input) {
                     }
                 }
                 Call::SerializeRoundTrip => {
-                    // A state it serialised deserialises and restores.
+                    // A state it serialised deserialises and restores; restored in place (the
+                    // model built like the instance's own) it goes on as in a new instance
+                    // (built afresh); then it is restored again, to go on with the calls.
                     if let Some(bytes) = f.serialize() {
                         f.book.clear();
                         let set = f.deserialize_and_set(&bytes);
@@ -213,6 +216,23 @@ pub fn run(fmus: &[u8], input: Input) {
                             "its own serialised state refused: {:?}",
                             f.book.records()
                         );
+                        let mut fresh = f.twin();
+                        assert!(
+                            fresh.deserialize_and_set(&bytes),
+                            "a new instance refused the state: {:?}",
+                            fresh.book.records()
+                        );
+                        let (here, there) = (f.continuation(), fresh.continuation());
+                        assert!(
+                            here == there,
+                            "a state restored in place goes on other than in a new instance: \
+                             statuses {:?} and {:?} ({:?} / {:?})",
+                            (here.0, here.1),
+                            (there.0, there.1),
+                            f.book.records().last(),
+                            fresh.book.records().last()
+                        );
+                        assert!(f.deserialize_and_set(&bytes), "restored again");
                     }
                 }
                 Call::Deserialize(bytes) => {

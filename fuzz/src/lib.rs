@@ -39,6 +39,8 @@ pub struct Fuzzed {
     pub book: Box<Logbook>,
     /// FMU states it handed out and not yet freed.
     pub states: Vec<fmi2FMUstate>,
+    /// The FMU (selector of [`fmu`]) and the logging switch it was made with.
+    made: (u8, bool),
 }
 
 impl Fuzzed {
@@ -67,7 +69,27 @@ impl Fuzzed {
             c,
             book,
             states: Vec::new(),
+            made: (which, logging),
         }
+    }
+
+    /// A new instance of the same FMU, made as this one was.
+    pub fn twin(&self) -> Self {
+        Fuzzed::new(self.made.0, self.made.1)
+    }
+
+    /// What the instance goes on with: the status of a 4 ms step from its own time, then the
+    /// bits of every Real variable (`fmi2GetReal` over all value references) and its status.
+    /// Two instances in the same FMU state give the same.
+    pub fn continuation(&self) -> (fmi2Status, fmi2Status, Vec<u64>) {
+        let stepped = self.step(0.004);
+        let n = self.count(BaseType::Real);
+        let vrs: Vec<u32> = (0..n as u32).collect();
+        let mut out = vec![0.0; n];
+        // SAFETY: both arrays hold n elements.
+        let s = unsafe { (self.api.get_real)(self.c, vrs.as_ptr(), n, out.as_mut_ptr()) };
+        let read = self.check("fmi2GetReal", s);
+        (stepped, read, out.iter().map(|x| x.to_bits()).collect())
     }
 
     /// Checks a status: anything but `fmi2Fatal`.
