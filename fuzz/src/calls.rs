@@ -4,8 +4,8 @@
 //! states saved, restored, freed, serialised and deserialised, debug logging. No call may
 //! return fmi2Fatal (a panic), outputs returned with fmi2OK or fmi2Warning are finite, a state
 //! the instance made (saved, or serialised) restores, a step from its own time is not refused
-//! for its time, a serialised state restored in place goes on as in a new instance, and the
-//! instance is freed at the end in whatever state it reached.
+//! for its time, the last state it serialised, restored in place at the end, goes on as in a
+//! new instance, and the instance is freed at the end in whatever state it reached.
 use aerial_arm_modeldescription::BaseType;
 use libfuzzer_sys::arbitrary::{self, Arbitrary};
 
@@ -72,6 +72,9 @@ const CATEGORIES: [&std::ffi::CStr; 8] = [
 /// Runs one execution on one of `fmus` (selector bytes of [`crate::fmu`]).
 pub fn run(fmus: &[u8], input: Input) {
     let mut f = Fuzzed::new(fmus[usize::from(input.fmu) % fmus.len()], input.logging);
+    // The state of the last serialised round trip, compared at the end with a new instance
+    // (once an execution: the new instance, built afresh, costs about as much as the calls).
+    let mut last_round_trip = None;
     for call in input.calls.iter().take(64) {
         let (api, c) = (f.api, f.c);
         // SAFETY (every call below): a live instance; every array holds the count passed.
@@ -205,9 +208,7 @@ pub fn run(fmus: &[u8], input: Input) {
                     }
                 }
                 Call::SerializeRoundTrip => {
-                    // A state it serialised deserialises and restores; restored in place (the
-                    // model built like the instance's own) it goes on as in a new instance
-                    // (built afresh); then it is restored again, to go on with the calls.
+                    // A state it serialised deserialises and restores.
                     if let Some(bytes) = f.serialize() {
                         f.book.clear();
                         let set = f.deserialize_and_set(&bytes);
@@ -216,23 +217,7 @@ pub fn run(fmus: &[u8], input: Input) {
                             "its own serialised state refused: {:?}",
                             f.book.records()
                         );
-                        let mut fresh = f.twin();
-                        assert!(
-                            fresh.deserialize_and_set(&bytes),
-                            "a new instance refused the state: {:?}",
-                            fresh.book.records()
-                        );
-                        let (here, there) = (f.continuation(), fresh.continuation());
-                        assert!(
-                            here == there,
-                            "a state restored in place goes on other than in a new instance: \
-                             statuses {:?} and {:?} ({:?} / {:?})",
-                            (here.0, here.1),
-                            (there.0, there.1),
-                            f.book.records().last(),
-                            fresh.book.records().last()
-                        );
-                        assert!(f.deserialize_and_set(&bytes), "restored again");
+                        last_round_trip = Some(bytes);
                     }
                 }
                 Call::Deserialize(bytes) => {
@@ -251,5 +236,31 @@ pub fn run(fmus: &[u8], input: Input) {
                 }
             }
         }
+    }
+    // The last state it serialised, restored in place (the model built like the instance's
+    // own, whatever it ran since), goes on as in a new instance (built afresh).
+    if let Some(bytes) = last_round_trip {
+        f.book.clear();
+        assert!(
+            f.deserialize_and_set(&bytes),
+            "its own serialised state refused: {:?}",
+            f.book.records()
+        );
+        let mut fresh = f.twin();
+        assert!(
+            fresh.deserialize_and_set(&bytes),
+            "a new instance refused the state: {:?}",
+            fresh.book.records()
+        );
+        let (here, there) = (f.continuation(), fresh.continuation());
+        assert!(
+            here == there,
+            "a state restored in place goes on other than in a new instance: statuses {:?} and \
+             {:?} ({:?} / {:?})",
+            (here.0, here.1),
+            (there.0, there.1),
+            f.book.records().last(),
+            fresh.book.records().last()
+        );
     }
 }
