@@ -83,13 +83,18 @@ impl Fuzzed {
     /// Two instances in the same FMU state give the same.
     pub fn continuation(&self) -> (fmi2Status, fmi2Status, Vec<u64>) {
         let stepped = self.step(0.004);
+        let (read, out) = self.reals();
+        (stepped, read, out.iter().map(|x| x.to_bits()).collect())
+    }
+
+    /// `fmi2GetReal` of every Real variable (all value references): the status and the values.
+    fn reals(&self) -> (fmi2Status, Vec<f64>) {
         let n = self.count(BaseType::Real);
         let vrs: Vec<u32> = (0..n as u32).collect();
         let mut out = vec![0.0; n];
         // SAFETY: both arrays hold n elements.
         let s = unsafe { (self.api.get_real)(self.c, vrs.as_ptr(), n, out.as_mut_ptr()) };
-        let read = self.check("fmi2GetReal", s);
-        (stepped, read, out.iter().map(|x| x.to_bits()).collect())
+        (self.check("fmi2GetReal", s), out)
     }
 
     /// Checks a status: anything but `fmi2Fatal`.
@@ -173,12 +178,7 @@ impl Fuzzed {
 
     /// Reads every output (through `fmi2GetReal` and `fmi2GetBoolean`).
     pub fn read_all(&self) {
-        let n = self.count(BaseType::Real);
-        let vrs: Vec<u32> = (0..n as u32).collect();
-        let mut out = vec![0.0; n];
-        // SAFETY: both arrays hold n elements.
-        let s = unsafe { (self.api.get_real)(self.c, vrs.as_ptr(), n, out.as_mut_ptr()) };
-        self.check("fmi2GetReal", s);
+        let (s, out) = self.reals();
         if s <= 1
             && let Some(k) = out.iter().position(|x| !x.is_finite())
         {

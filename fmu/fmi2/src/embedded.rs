@@ -190,10 +190,15 @@ impl<M: Slave> Embedded<M> {
     }
 
     /// [`Embedded::restore`] into a new instance (of [`Embedded::new`]), building its model like
-    /// that of `like`, an instance of the same FMU ([`Slave::build_like`]): the same result, for
-    /// less, when a composite restores its components in place of those it has.
-    pub fn restore_like(&mut self, json: &str, like: &Embedded<M>) -> Result<(), SlaveError> {
-        let model = like.inst.model();
+    /// that of `like`, an instance of the same FMU ([`Slave::build_like`]), when given (else
+    /// afresh): the same result, for less, when a composite restores its components in place of
+    /// those it has.
+    pub fn restore_like(
+        &mut self,
+        json: &str,
+        like: Option<&Embedded<M>>,
+    ) -> Result<(), SlaveError> {
+        let model = like.and_then(|l| l.inst.model());
         self.call(Function::SetFMUstate, |i| i.restore_json_like(json, model))
     }
 

@@ -174,8 +174,9 @@ pub trait Slave: Sized + 'static {
     fn build(values: &Values, start_time: f64) -> Result<Self, SlaveError>;
 
     /// [`Slave::build`], given a model of the same FMU built before (the instance's current
-    /// one, or for a component restored in place of another, that one's), from which it may take what depends only on values the two share, as a cache: the
-    /// result must be the model `build` makes. The glue builds a model afresh at every
+    /// one, or for a component restored in place of another, that one's), from which it may
+    /// take what depends only on values the two share, as a cache: the result must be the
+    /// model `build` makes. The glue builds a model afresh at every
     /// computation in Initialization Mode and for every FMU state it restores or deserialises,
     /// so a model that is costly to build (the controller's mass scale) saves that here. The
     /// default builds afresh.
@@ -235,9 +236,9 @@ pub trait Slave: Sized + 'static {
     /// validates it (never trusts it).
     fn restore(&mut self, state: &[u8]) -> Result<(), SlaveError>;
 
-    /// [`Slave::restore`], given a model of the same FMU (as for [`Slave::build_like`]), from which
-    /// it may take what depends only on values the two share, as [`Slave::build_like`] does: the
-    /// result must be that of `restore`. For a composite, whose restore builds its components.
+    /// [`Slave::restore`], given a model of the same FMU (as for [`Slave::build_like`]), from
+    /// which it may take what depends only on values the two share: the result must be that
+    /// of `restore`. For a composite, whose restore builds its components.
     /// The default restores.
     fn restore_like(&mut self, state: &[u8], _like: &Self) -> Result<(), SlaveError> {
         self.restore(state)

@@ -826,20 +826,12 @@ impl ClosedLoop {
                 controller: Embedded::new("controller"),
                 plant: Embedded::new("plant"),
             };
-            match like {
-                Some(l) => {
-                    c.trajectory
-                        .restore_like(states[TRAJECTORY].get(), &l.trajectory)?;
-                    c.controller
-                        .restore_like(states[CONTROLLER].get(), &l.controller)?;
-                    c.plant.restore_like(states[PLANT].get(), &l.plant)?;
-                }
-                None => {
-                    c.trajectory.restore(states[TRAJECTORY].get())?;
-                    c.controller.restore(states[CONTROLLER].get())?;
-                    c.plant.restore(states[PLANT].get())?;
-                }
-            }
+            c.trajectory
+                .restore_like(states[TRAJECTORY].get(), like.map(|l| &l.trajectory))?;
+            c.controller
+                .restore_like(states[CONTROLLER].get(), like.map(|l| &l.controller))?;
+            c.plant
+                .restore_like(states[PLANT].get(), like.map(|l| &l.plant))?;
             let v = &fmu().vars;
             if let Some(e) = &s.exchanged {
                 let ok = (0..3).all(|k| {
