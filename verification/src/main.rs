@@ -124,6 +124,54 @@ fn progress(quiet: bool, len: u64, what: &str) -> ProgressBar {
     bar
 }
 
+/// The scale of the `run` command's progress bar: a unit per millisecond of simulated time, over
+/// its runs in the order they are made (adaptive; without adaptation, when compared; the
+/// baselines).
+#[derive(Debug, Clone, Copy)]
+struct RunProgress {
+    /// The experiment's start time (s).
+    start: f64,
+    /// A run's length (ms of simulated time, whole).
+    per_run: u64,
+    /// Whether a run without adaptation follows the adaptive one.
+    compared: bool,
+    /// The number of baseline runs after them.
+    baselines: u64,
+}
+
+impl RunProgress {
+    /// From the experiment's start and stop times (s), whether the run without adaptation is
+    /// made, and the number of baselines.
+    fn new(start: f64, stop: f64, compared: bool, baselines: u64) -> Self {
+        RunProgress {
+            start,
+            per_run: millis(stop - start),
+            compared,
+            baselines,
+        }
+    }
+
+    /// The number (0-based) of the run of baseline `k` (0-based).
+    fn baseline_run(&self, k: u64) -> u64 {
+        1 + u64::from(self.compared) + k
+    }
+
+    /// The bar's length: every run to its end.
+    fn len(&self) -> u64 {
+        self.per_run * self.baseline_run(self.baselines)
+    }
+
+    /// The bar's position at the simulated time `t` (s) of run `k` (0-based).
+    fn position(&self, k: u64, t: f64) -> u64 {
+        k * self.per_run + millis(t - self.start)
+    }
+}
+
+/// Whole milliseconds of a duration `d` (s), rounded down (0 for a negative one).
+fn millis(d: f64) -> u64 {
+    (d * 1000.0) as u64
+}
+
 fn describe(o: &Outcome) -> String {
     match o {
         Outcome::Completed => "completed".into(),
@@ -193,18 +241,13 @@ fn cmd_run(
     let dir = out_dir(cli, &s, &suffix);
     create(&dir)?;
     let e = &s.experiment;
-    let total = ((e.stop_time - e.start_time) * 1000.0) as u64;
     let compare = s.checks.compare_adaptive;
     let n_baselines = s.baselines.resolve().map_or(0, |b| b.len()) as u64;
-    let bar = progress(
-        cli.quiet,
-        total * (if compare { 2 } else { 1 } + n_baselines),
-        "co-simulating",
-    );
-    let start = e.start_time;
-    let advance = |offset: u64| {
+    let scale = RunProgress::new(e.start_time, e.stop_time, compare, n_baselines);
+    let bar = progress(cli.quiet, scale.len(), "co-simulating");
+    let advance = |k: u64| {
         let bar = bar.clone();
-        move |t: f64| bar.set_position(offset + ((t - start) * 1000.0) as u64)
+        move |t: f64| bar.set_position(scale.position(k, t))
     };
     let on = run(&s, &fmus, None, &overrides, true, "", &advance(0))?;
     let off: Option<RunRecord> = if compare {
@@ -215,14 +258,13 @@ fn cmd_run(
             &overrides,
             true,
             "-no-adaptive",
-            &advance(total),
+            &advance(1),
         )?)
     } else {
         None
     };
-    let first_baseline = total * if compare { 2 } else { 1 };
     let baselines = run_baselines(&s, &fmus, &overrides, &|k, t| {
-        bar.set_position(first_baseline + k as u64 * total + ((t - start) * 1000.0) as u64)
+        bar.set_position(scale.position(scale.baseline_run(k as u64), t))
     })?;
     bar.finish_and_clear();
     let transient_end = e.transient_end();
@@ -651,5 +693,41 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::from(2)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bar of a 6 s experiment from t = 1 s, compared, with two baselines: each of the four
+    /// runs fills its own quarter, one after the other, and the last baseline ends the bar.
+    #[test]
+    fn the_run_progress_fills_the_bar_run_after_run() {
+        let p = RunProgress::new(1.0, 7.0, true, 2);
+        assert_eq!(p.len(), 24_000);
+        assert_eq!((p.baseline_run(0), p.baseline_run(1)), (2, 3));
+        assert_eq!(p.position(0, 1.0), 0);
+        assert_eq!(p.position(0, 3.5), 2_500);
+        assert_eq!(p.position(1, 1.0), 6_000);
+        assert_eq!(p.position(1, 3.5), 8_500);
+        for k in 0..3 {
+            assert_eq!(p.position(k, 7.0), p.position(k + 1, 1.0));
+        }
+        assert_eq!(p.position(p.baseline_run(1), 7.0), p.len());
+        // Not compared: the baseline follows the adaptive run, and ends the bar.
+        let one = RunProgress::new(0.5, 2.5, false, 1);
+        assert_eq!(one.baseline_run(0), 1);
+        assert_eq!((one.len(), one.position(1, 2.5)), (4_000, 4_000));
+        // No baseline, not compared: the bar is the one run.
+        let alone = RunProgress::new(0.5, 2.5, false, 0);
+        assert_eq!((alone.len(), alone.position(0, 2.5)), (2_000, 2_000));
+    }
+
+    /// Whole milliseconds, rounded down; a negative duration is none.
+    #[test]
+    fn millis_rounds_down() {
+        assert_eq!(millis(1.2346), 1_234);
+        assert_eq!(millis(-0.5), 0);
     }
 }
