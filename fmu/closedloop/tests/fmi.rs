@@ -838,3 +838,47 @@ fn a_state_of_other_parameters_restored_in_place_continues_its_run() {
     assert_eq!(rows[..], plain[12..]);
     assert_eq!(into.free_state(&mut s), Status::Ok);
 }
+
+/// A closed loop with the controller's `period` at `period` (s), initialised at `start` (s).
+fn with_period(k: &Kit, start: f64, period: f64) -> Instance<'_> {
+    let i = k.instantiate();
+    assert_eq!(i.setup(start, None), Status::Ok);
+    assert_eq!(i.set_real("controller.period", period), Status::Ok);
+    assert_eq!(
+        (i.enter(), i.exit()),
+        (Status::Ok, Status::Ok),
+        "{:?}",
+        i.errors()
+    );
+    i
+}
+
+/// The closed loop takes at most the controller's MAX_SAMPLES_PER_STEP (100000) samples a step,
+/// as the controller alone does, and says so: a 5 ns step at a period of 1e-300 s (allowed by
+/// the declaration; the fuzzer's input, `fuzz/regressions/closed_loop_calls-tiny-period`) ran
+/// 5e291 samples, for ever. At the default 4 ms, a step of 100001 periods is refused and one of
+/// 250 runs. A period below the time's resolution (5e-11 s at t = 1e6 s, whose ulp is 1.2e-10 s)
+/// puts the next instant at t itself: refused with that reason (before, the components were
+/// stepped by 0 s, and the trajectory refused that).
+#[test]
+fn a_step_spanning_too_many_samples_is_refused() {
+    let k = kit();
+    let i = with_period(&k, 0.0, 1e-300);
+    i.assert_error(
+        i.step(0.0, 5e-9),
+        &[
+            "spans 5",
+            "more than 100000",
+            "take shorter communication steps",
+        ],
+    );
+    let i = with_period(&k, 1.0, 0.004);
+    i.assert_error(i.step(1.0, 100_001.0 * 0.004), &["spans 100001 samples"]);
+    let i = with_period(&k, 1.0, 0.004);
+    assert_eq!(i.step(1.0, 1.0), Status::Ok, "{:?}", i.errors());
+    let i = with_period(&k, 1e6, 5e-11);
+    i.assert_error(
+        i.step(1e6, 1e-9),
+        &["period 0.00000000005 s is below the time's resolution at t = 1000000 s"],
+    );
+}

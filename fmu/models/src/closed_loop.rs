@@ -30,6 +30,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use serde_json::value::RawValue;
 
+use crate::controller::MAX_SAMPLES_PER_STEP;
 use crate::{Controller, Model, Plant, Trajectory, once};
 
 /// The component names (as in `AerialArm.ssp`) and their FMUs' model identifiers.
@@ -342,7 +343,7 @@ fn declare() -> Model<Vars> {
 once!(Vars, declare);
 
 /// The documentation's overview paragraph (HTML).
-pub const OVERVIEW: &str = "The case study's closed loop in one FMU, for masters that run one FMU at a time (e.g. <code>fmpy.simulate_fmu</code>): one instance each of AerialArmTrajectory, AerialArmController and AerialArmPlant, driven through the same FMI instance layer as their own .fmu files and wired as in AerialArm.ssp. At each controller sample instant and each communication point it sets the controller's inputs from the trajectory's and the plant's outputs, reads the controller's outputs, sets the plant's inputs and steps all three (a feedthrough-aware master), so any communication step gives the loop of the controller's period. Parameters: every parameter of the three FMUs under <code>trajectory.</code>, <code>controller.</code>, <code>plant.</code>; tunable ones may be changed between steps. Outputs: the end-effector errors (<code>e_p</code>, <code>e_o</code>, their norms, their maxima after <code>transient</code>) and every output of the three FMUs under its prefix. Why not <code>fmpy.ssp.simulate_ssp</code> on AerialArm.ssp: it starts every connection at 0, so the controller's first sample would see a zero desired quaternion (an error), and it moves values only after every FMU has stepped.";
+pub const OVERVIEW: &str = "The case study's closed loop in one FMU, for masters that run one FMU at a time (e.g. <code>fmpy.simulate_fmu</code>): one instance each of AerialArmTrajectory, AerialArmController and AerialArmPlant, driven through the same FMI instance layer as their own .fmu files and wired as in AerialArm.ssp. At each controller sample instant and each communication point it sets the controller's inputs from the trajectory's and the plant's outputs, reads the controller's outputs, sets the plant's inputs and steps all three (a feedthrough-aware master), so any communication step gives the loop of the controller's period (at most 100000 samples per step, as the controller alone). Parameters: every parameter of the three FMUs under <code>trajectory.</code>, <code>controller.</code>, <code>plant.</code>; tunable ones may be changed between steps. Outputs: the end-effector errors (<code>e_p</code>, <code>e_o</code>, their norms, their maxima after <code>transient</code>) and every output of the three FMUs under its prefix. Why not <code>fmpy.ssp.simulate_ssp</code> on AerialArm.ssp: it starts every connection at 0, so the controller's first sample would see a zero desired quaternion (an error), and it moves values only after every FMU has stepped.";
 
 /// The three components.
 struct Components {
@@ -715,11 +716,32 @@ impl Slave for ClosedLoop {
         // add up. (From `time` instead, the components would refuse the next step once they
         // lag by more than their time check allows, 1e-9 (1 + |t|) s: below 4 ns near t = 0.)
         let mut t = self.components()?.time();
+        // At most the controller's MAX_SAMPLES_PER_STEP samples, as the controller alone takes:
+        // the closed loop steps it a sample at a time, so its own limit never applies, and a
+        // period far below the step (1e-300 s, which the declaration allows) would run for ever.
+        let samples = ((end - eps - t) / self.period).ceil();
+        if samples > MAX_SAMPLES_PER_STEP as f64 {
+            return Err(SlaveError::error(format!(
+                "a step of {h} s spans {samples} samples of the controller's period {} s, more \
+                 than {MAX_SAMPLES_PER_STEP}: take shorter communication steps",
+                self.period
+            )));
+        }
         while t < end - eps {
             // The next sample instant strictly inside the step, else the step's end.
             let k = ((t + eps - self.start_time) / self.period).floor() + 1.0;
             let grid = self.start_time + k * self.period;
             let t1 = if grid < end - eps { grid } else { end };
+            // A period below the time's resolution at t (its ulp) puts the next instant at t
+            // itself: the components would be stepped by 0 s (and the trajectory refuse it, with
+            // a message that does not say why).
+            if t1 <= t {
+                return Err(SlaveError::error(format!(
+                    "the controller's period {} s is below the time's resolution at t = {t} s: \
+                     its next sample instant cannot be told from t",
+                    self.period
+                )));
+            }
             self.exchange(values, t)?;
             let r = self.components()?.do_step(t, t1 - t);
             self.collect();
