@@ -609,15 +609,7 @@ fn a_run_from_a_non_zero_start_keeps_its_sample_grid() {
     let k = kit();
     let errors = ["e_p_norm", "e_o_norm", "max_e_p", "max_e_o"];
     let run = |h: f64, steps: usize| {
-        let i = k.instantiate();
-        assert_eq!(i.setup(t0, None), Status::Ok);
-        assert_eq!(i.set_real("transient", transient), Status::Ok);
-        assert_eq!(
-            (i.enter(), i.exit()),
-            (Status::Ok, Status::Ok),
-            "{:?}",
-            i.errors()
-        );
+        let i = initialized_with(&k, t0, &[("transient", transient)]);
         run_closed_loop_from(&i, t0, h, steps, &errors)
     };
     // Each row: the loop's commands and true xi, then `errors`.
@@ -839,11 +831,13 @@ fn a_state_of_other_parameters_restored_in_place_continues_its_run() {
     assert_eq!(into.free_state(&mut s), Status::Ok);
 }
 
-/// A closed loop with the controller's `period` at `period` (s), initialised at `start` (s).
-fn with_period(k: &Kit, start: f64, period: f64) -> Instance<'_> {
+/// A closed loop initialised at `start` (s) with the Real parameters `reals` set first.
+fn initialized_with<'k>(k: &'k Kit, start: f64, reals: &[(&str, f64)]) -> Instance<'k> {
     let i = k.instantiate();
     assert_eq!(i.setup(start, None), Status::Ok);
-    assert_eq!(i.set_real("controller.period", period), Status::Ok);
+    for (name, x) in reals {
+        assert_eq!(i.set_real(name, *x), Status::Ok, "{name}");
+    }
     assert_eq!(
         (i.enter(), i.exit()),
         (Status::Ok, Status::Ok),
@@ -851,6 +845,11 @@ fn with_period(k: &Kit, start: f64, period: f64) -> Instance<'_> {
         i.errors()
     );
     i
+}
+
+/// A closed loop with the controller's `period` at `period` (s), initialised at `start` (s).
+fn with_period(k: &Kit, start: f64, period: f64) -> Instance<'_> {
+    initialized_with(k, start, &[("controller.period", period)])
 }
 
 /// The closed loop takes at most the controller's MAX_SAMPLES_PER_STEP (100000) samples a step,
