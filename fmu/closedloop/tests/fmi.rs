@@ -856,9 +856,9 @@ fn with_period(k: &Kit, start: f64, period: f64) -> Instance<'_> {
 /// as the controller alone does, and says so: a 5 ns step at a period of 1e-300 s (allowed by
 /// the declaration; the fuzzer's input, `fuzz/regressions/closed_loop_calls-tiny-period`) ran
 /// 5e291 samples, for ever. At the default 4 ms, a step of 100001 periods is refused and one of
-/// 250 runs. A period below the time's resolution (5e-11 s at t = 1e6 s, whose ulp is 1.2e-10 s)
-/// puts the next instant at t itself: refused with that reason (before, the components were
-/// stepped by 0 s, and the trajectory refused that).
+/// 100000 (400 s, about 2 s here) runs. A period below the time's resolution (5e-11 s at
+/// t = 1e6 s, whose ulp is 1.2e-10 s) puts the next instant at t itself: refused with that
+/// reason (before, the components were stepped by 0 s, and the trajectory refused that).
 #[test]
 fn a_step_spanning_too_many_samples_is_refused() {
     let k = kit();
@@ -874,7 +874,12 @@ fn a_step_spanning_too_many_samples_is_refused() {
     let i = with_period(&k, 1.0, 0.004);
     i.assert_error(i.step(1.0, 100_001.0 * 0.004), &["spans 100001 samples"]);
     let i = with_period(&k, 1.0, 0.004);
-    assert_eq!(i.step(1.0, 1.0), Status::Ok, "{:?}", i.errors());
+    assert_eq!(
+        i.step(1.0, 100_000.0 * 0.004),
+        Status::Ok,
+        "{:?}",
+        i.errors()
+    );
     let i = with_period(&k, 1e6, 5e-11);
     i.assert_error(
         i.step(1e6, 1e-9),
