@@ -337,9 +337,6 @@ pub struct Adaptive {
     radius: Option<f64>,
     /// `chi_hat`, channel-major: `chi[i * n + h]` (m/s^2 or rad/s^2 per unit basis value).
     chi: Vec<f64>,
-    /// Scratch for the basis values.
-    #[serde(skip)]
-    basis: Vec<f64>,
     /// The mass-parameter regressor, if on.
     mass: Option<MassAdaptation>,
     /// Its adaptation gains `Gamma_p` (kg^2 s^2/m^2 in the position channels' units).
@@ -359,7 +356,6 @@ impl Adaptive {
         let n = rbf.basis_len();
         Adaptive {
             chi: vec![0.0; NDOF * n],
-            basis: vec![0.0; n],
             rbf,
             beta,
             b,
@@ -430,12 +426,25 @@ impl Adaptive {
     /// estimate to its bounds (for a diagonal `Gamma` the clipped law keeps the Lyapunov
     /// decrease, like the projection of (37)); nothing when off.
     pub fn update_mass(&mut self, w: &MassRegressor, err: &Vector11, err_dot: &Vector11, dt: f64) {
+        self.theta = self.updated_mass(w, err, err_dot, dt);
+    }
+
+    /// The estimate [`Adaptive::update_mass`] leaves, without changing the estimator (kg).
+    pub fn updated_mass(
+        &self,
+        w: &MassRegressor,
+        err: &Vector11,
+        err_dot: &Vector11,
+        dt: f64,
+    ) -> [f64; MASS_PARAMETERS] {
         let rate = self.mass_rate(w, err, err_dot);
+        let mut theta = self.theta;
         if let Some(m) = &self.mass {
             for p in 0..MASS_PARAMETERS {
-                self.theta[p] = (self.theta[p] + dt * rate[p]).clamp(m.lower[p], m.upper[p]);
+                theta[p] = (theta[p] + dt * rate[p]).clamp(m.lower[p], m.upper[p]);
             }
         }
+        theta
     }
 
     /// `1/2 theta_hat^T Gamma^-1 theta_hat`: the mass regressor's part of `V_i` taking the
@@ -480,14 +489,21 @@ impl Adaptive {
         &self.chi
     }
 
+    /// Replaces `chi_hat` by `chi` of the same length, without a copy (for
+    /// [`crate::Controller::commit`]); `None`, and nothing changed, if the length is wrong.
+    pub(crate) fn replace_weights(&mut self, chi: Vec<f64>) -> Option<()> {
+        (chi.len() == self.chi.len()).then(|| self.chi = chi)
+    }
+
     /// Sets `chi_hat` (channel-major); `None` if the length is wrong.
     pub fn set_weights(&mut self, chi: &[f64]) -> Option<()> {
         (chi.len() == self.chi.len()).then(|| self.chi.copy_from_slice(chi))
     }
 
-    /// `||chi_hat||`.
+    /// `||chi_hat||` ([`euclidean_norm`]: finite for finite weights unless the norm itself
+    /// exceeds `f64::MAX`).
     pub fn norm(&self) -> f64 {
-        self.chi.iter().map(|x| x * x).sum::<f64>().sqrt()
+        euclidean_norm(&self.chi)
     }
 
     /// `|chi_hat_i|^2` of each channel.
@@ -502,21 +518,25 @@ impl Adaptive {
         out
     }
 
-    fn refresh_basis(&mut self, xi: &Vector11) {
-        if self.basis.len() != self.rbf.basis_len() {
-            self.basis = vec![0.0; self.rbf.basis_len()];
-        }
-        self.rbf.evaluate(xi, &mut self.basis);
-    }
-
     /// Eq. (35): `delta_hat = Lambda(xi) chi_hat` (m/s^2, rad/s^2) at the configuration `xi`.
     pub fn estimate(&self, xi: &Vector11) -> Vector11 {
-        let n = self.rbf.basis_len();
         let mut delta = Vector11::zeros();
+        let n = self.rbf.basis_len();
         if n == 0 {
             return delta;
         }
-        // The basis values on the stack for networks of up to 64 functions.
+        self.with_basis(xi, |basis| {
+            for (d, chi) in delta.iter_mut().zip(self.chi.chunks_exact(n)) {
+                *d = chi.iter().zip(basis).map(|(c, l)| c * l).sum();
+            }
+        });
+        delta
+    }
+
+    /// Calls `f` with the basis values `Lambda(xi)`, on the stack for networks of up to 64
+    /// functions.
+    fn with_basis<R>(&self, xi: &Vector11, f: impl FnOnce(&[f64]) -> R) -> R {
+        let n = self.rbf.basis_len();
         let mut stack = [0.0; 64];
         let mut heap = Vec::new();
         let basis: &mut [f64] = if n <= stack.len() {
@@ -526,10 +546,7 @@ impl Adaptive {
             &mut heap
         };
         self.rbf.evaluate(xi, basis);
-        for (d, chi) in delta.iter_mut().zip(self.chi.chunks_exact(n)) {
-            *d = chi.iter().zip(basis.iter()).map(|(c, l)| c * l).sum();
-        }
-        delta
+        f(basis)
     }
 
     /// `B^T Q z` per channel: `s_i = b_i xi~_i + xi~_i'`.
@@ -547,14 +564,14 @@ impl Adaptive {
     /// The rate of eq. (37), `chi_hat' = (1/beta) Lambda^T B^T Q z`, at the configuration
     /// `xi` with `z = [xi_r - xi; xi_r' - xi']`, before projection. Channel-major, like the
     /// weights.
-    pub fn rate(&mut self, xi: &Vector11, err: &Vector11, err_dot: &Vector11) -> Vec<f64> {
-        self.refresh_basis(xi);
+    pub fn rate(&self, xi: &Vector11, err: &Vector11, err_dot: &Vector11) -> Vec<f64> {
+        let basis = self.basis_at(xi);
         let s = self.sliding(err, err_dot);
-        let n = self.basis.len();
+        let n = basis.len();
         let mut r = vec![0.0; NDOF * n];
         for i in 0..NDOF {
             for h in 0..n {
-                r[i * n + h] = self.law_sign() * s[i] * self.basis[h] / self.beta[i];
+                r[i * n + h] = self.law_sign() * s[i] * basis[h] / self.beta[i];
             }
         }
         r
@@ -565,47 +582,136 @@ impl Adaptive {
     /// `||chi_hat_i|| = r` (the projection operator, Astrom and Wittenmark 1995) and the result
     /// is clipped to the ball, so `||chi_hat_i|| <= r` always.
     pub fn update(&mut self, xi: &Vector11, err: &Vector11, err_dot: &Vector11, dt: f64) {
-        self.refresh_basis(xi);
-        let s = self.sliding(err, err_dot);
-        let n = self.basis.len();
+        self.chi = self.updated(xi, err, err_dot, dt);
+    }
+
+    /// The weights [`Adaptive::update`] leaves, without changing the estimator (channel-major).
+    pub fn updated(&self, xi: &Vector11, err: &Vector11, err_dot: &Vector11, dt: f64) -> Vec<f64> {
+        let mut chi = self.chi.clone();
+        let n = self.rbf.basis_len();
         if n == 0 {
             // No basis function (RBFs and bias term both off): no weights to update.
-            return;
+            return chi;
         }
+        let s = self.sliding(err, err_dot);
         let sign = self.law_sign();
-        let basis = &self.basis;
-        for (i, chi) in self.chi.chunks_exact_mut(n).enumerate() {
-            // The channel's rate is (s_i / beta) lambda: a scalar times the basis vector.
-            let gain = sign * s[i] / self.beta[i];
-            let mut radial = 0.0;
-            if let Some(radius) = self.radius {
-                let norm2: f64 = chi.iter().map(|x| x * x).sum();
-                let outward: f64 = gain * chi.iter().zip(basis).map(|(c, l)| c * l).sum::<f64>();
-                if norm2 >= radius * radius && outward > 0.0 {
-                    radial = outward / norm2;
-                }
+        self.with_basis(xi, |basis| {
+            for (i, chi) in chi.chunks_exact_mut(n).enumerate() {
+                // The channel's rate is (s_i / beta) lambda: a scalar times the basis vector.
+                projected_step(chi, basis, sign * s[i] / self.beta[i], dt, self.radius);
             }
-            if radial == 0.0 {
-                for (c, l) in chi.iter_mut().zip(basis) {
-                    *c += dt * gain * l;
-                }
-            } else {
-                for (c, l) in chi.iter_mut().zip(basis) {
-                    *c += dt * (gain * l - radial * *c);
-                }
-            }
-            if let Some(radius) = self.radius {
-                let norm = chi.iter().map(|x| x * x).sum::<f64>().sqrt();
-                if norm > radius {
-                    chi.iter_mut().for_each(|c| *c *= radius / norm);
-                }
-            }
-        }
+        });
+        chi
     }
 
     /// `beta_i` of each channel.
     pub fn beta(&self) -> &[f64; NDOF] {
         &self.beta
+    }
+}
+
+/// `||x||` without the squares' underflow or overflow: the plain square root of the sum of
+/// squares where that sum is finite and far above the subnormals (no square then lost more than
+/// an ulp of it), else [`scaled_norm`]. Nonzero for a nonzero `x`, finite for a finite one
+/// unless the norm itself exceeds `f64::MAX`, NaN if any entry is.
+pub fn euclidean_norm(x: &[f64]) -> f64 {
+    let plain: f64 = x.iter().map(|v| v * v).sum();
+    if plain.is_finite() && plain >= f64::MIN_POSITIVE / f64::EPSILON {
+        plain.sqrt()
+    } else {
+        scaled_norm(x)
+    }
+}
+
+/// `||x||` as the sum of squares of `x / max |x_i|`, times `max |x_i|` (the scaling of
+/// LAPACK's `dnrm2`; Blue, "A portable Fortran program to find the Euclidean norm of a vector",
+/// ACM TOMS 4(1), 1978), the quotients taken as products with `1 / max |x_i|` ([`Unit`]):
+/// exactly `2^k ||x||` for `2^k x` while no entry is subnormal, so that the projection decides
+/// alike at every scale (on its sphere the decision turns on the last bit). 0 for zeros, NaN if
+/// any entry is, inf for an infinite entry.
+fn scaled_norm(x: &[f64]) -> f64 {
+    let m = x
+        .iter()
+        .map(|v| v.abs())
+        .fold(0.0, |m: f64, a| if a > m || a.is_nan() { a } else { m });
+    if m == 0.0 || !m.is_finite() {
+        return m;
+    }
+    let unit = Unit::new(m);
+    m * x
+        .iter()
+        .map(|v| unit.of(*v) * unit.of(*v))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// One forward-Euler step of one channel's law (37), `chi += dt gain lambda` (`gain = s_i /
+/// beta_i` with the law's sign), with the projection onto the ball `||chi|| <= radius`: on or
+/// outside the sphere a rate pointing outward loses its radial part, `gain lambda - (gain
+/// lambda . u) u` with `u = chi / ||chi||`, and the result is clipped to the ball. Computed on
+/// `u` and [`scaled_norm`], so that no square or ratio over- or underflows at any radius: a
+/// radius of 3.8e-258 m/s^2 made `||chi||^2` underflow to 0 and the radial rate 0/0 (NaN
+/// weights, found by the closed-loop fuzzer).
+fn projected_step(chi: &mut [f64], basis: &[f64], gain: f64, dt: f64, radius: Option<f64>) {
+    // The rate's component along u, where it points out of the ball on or beyond its sphere,
+    // and 1/||chi|| (the norm itself below the normals, whose reciprocal overflows: divided by).
+    let radial = radius.and_then(|r| {
+        let norm = scaled_norm(chi);
+        if !(norm >= r && norm > 0.0) {
+            return None;
+        }
+        let unit = Unit::new(norm);
+        let along = gain
+            * chi
+                .iter()
+                .zip(basis)
+                .map(|(c, l)| unit.of(*c) * l)
+                .sum::<f64>();
+        (along > 0.0).then_some((along, unit))
+    });
+    match radial {
+        Some((along, unit)) => {
+            for (c, l) in chi.iter_mut().zip(basis) {
+                *c += dt * (gain * l - along * unit.of(*c));
+            }
+        }
+        None => {
+            for (c, l) in chi.iter_mut().zip(basis) {
+                *c += dt * gain * l;
+            }
+        }
+    }
+    if let Some(r) = radius {
+        let norm = scaled_norm(chi);
+        if norm > r {
+            let shrink = r / norm;
+            chi.iter_mut().for_each(|c| *c *= shrink);
+        }
+    }
+}
+
+/// `c / norm` for a norm > 0: a product with the reciprocal, or for a subnormal norm (whose
+/// reciprocal may overflow) the quotient.
+#[derive(Clone, Copy)]
+struct Unit {
+    norm: f64,
+    inverse: f64,
+}
+
+impl Unit {
+    fn new(norm: f64) -> Self {
+        Unit {
+            norm,
+            inverse: 1.0 / norm,
+        }
+    }
+
+    fn of(&self, c: f64) -> f64 {
+        if self.norm >= f64::MIN_POSITIVE {
+            c * self.inverse
+        } else {
+            c / self.norm
+        }
     }
 }
 

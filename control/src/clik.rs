@@ -232,7 +232,14 @@ impl Clik {
     /// Integrates the reference state over one period `h` (s) under constant `zeta_r''`
     /// (exact for a piecewise-constant acceleration).
     pub fn advance(&mut self, zeta_ddot: &Zeta, h: f64) {
-        self.zeta += self.zeta_dot * h + zeta_ddot * (0.5 * h * h);
-        self.zeta_dot += zeta_ddot * h;
+        (self.zeta, self.zeta_dot) = self.advanced(zeta_ddot, h);
+    }
+
+    /// `(zeta_r, zeta_r')` after [`Clik::advance`] by `h` (s) at `zeta_r''`, without advancing.
+    pub fn advanced(&self, zeta_ddot: &Zeta, h: f64) -> (Zeta, Zeta) {
+        (
+            self.zeta + (self.zeta_dot * h + zeta_ddot * (0.5 * h * h)),
+            self.zeta_dot + zeta_ddot * h,
+        )
     }
 }

@@ -82,6 +82,17 @@ fn check_groups(groups: &[(&'static str, &[f64])]) -> Result<(), ControlError> {
     Ok(())
 }
 
+/// [`ControlError::NonFiniteState`] for the first group holding NaN or an infinity.
+fn check_state(groups: &[(&'static str, &[f64])]) -> Result<(), ControlError> {
+    match groups
+        .iter()
+        .find(|(_, v)| v.iter().any(|x| !x.is_finite()))
+    {
+        Some((name, _)) => Err(ControlError::NonFiniteState { name }),
+        None => Ok(()),
+    }
+}
+
 fn check_reference(r: &Reference) -> Result<(), ControlError> {
     let q = r.orientation.coords;
     check_groups(&[
@@ -554,18 +565,14 @@ impl Controller {
 
     /// Advances the controller by the step that [`Controller::evaluate`] computed.
     pub fn commit(&mut self, p: Pending) {
-        let h = self.config.period;
         self.filters = p.filters;
-        self.clik.advance(&p.zeta_ddot, h);
+        self.clik.set_state(p.zeta, p.zeta_dot, self.clik.posture());
         self.last_zeta_ddot = p.zeta_ddot;
         self.withheld_share = p.withheld_share;
-        if self.config.adaptive_enabled {
-            let (err, err_dot) = anti_windup_errors(&p.frozen, &p.xi_err, &p.xi_err_dot);
-            self.adaptive.update(&p.xi, &err, &err_dot, h);
-            if let Some(w) = &p.mass_regressor {
-                self.adaptive.update_mass(w, &err, &err_dot, h);
-            }
+        if let Some(chi) = p.chi {
+            self.adaptive.replace_weights(chi);
         }
+        self.adaptive.set_theta(&p.theta);
     }
 
     /// The outputs at sample `k` from the reference and measurement at `k`, without changing
@@ -833,16 +840,39 @@ impl Controller {
             self.adaptive.beta(),
             &self.adaptive.channel_norms2(),
         ) + self.adaptive.mass_energy();
+        // The update law (37) and the mass regressor's, over the period. No update of the
+        // estimate from the error of a frozen channel (that error grows for want of actuation,
+        // not of compensation).
+        let (chi, theta) = if self.config.adaptive_enabled {
+            let (err, err_dot) = anti_windup_errors(&frozen, &xi_err, &xi_err_dot);
+            let theta = match &mass_regressor {
+                Some(w) => self.adaptive.updated_mass(w, &err, &err_dot, h),
+                None => *self.adaptive.theta(),
+            };
+            (Some(self.adaptive.updated(&xi, &err, &err_dot, h)), theta)
+        } else {
+            (None, *self.adaptive.theta())
+        };
+        let (zeta, zeta_dot) = self.clik.advanced(&zr_ddot, h);
+        // The state after the sample is finite, or the sample fails: a state that is not could
+        // neither be saved (JSON has no NaN) nor restored ([`Controller::restore`]).
+        check_state(&[
+            ("zeta_r", zeta.as_slice()),
+            ("zeta_r'", zeta_dot.as_slice()),
+            ("zeta_r''", zr_ddot.as_slice()),
+            ("chi_hat", chi.as_deref().unwrap_or_default()),
+            ("theta_hat", &theta),
+        ])?;
+        if !filters.is_finite() {
+            return Err(ControlError::NonFiniteState { name: "filters" });
+        }
         let pending = Pending {
             filters,
+            zeta,
+            zeta_dot,
             zeta_ddot: zr_ddot,
-            xi,
-            xi_err,
-            xi_err_dot,
-            mass_regressor,
-            // No update of the estimate from the error of a frozen channel (that error grows
-            // for want of actuation, not of compensation).
-            frozen,
+            chi,
+            theta,
             withheld_share,
         };
         Ok((
@@ -938,12 +968,14 @@ pub fn anti_windup_errors(
 #[derive(Debug, Clone)]
 pub struct Pending {
     filters: FilterState,
+    /// `zeta_r`, `zeta_r'` after the period ([`Clik::advanced`]).
+    zeta: Zeta,
+    zeta_dot: Zeta,
+    /// `zeta_r''` of the sample (the predicted tilt's input at the next).
     zeta_ddot: Zeta,
-    /// The measured configuration the estimate was evaluated at (m, rad).
-    xi: Vector11,
-    xi_err: Vector11,
-    xi_err_dot: Vector11,
-    mass_regressor: Option<MassRegressor>,
-    frozen: [bool; NDOF],
+    /// `chi_hat` after the update ([`crate::Adaptive::updated`]); `None` without adaptation.
+    chi: Option<Vec<f64>>,
+    /// `theta_hat` after the update (kg).
+    theta: [f64; aerial_arm_model::MASS_PARAMETERS],
     withheld_share: [f64; NDOF],
 }

@@ -77,4 +77,12 @@ pub enum ControlError {
         /// Which output.
         name: &'static str,
     },
+    /// The controller's state after the sample would not be finite (an update overflowed):
+    /// the sample fails and the state stays as it was.
+    #[error("non-finite state {name} after the sample: the closed loop has diverged")]
+    NonFiniteState {
+        /// Which part of the state (`zeta_r`, `zeta_r'`, `zeta_r''`, `chi_hat`, `theta_hat`,
+        /// `filters`).
+        name: &'static str,
+    },
 }

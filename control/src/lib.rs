@@ -20,7 +20,7 @@ mod trajectory;
 
 pub use adaptive::{
     Adaptive, CONFIGURATION_INPUTS, ChannelGains, ConfigurationRbf, DEFAULT_CONFIGURATION_CENTRES,
-    MassAdaptation, MassRegressor, MassVector, RbfConfig, RbfInput, inner_lyapunov,
+    MassAdaptation, MassRegressor, MassVector, RbfConfig, RbfInput, euclidean_norm, inner_lyapunov,
 };
 pub use clik::{Clik, ClikGains, ClikOutput, Sigma, TiltInput, Zeta, orientation_error};
 pub use config::{

@@ -382,7 +382,7 @@ proptest! {
         beta in prop::array::uniform11(0.1..10.0f64),
     ) {
         let b: [f64; NDOF] = std::array::from_fn(|i| channels[i].b);
-        let mut adaptive = Adaptive::new(rbf.clone(), beta, b, None);
+        let adaptive = Adaptive::new(rbf.clone(), beta, b, None);
         let n = rbf.basis_len();
         let lambda = basis(&rbf, &xi);
         let rate = adaptive.rate(&xi, &err, &err_dot);
@@ -541,6 +541,82 @@ proptest! {
             prop_assert!(channel_norm(&with, i) > radius * (1.0 - 1e-6));
         }
     }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// The projected law at any scale: with the radius, the weights and the errors scaled by
+    /// `2^k` (k in [-1000, 990], radii from 1e-301 to 1e298), every step's weights are `2^k`
+    /// times those at scale 1 (to 1e-12 of the channel's norm), finite, and within the radius.
+    /// The law is homogeneous of degree 1 in these, and a power of 2 scales without rounding.
+    /// Regression: at a radius of 3.8e-258 (found by the closed-loop fuzzer) `||chi||^2`
+    /// underflowed to 0, the radial rate was 0/0, and the weights NaN.
+    #[test]
+    fn the_projection_works_at_any_scale(
+        channels in common::channels(),
+        rbf in common::rbf_config_with_bias(),
+        p0 in common::vec3(5.0),
+        v in common::vec3(1.0),
+        mag in prop::array::uniform11(10.0..100.0f64),
+        signs in prop::array::uniform11(any::<bool>()),
+        beta in prop::array::uniform11(1.0..10.0f64),
+        radius in 0.5..10.0f64,
+        k in -1000i32..=990,
+    ) {
+        let scale = 2f64.powi(k);
+        let b: [f64; NDOF] = std::array::from_fn(|i| channels[i].b);
+        let n = rbf.basis_len();
+        let err = Vector11::from_fn(|i, _| if signs[i] { mag[i] } else { -mag[i] });
+        let mut unit = Adaptive::new(rbf.clone(), beta, b, Some(radius));
+        let mut scaled = Adaptive::new(rbf.clone(), beta, b, Some(radius * scale));
+        let dt = 0.004;
+        for step in 0..3000 {
+            let xi = at(&(p0 + v * (step as f64 * dt)));
+            unit.update(&xi, &err, &(err * 2.0), dt);
+            scaled.update(&xi, &(err * scale), &(err * (2.0 * scale)), dt);
+            for i in 0..NDOF {
+                let (u, s) = (&unit.weights()[i * n..(i + 1) * n], &scaled.weights()[i * n..(i + 1) * n]);
+                let norm = aerial_arm_control::euclidean_norm(u);
+                prop_assert!(s.iter().all(|x| x.is_finite()), "step {step} channel {i}: {s:?}");
+                prop_assert!(aerial_arm_control::euclidean_norm(s) <= radius * scale * (1.0 + 1e-12));
+                for (x, y) in u.iter().zip(s) {
+                    prop_assert!(
+                        (y / scale - x).abs() <= 1e-12 * norm,
+                        "step {step} channel {i}: {y} / 2^{k} against {x}"
+                    );
+                }
+            }
+        }
+        // The projection acted: the unit run's channels end on the sphere.
+        for i in 0..NDOF {
+            let norm = aerial_arm_control::euclidean_norm(&unit.weights()[i * n..(i + 1) * n]);
+            prop_assert!(norm > radius * (1.0 - 1e-6), "channel {i}: {norm}");
+        }
+    }
+}
+
+/// `euclidean_norm` against the plain sum of squares where that is exact enough, and where its
+/// squares would underflow (1e-200: the plain norm is 0) or overflow (1e200: inf); 0 for zeros,
+/// NaN with a NaN anywhere, inf with an infinity.
+#[test]
+fn the_norm_neither_underflows_nor_overflows() {
+    use aerial_arm_control::euclidean_norm;
+    let x = [3.0, -4.0, 12.0];
+    assert_eq!(euclidean_norm(&x), 13.0);
+    for scale in [1e-200, 1e200, 2f64.powi(-1070)] {
+        let y = x.map(|v| v * scale);
+        assert_relative_eq!(euclidean_norm(&y), 13.0 * scale, max_relative = 1e-15);
+    }
+    let plain = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    assert_eq!(plain(&x.map(|v| v * 1e-200)), 0.0);
+    assert!(plain(&x.map(|v| v * 1e200)).is_infinite());
+    assert_eq!(euclidean_norm(&[0.0, -0.0]), 0.0);
+    assert_eq!(euclidean_norm(&[]), 0.0);
+    assert!(euclidean_norm(&[1.0, f64::NAN, 2.0]).is_nan());
+    assert!(euclidean_norm(&[f64::NAN, f64::INFINITY]).is_nan());
+    assert_eq!(euclidean_norm(&[1.0, f64::NEG_INFINITY]), f64::INFINITY);
+    assert_eq!(euclidean_norm(&[f64::MAX, f64::MAX]), f64::INFINITY);
 }
 
 /// `ChannelGains` of a hand-worked channel: `k_P = 12, k_V = 5, b = 2.5` gives

@@ -317,6 +317,38 @@ fn vanishing_thrust_on_first_step_changes_nothing() {
     assert_eq!(c.state(), before);
 }
 
+/// A sample whose update would leave the state non-finite fails with `NonFiniteState` and
+/// leaves the state as it was, on a fresh controller's first step and on a running one's.
+/// With `beta` = 1e-310 the update law's gain `s_i / beta_i` overflows. Regression: the update
+/// ran in `commit`, after the checks, so the step succeeded with NaN weights, a state that
+/// JSON writes as null and `restore` refuses (found by the closed-loop fuzzer through a tiny
+/// projection radius: `the_projection_works_at_any_scale`).
+#[test]
+fn a_sample_whose_state_would_not_be_finite_fails_and_changes_nothing() {
+    let mut cfg = config(Preset::Default);
+    cfg.gains.beta = 1e-310;
+    let model = common::default_model();
+    let xi0 = common::initial_xi(&model);
+    let traj = CaseStudy::default();
+    let fails_unchanged = |c: &mut Controller, k: usize| {
+        let before = c.state();
+        let r = c.step(&traj.at(k as f64 * H), &measurement(&xi0, k, 0.01));
+        assert!(
+            matches!(r, Err(ControlError::NonFiniteState { name: "chi_hat" })),
+            "{r:?}"
+        );
+        assert_eq!(c.state(), before);
+    };
+    let mut fresh = Controller::new(cfg.clone()).unwrap();
+    fails_unchanged(&mut fresh, 0);
+    assert!(!fresh.started());
+    let mut running = Controller::new(config(Preset::Default)).unwrap();
+    run(&mut running, 0, 20);
+    let mut c = Controller::new(cfg).unwrap();
+    assert!(c.restore(&running.state()));
+    fails_unchanged(&mut c, 20);
+}
+
 /// Save after 40 steps, run 40 more; restoring the saved state (into a fresh controller, and
 /// back into the same one) replays those 40 outputs bit for bit. With the CLIK on a level
 /// vehicle, the whole dynamic state is in `ControllerState`.

@@ -959,3 +959,41 @@ fn a_state_saved_in_initialization_mode_after_a_layout_change_restores() {
         assert_eq!(i.run(12), expected, "{name}");
     }
 }
+
+/// The controller's state stays one that restores. With a projection radius of 3.8e-258 (the
+/// closed-loop fuzzer's), 30 samples run, and the state after them, serialised, restores into
+/// a fresh instance and continues bit for bit; its weights were NaN (the norm's squares
+/// underflowed), a state that no instance restored. A `beta` of 1e-310, whose update
+/// overflows, fails the first step whose errors are not zero, with the controller's message.
+#[test]
+fn a_tiny_projection_radius_runs_and_its_states_restore() {
+    fn tiny(k: &Kit) -> Instance<'_> {
+        let i = k.instantiate();
+        assert_eq!(i.set_real("projection_radius", 3.8e-258), Status::Ok);
+        i.init();
+        i
+    }
+    let k = kit();
+    let i = tiny(&k);
+    run_points(&i, 0.004, 0..30, |_, _| {});
+    let bytes = i.state_bytes();
+    let a = run_points(&i, 0.004, 30..40, |_, _| {});
+    let j = tiny(&k);
+    j.restore_bytes(&bytes);
+    assert_eq!(run_points(&j, 0.004, 30..40, |_, _| {}), a);
+
+    let b = k.instantiate();
+    assert_eq!(b.set_real("beta", 1e-310), Status::Ok);
+    b.init();
+    let failed = (0..10).find_map(|p| {
+        (k.drive)(&b, p);
+        let s = b.step(b.time(), 0.004);
+        (s != Status::Ok).then_some((p, s))
+    });
+    let (p, s) = failed.expect("no step failed");
+    assert!(
+        p > 0,
+        "the first sample's inputs are the start values: no error, no update"
+    );
+    b.assert_error(s, &["non-finite state chi_hat", "diverged"]);
+}
