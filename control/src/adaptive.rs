@@ -578,9 +578,8 @@ impl Adaptive {
     }
 
     /// Integrates eq. (37) over one controller period `dt` (s) by forward Euler. With a
-    /// projection radius `r`, the rate's outward radial part is removed on the sphere
-    /// `||chi_hat_i|| = r` (the projection operator, Astrom and Wittenmark 1995) and the result
-    /// is clipped to the ball, so `||chi_hat_i|| <= r` always.
+    /// projection radius `r`, each channel's step is projected onto the ball
+    /// `||chi_hat_i|| <= r` ([`projected_step`]), so `||chi_hat_i|| <= r` always.
     pub fn update(&mut self, xi: &Vector11, err: &Vector11, err_dot: &Vector11, dt: f64) {
         self.chi = self.updated(xi, err, err_dot, dt);
     }
@@ -646,40 +645,24 @@ fn scaled_norm(x: &[f64]) -> f64 {
 }
 
 /// One forward-Euler step of one channel's law (37), `chi += dt gain lambda` (`gain = s_i /
-/// beta_i` with the law's sign), with the projection onto the ball `||chi|| <= radius`: on or
-/// outside the sphere a rate pointing outward loses its radial part, `gain lambda - (gain
-/// lambda . u) u` with `u = chi / ||chi||`, and the result is clipped to the ball. Computed on
-/// `u` and [`scaled_norm`], so that no square or ratio over- or underflows at any radius: a
-/// radius of 3.8e-258 m/s^2 made `||chi||^2` underflow to 0 and the radial rate 0/0 (NaN
-/// weights, found by the closed-loop fuzzer).
+/// beta_i` with the law's sign), projected onto the ball `||chi|| <= radius`: a step that
+/// leaves the ball is scaled back onto its sphere, the Euclidean projection onto a closed
+/// convex set. That projection is non-expansive (Bertsekas, "Nonlinear Programming", 2nd ed.,
+/// 1999, Prop. 2.1.3): for the ideal weights `chi*` in the ball, `||chi' - chi*||` is at most
+/// the unprojected step's, so the projection never adds to the estimate part of `V_i` (40).
+///
+/// It replaces forward Euler of the continuous projection operator (Astrom and Wittenmark
+/// 1995: on the sphere the rate's outward radial part `(gain lambda . u) u` removed, `u = chi /
+/// ||chi||`, then the clip), which multiplies the components across `u` by `1 - dt along /
+/// ||chi||` each step (`along = gain lambda . u`): for `dt along / ||chi|| > 2` they swung in
+/// sign with growing amplitude inside the ball, chaotically (a channel of gain 787 at radius
+/// 0.5, found by `projection_keeps_weights_in_ball` comparing runs at two scales; and at the
+/// fuzzer's radius of 3.8e-258 the ratio was 1e255). The norm is [`scaled_norm`], whose squares
+/// neither over- nor underflow: at that radius `||chi||^2` underflowed to 0, and the radial rate
+/// was 0/0 (NaN weights, found by the closed-loop fuzzer).
 fn projected_step(chi: &mut [f64], basis: &[f64], gain: f64, dt: f64, radius: Option<f64>) {
-    // The rate's component along u, where it points out of the ball on or beyond its sphere,
-    // and 1/||chi|| (the norm itself below the normals, whose reciprocal overflows: divided by).
-    let radial = radius.and_then(|r| {
-        let norm = scaled_norm(chi);
-        if !(norm >= r && norm > 0.0) {
-            return None;
-        }
-        let unit = Unit::new(norm);
-        let along = gain
-            * chi
-                .iter()
-                .zip(basis)
-                .map(|(c, l)| unit.of(*c) * l)
-                .sum::<f64>();
-        (along > 0.0).then_some((along, unit))
-    });
-    match radial {
-        Some((along, unit)) => {
-            for (c, l) in chi.iter_mut().zip(basis) {
-                *c += dt * (gain * l - along * unit.of(*c));
-            }
-        }
-        None => {
-            for (c, l) in chi.iter_mut().zip(basis) {
-                *c += dt * gain * l;
-            }
-        }
+    for (c, l) in chi.iter_mut().zip(basis) {
+        *c += dt * gain * l;
     }
     if let Some(r) = radius {
         let norm = scaled_norm(chi);

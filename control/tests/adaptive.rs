@@ -505,55 +505,15 @@ proptest! {
     /// (+1e-12) at every step; the same run without projection leaves every channel outside the
     /// radius (so the bound is the projection's doing), and the projected weights end on the
     /// sphere (the bound is attained, not kept by a weak rate).
+    ///
+    /// At any scale: with the radius and the errors scaled by `2^k` (k in [-1000, 990], radii
+    /// from 5e-302 to 1e299), every step's weights are `2^k` times those at scale 1 (to 1e-12
+    /// of the channel's norm), finite, and within the radius. The law is homogeneous of degree
+    /// 1 in these, and a power of 2 scales without rounding. Regression: at a radius of
+    /// 3.8e-258 (found by the closed-loop fuzzer) `||chi||^2` underflowed to 0, the radial rate
+    /// was 0/0, and the weights NaN.
     #[test]
     fn projection_keeps_weights_in_ball(
-        channels in common::channels(),
-        rbf in common::rbf_config_with_bias(),
-        p0 in common::vec3(5.0),
-        v in common::vec3(1.0),
-        mag in prop::array::uniform11(10.0..100.0f64),
-        signs in prop::array::uniform11(any::<bool>()),
-        beta in prop::array::uniform11(1.0..10.0f64),
-        radius in 0.5..10.0f64,
-    ) {
-        let b: [f64; NDOF] = std::array::from_fn(|i| channels[i].b);
-        let n = rbf.basis_len();
-        let err = Vector11::from_fn(|i, _| if signs[i] { mag[i] } else { -mag[i] });
-        let err_dot = err * 2.0;
-        let mut with = Adaptive::new(rbf.clone(), beta, b, Some(radius));
-        let mut without = Adaptive::new(rbf.clone(), beta, b, None);
-        let dt = 0.004;
-        let channel_norm = |a: &Adaptive, i: usize| {
-            a.weights()[i * n..(i + 1) * n].iter().map(|x| x * x).sum::<f64>().sqrt()
-        };
-        for k in 0..3000 {
-            let p = p0 + v * (k as f64 * dt);
-            with.update(&at(&p), &err, &err_dot, dt);
-            without.update(&at(&p), &err, &err_dot, dt);
-            for i in 0..NDOF {
-                let nrm = channel_norm(&with, i);
-                prop_assert!(nrm <= radius + 1e-12, "step {k} channel {i}: {nrm} > {radius}");
-            }
-        }
-        for i in 0..NDOF {
-            prop_assert!(channel_norm(&without, i) > radius, "channel {i} never reached the radius");
-            // Saturated: on the sphere.
-            prop_assert!(channel_norm(&with, i) > radius * (1.0 - 1e-6));
-        }
-    }
-}
-
-proptest! {
-    #![proptest_config(ProptestConfig::with_cases(32))]
-
-    /// The projected law at any scale: with the radius, the weights and the errors scaled by
-    /// `2^k` (k in [-1000, 990], radii from 1e-301 to 1e298), every step's weights are `2^k`
-    /// times those at scale 1 (to 1e-12 of the channel's norm), finite, and within the radius.
-    /// The law is homogeneous of degree 1 in these, and a power of 2 scales without rounding.
-    /// Regression: at a radius of 3.8e-258 (found by the closed-loop fuzzer) `||chi||^2`
-    /// underflowed to 0, the radial rate was 0/0, and the weights NaN.
-    #[test]
-    fn the_projection_works_at_any_scale(
         channels in common::channels(),
         rbf in common::rbf_config_with_bias(),
         p0 in common::vec3(5.0),
@@ -568,30 +528,40 @@ proptest! {
         let b: [f64; NDOF] = std::array::from_fn(|i| channels[i].b);
         let n = rbf.basis_len();
         let err = Vector11::from_fn(|i, _| if signs[i] { mag[i] } else { -mag[i] });
-        let mut unit = Adaptive::new(rbf.clone(), beta, b, Some(radius));
+        let err_dot = err * 2.0;
+        let mut with = Adaptive::new(rbf.clone(), beta, b, Some(radius));
+        let mut without = Adaptive::new(rbf.clone(), beta, b, None);
         let mut scaled = Adaptive::new(rbf.clone(), beta, b, Some(radius * scale));
         let dt = 0.004;
+        let channel_norm = |a: &Adaptive, i: usize| {
+            a.weights()[i * n..(i + 1) * n].iter().map(|x| x * x).sum::<f64>().sqrt()
+        };
         for step in 0..3000 {
-            let xi = at(&(p0 + v * (step as f64 * dt)));
-            unit.update(&xi, &err, &(err * 2.0), dt);
-            scaled.update(&xi, &(err * scale), &(err * (2.0 * scale)), dt);
+            let p = p0 + v * (step as f64 * dt);
+            with.update(&at(&p), &err, &err_dot, dt);
+            without.update(&at(&p), &err, &err_dot, dt);
+            scaled.update(&at(&p), &(err * scale), &(err_dot * scale), dt);
             for i in 0..NDOF {
-                let (u, s) = (&unit.weights()[i * n..(i + 1) * n], &scaled.weights()[i * n..(i + 1) * n]);
-                let norm = aerial_arm_control::euclidean_norm(u);
+                let nrm = channel_norm(&with, i);
+                prop_assert!(nrm <= radius + 1e-12, "step {step} channel {i}: {nrm} > {radius}");
+                let u = &with.weights()[i * n..(i + 1) * n];
+                let s = &scaled.weights()[i * n..(i + 1) * n];
                 prop_assert!(s.iter().all(|x| x.is_finite()), "step {step} channel {i}: {s:?}");
-                prop_assert!(aerial_arm_control::euclidean_norm(s) <= radius * scale * (1.0 + 1e-12));
+                prop_assert!(
+                    aerial_arm_control::euclidean_norm(s) <= radius * scale * (1.0 + 1e-12)
+                );
                 for (x, y) in u.iter().zip(s) {
                     prop_assert!(
-                        (y / scale - x).abs() <= 1e-12 * norm,
+                        (y / scale - x).abs() <= 1e-12 * nrm,
                         "step {step} channel {i}: {y} / 2^{k} against {x}"
                     );
                 }
             }
         }
-        // The projection acted: the unit run's channels end on the sphere.
         for i in 0..NDOF {
-            let norm = aerial_arm_control::euclidean_norm(&unit.weights()[i * n..(i + 1) * n]);
-            prop_assert!(norm > radius * (1.0 - 1e-6), "channel {i}: {norm}");
+            prop_assert!(channel_norm(&without, i) > radius, "channel {i} never reached the radius");
+            // Saturated: on the sphere.
+            prop_assert!(channel_norm(&with, i) > radius * (1.0 - 1e-6));
         }
     }
 }
@@ -820,11 +790,12 @@ fn basis_at_and_a_deserialised_estimator() {
     assert_eq!(back.weights(), a.weights());
 }
 
-/// One projected step by hand (Astrom and Wittenmark's projection operator, then the clip to
-/// the ball), channel by channel: on the sphere pushed outward the rate loses its radial part,
-/// `chi + dt (g lambda - (g chi.lambda / |chi|^2) chi)`, then is scaled back to the radius;
-/// on the sphere pushed inward, and inside the ball, the plain step `chi + dt g lambda`.
-/// `g = s_i / beta_i`. (The bound alone, which the clip keeps, is `projection_keeps_weights_in_ball`.)
+/// One projected step by hand, channel by channel: the plain step `chi + dt g lambda`
+/// (`g = s_i / beta_i`), scaled back to the radius where it leaves the ball. On the sphere
+/// pushed outward it ends on the sphere; pushed inward, and inside the ball, it is the plain
+/// step. The projection is non-expansive: the projected step is no farther than the plain one
+/// from any point of the ball (12 points: the centre, points on the sphere and inside). (The
+/// bound alone, at every step of long runs, is `projection_keeps_weights_in_ball`.)
 #[test]
 fn a_projected_step_by_hand() {
     let rbf = RbfConfig::along_case_study(3, Vector3::zeros());
@@ -844,43 +815,50 @@ fn a_projected_step_by_hand() {
     let (err, err_dot) = (Vector11::repeat(0.3), Vector11::repeat(0.1));
     let s = a.sliding(&err, &err_dot);
     a.update(&xi, &err, &err_dot, dt);
-    let clip = |c: Vec<f64>| {
-        let norm = c.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if norm > r {
-            c.iter().map(|x| x * r / norm).collect()
-        } else {
-            c
-        }
+    let norm = |c: &[f64]| dot(c, c).sqrt();
+    let distance = |x: &[f64], y: &[f64]| {
+        x.iter()
+            .zip(y)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt()
     };
+    let points: Vec<Vec<f64>> = (0..12)
+        .map(|k| {
+            let p: Vec<f64> = (0..n)
+                .map(|h| ((k * 7 + h * 3) % 11) as f64 - 5.0)
+                .collect();
+            let length = r * [0.0, 0.3, 0.7, 1.0][k % 4] / norm(&p).max(1e-12);
+            p.iter().map(|x| x * length).collect()
+        })
+        .collect();
     for i in 0..NDOF {
         let c = &chi[i * n..(i + 1) * n];
         let g = s[i] / beta[i];
         assert!(g > 0.0);
-        let outward = g * dot(c, &l);
-        let norm2 = dot(c, c);
-        let expected: Vec<f64> = if norm2 >= r * r && outward > 0.0 {
-            assert_eq!(i, 0);
-            let radial = outward / norm2;
-            clip(
-                (0..n)
-                    .map(|h| c[h] + dt * (g * l[h] - radial * c[h]))
-                    .collect(),
-            )
+        let plain: Vec<f64> = (0..n).map(|h| c[h] + dt * g * l[h]).collect();
+        let expected: Vec<f64> = if norm(&plain) > r {
+            plain.iter().map(|x| x * r / norm(&plain)).collect()
         } else {
-            clip((0..n).map(|h| c[h] + dt * g * l[h]).collect())
+            plain.clone()
         };
         let got = &a.weights()[i * n..(i + 1) * n];
         for h in 0..n {
             assert_relative_eq!(got[h], expected[h], epsilon = 1e-14, max_relative = 1e-12);
         }
+        for y in &points {
+            assert!(norm(y) <= r * (1.0 + 1e-12));
+            assert!(
+                distance(got, y) <= distance(&plain, y) * (1.0 + 1e-12),
+                "channel {i}"
+            );
+        }
     }
-    // The outward channel ends on the sphere, turned from where the plain step would go.
+    // The outward channel ends on the sphere, moved from where it was; the plain step left it.
     let got0 = &a.weights()[..n];
-    assert_relative_eq!(dot(got0, got0).sqrt(), r, max_relative = 1e-12);
-    let g0 = s[0] / beta[0];
-    let plain = clip((0..n).map(|h| chi[h] + dt * g0 * l[h]).collect());
-    assert!(got0.iter().zip(&plain).any(|(x, y)| (x - y).abs() > 1e-3));
+    assert_relative_eq!(norm(got0), r, max_relative = 1e-12);
+    assert!(distance(got0, &chi[..n]) > 1e-3);
     // The inward channel is not clipped: its step leaves the sphere inward.
     let got1 = &a.weights()[n..2 * n];
-    assert!(dot(got1, got1).sqrt() < r);
+    assert!(norm(got1) < r);
 }

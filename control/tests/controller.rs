@@ -322,7 +322,7 @@ fn vanishing_thrust_on_first_step_changes_nothing() {
 /// With `beta` = 1e-310 the update law's gain `s_i / beta_i` overflows. Regression: the update
 /// ran in `commit`, after the checks, so the step succeeded with NaN weights, a state that
 /// JSON writes as null and `restore` refuses (found by the closed-loop fuzzer through a tiny
-/// projection radius: `the_projection_works_at_any_scale`).
+/// projection radius: `projection_keeps_weights_in_ball`).
 #[test]
 fn a_sample_whose_state_would_not_be_finite_fails_and_changes_nothing() {
     let mut cfg = config(Preset::Default);

@@ -237,7 +237,7 @@ pub fn parameters() -> Parameters<ControllerConfig> {
     )
     .boolean(
         "projection_enabled",
-        "Keeps each channel's weights in a ball (projection operator)",
+        "Keeps each channel's weights in a ball (each update step projected onto it)",
         |c| c.projection_radius.is_some(),
         |c, v| {
             c.projection_radius =
