@@ -625,9 +625,9 @@ pub fn euclidean_norm(x: &[f64]) -> f64 {
 /// `||x||` as the sum of squares of `x / max |x_i|`, times `max |x_i|` (the scaling of
 /// LAPACK's `dnrm2`; Blue, "A portable Fortran program to find the Euclidean norm of a vector",
 /// ACM TOMS 4(1), 1978), the quotients taken as products with `1 / max |x_i|` ([`Unit`]):
-/// exactly `2^k ||x||` for `2^k x` while no entry is subnormal, so that the projection decides
-/// alike at every scale (on its sphere the decision turns on the last bit). 0 for zeros, NaN if
-/// any entry is, inf for an infinite entry.
+/// exactly `2^k ||x||` for `2^k x` while no entry is subnormal, so that the projected law is
+/// exactly equivariant under scaling by powers of 2 (`projection_keeps_weights_in_ball` checks
+/// it). 0 for zeros, NaN if any entry is, inf for an infinite entry.
 fn scaled_norm(x: &[f64]) -> f64 {
     let m = x
         .iter()
