@@ -624,7 +624,8 @@ pub fn euclidean_norm(x: &[f64]) -> f64 {
 
 /// `||x||` as the sum of squares of `x / max |x_i|`, times `max |x_i|` (the scaling of
 /// LAPACK's `dnrm2`; Blue, "A portable Fortran program to find the Euclidean norm of a vector",
-/// ACM TOMS 4(1), 1978), the quotients taken as products with `1 / max |x_i|` ([`Unit`]):
+/// ACM TOMS 4(1), 1978), the quotients taken as products with `1 / max |x_i|` (divided by
+/// a subnormal maximum, whose reciprocal may overflow):
 /// exactly `2^k ||x||` for `2^k x` while no entry is subnormal, so that the projected law is
 /// exactly equivariant under scaling by powers of 2 (`projection_keeps_weights_in_ball` checks
 /// it). 0 for zeros, NaN if any entry is, inf for an infinite entry.
@@ -636,12 +637,15 @@ fn scaled_norm(x: &[f64]) -> f64 {
     if m == 0.0 || !m.is_finite() {
         return m;
     }
-    let unit = Unit::new(m);
-    m * x
-        .iter()
-        .map(|v| unit.of(*v) * unit.of(*v))
-        .sum::<f64>()
-        .sqrt()
+    let inverse = 1.0 / m;
+    let ratio = |v: f64| {
+        if m >= f64::MIN_POSITIVE {
+            v * inverse
+        } else {
+            v / m
+        }
+    };
+    m * x.iter().map(|v| ratio(*v) * ratio(*v)).sum::<f64>().sqrt()
 }
 
 /// One forward-Euler step of one channel's law (37), `chi += dt gain lambda` (`gain = s_i /
@@ -669,31 +673,6 @@ fn projected_step(chi: &mut [f64], basis: &[f64], gain: f64, dt: f64, radius: Op
         if norm > r {
             let shrink = r / norm;
             chi.iter_mut().for_each(|c| *c *= shrink);
-        }
-    }
-}
-
-/// `c / norm` for a norm > 0: a product with the reciprocal, or for a subnormal norm (whose
-/// reciprocal may overflow) the quotient.
-#[derive(Clone, Copy)]
-struct Unit {
-    norm: f64,
-    inverse: f64,
-}
-
-impl Unit {
-    fn new(norm: f64) -> Self {
-        Unit {
-            norm,
-            inverse: 1.0 / norm,
-        }
-    }
-
-    fn of(&self, c: f64) -> f64 {
-        if self.norm >= f64::MIN_POSITIVE {
-            c * self.inverse
-        } else {
-            c / self.norm
         }
     }
 }
