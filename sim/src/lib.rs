@@ -16,6 +16,7 @@ pub use errors::{
 };
 pub use outcome::{DivergenceLimits, Outcome};
 pub use plant::{
-    Gaussian, MAX_STEPS_PER_CALL, MIN_MEAN_STEP, NoiseConfig, PayloadConfig, Plant, PlantConfig,
-    PlantError, PlantState, case_study_initial_xi, steps_allowed,
+    Gaussian, MAX_SENSOR_INSTANTS_PER_CALL, MAX_STEPS_PER_CALL, MIN_MEAN_STEP, NoiseConfig,
+    PayloadConfig, Plant, PlantConfig, PlantError, PlantState, case_study_initial_xi,
+    steps_allowed,
 };

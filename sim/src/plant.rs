@@ -319,6 +319,12 @@ pub fn steps_allowed(interval: f64) -> usize {
     }
 }
 
+/// The largest number of sensor instants one communication step may span (400 s at the default
+/// 4 ms `sensor_period`, the controller FMU's limit of samples per step): each instant is a
+/// separate integration, so a longer step is refused with a message rather than run for hours
+/// (a step of 1e308 s, which nothing else bounds without a stop time, never ended).
+pub const MAX_SENSOR_INSTANTS_PER_CALL: u64 = 100_000;
+
 /// The body-rate noise stream's seed offset from `noise.seed`.
 const GYRO_STREAM: u64 = 0x9E37_79B9_7F4A_7C15;
 
@@ -583,6 +589,23 @@ impl Plant {
         }
         ensure_finite("rotor_thrust", f.as_slice())?;
         ensure_finite("joint_torque", tau.as_slice())?;
+        // The sensor instants in the step: from the next one to the last at or before its end
+        // (within the `eps` of `advance`), counted in floating point (the index of the end can
+        // pass u64).
+        let period = self.config.sensor_period;
+        let last = ((self.time + dt + 1e-6 * period) / period).floor();
+        let instants = last + 1.0 - self.next_sensor as f64;
+        if instants > MAX_SENSOR_INSTANTS_PER_CALL as f64 {
+            return Err(bad(
+                "dt",
+                &format!(
+                    "a communication step of {dt} s spans {instants} sensor instants of the \
+                     period {period} s, more than {MAX_SENSOR_INSTANTS_PER_CALL}: take shorter \
+                     communication steps"
+                ),
+            )
+            .into());
+        }
         let before = self.clone();
         let result = self.advance(f, tau, dt);
         if result.is_err() {

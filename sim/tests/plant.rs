@@ -438,3 +438,46 @@ fn a_call_too_stiff_to_integrate_is_refused_within_its_step_allowance() {
         assert!(steps < allowed / 20, "call {k}: {steps} internal steps");
     }
 }
+
+/// A communication step spanning more than `MAX_SENSOR_INSTANTS_PER_CALL` sensor instants is
+/// refused at once, with the count and the period, and leaves the plant as it was; one of
+/// exactly that many instants is taken. (A step of 1e308 s looped over its sensor instants
+/// without end: the FMU's fmi2DoStep never returned.)
+#[test]
+fn a_step_spanning_too_many_sensor_instants_is_refused() {
+    let max = aerial_arm_sim::MAX_SENSOR_INSTANTS_PER_CALL;
+    assert_eq!(max, 100_000);
+    let mut cfg = PlantConfig::default();
+    cfg.noise.enabled = false;
+    let mut p = Plant::new(cfg.clone()).unwrap();
+    let (f, tau) = hover_inputs(&p);
+    for dt in [1e308, 1e6, 400.004] {
+        let before = p.save();
+        let why = p.step(&f, &tau, dt).expect_err("refused").to_string();
+        assert!(
+            why.contains(&format!("a communication step of {dt} s spans"))
+                && why.contains("sensor instants of the period 0.004 s, more than 100000"),
+            "{why}"
+        );
+        assert_eq!(
+            p.save(),
+            before,
+            "a refused step leaves the plant unchanged"
+        );
+    }
+    // At the limit, with a sensor period of 1 us (short steps, integrated fast): from t = 0,
+    // 0.099999 s spans instants 0 to 99 999 (the one at the start counts); the next 0.1 s
+    // spans 100 000 to 199 999 (the instant at its end counts), and 0.100001 s one more.
+    cfg.sensor_period = 1e-6;
+    let mut p = Plant::new(cfg).unwrap();
+    p.step(&f, &tau, 0.099_999).unwrap();
+    assert_eq!(p.save().next_sensor, 100_000);
+    let mut q = p.clone();
+    q.step(&f, &tau, 0.1).unwrap();
+    assert_eq!(q.save().next_sensor, 200_000);
+    let why = p
+        .step(&f, &tau, 0.100_001)
+        .expect_err("refused")
+        .to_string();
+    assert!(why.contains("spans 100001 sensor instants"), "{why}");
+}

@@ -480,6 +480,15 @@ impl<M: Slave> Instance<M> {
                 self.time
             )));
         }
+        // Without a stop time, nothing else bounds the step's end: a step from 1e308 s by 1e308 s
+        // would put the FMU at an infinite time, whose state cannot be saved and restored, and
+        // at which no step can start.
+        if !(t + h).is_finite() {
+            return Err(err(format!(
+                "a step from {t:e} s by {h:e} s ends at {:e} s: the FMU's time must stay finite",
+                t + h
+            )));
+        }
         if let Some(stop) = self.stop_time
             && t + h > stop + time_tolerance(t, self.time)
         {

@@ -246,8 +246,9 @@ pub fn input_validation(kit: &Kit) {
 }
 
 /// Step validation: a step <= 0 or non-finite, a communication point not matching the FMU's
-/// time, a step past the stop time: each fmi2Error with a message naming the value; a step
-/// ending exactly at the stop time is fine.
+/// time, a step past the stop time, a step whose end overflows: each fmi2Error with a message
+/// naming the value; a step ending exactly at the stop time is fine; a huge step (1e300 s) is
+/// taken or refused at once.
 pub fn step_validation(kit: &Kit) {
     let h = kit.step_size();
     for bad in [0.0, -h, -0.0, f64::NAN, f64::INFINITY] {
@@ -302,6 +303,24 @@ pub fn step_validation(kit: &Kit) {
     i.init_with(10.0, Some(10.0 + h));
     assert_eq!(i.time(), 10.0);
     assert_eq!(i.step(10.0, h), Status::Ok);
+    // Without a stop time, a step whose end overflows (1e308 s + 1e308 s) is refused (it was
+    // accepted, and the FMU's time became infinite: its state then serialised with
+    // `"time":null`, and no step could follow).
+    let i = kit.instantiate();
+    i.init_with(1e308, None);
+    let s = i.step(1e308, 1e308);
+    i.assert_error(
+        s,
+        &["a step from 1e308 s by 1e308 s ends at inf s", "finite"],
+    );
+    // A step of 1e300 s from 0 s is taken at once (the stateless trajectory) or refused with a
+    // message (the plant looped over its sensor instants without end).
+    let i = kit.instantiate();
+    i.init_with(0.0, None);
+    let s = i.step(0.0, 1e300);
+    if s != Status::Ok {
+        i.assert_error(s, &["take shorter communication steps"]);
+    }
     // fmi2SetupExperiment rejects a stop time before the start time and non-finite times.
     for (start, stop) in [(1.0, 0.5), (f64::NAN, 1.0), (0.0, f64::INFINITY)] {
         let i = kit.instantiate();
