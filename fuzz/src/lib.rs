@@ -277,9 +277,11 @@ pub fn short_step(n: u8) -> f64 {
     1e-9 * f64::from(1 + (n / 8) % 16)
 }
 
-/// A communication step from a fuzzed number: at most 10 ms, so that an execution stays short
-/// (a step spanning many samples is refused or slow by design, and tested elsewhere); zero,
-/// negative and non-finite steps kept as they are (error paths).
+/// A communication step from a fuzzed number: at most 10 ms, so that an execution stays short,
+/// or 1e6 s and more as it is: more samples or sensor instants than an FMU takes in one step
+/// (refused at once; the plant looped over a step of 1e308 s without end), or a step whose end
+/// overflows from a large start time (it put the FMU at an infinite time); zero, negative and
+/// non-finite steps kept as they are (error paths).
 pub fn step_size(h: f64) -> f64 {
-    if h.is_finite() && h > 0.01 { 0.01 } else { h }
+    if h.is_finite() && h > 0.01 && h < 1e6 { 0.01 } else { h }
 }
