@@ -570,6 +570,15 @@ impl Plant {
         k as f64 * self.config.sensor_period
     }
 
+    /// The tolerance (s) within which a time is a sensor instant: a millionth of the sensor
+    /// period. A master advances time by repeated addition (t_k = t_{k-1} + h), which drifts
+    /// from k period by about 1e-11 s over a minute; `step`'s count of instants, `advance` and
+    /// `restore`'s clock check use this one figure, so they agree on which instants a time has
+    /// reached.
+    fn sensor_eps(&self) -> f64 {
+        1e-6 * self.config.sensor_period
+    }
+
     /// Advances by `dt` (s) with rotor forces `f` (N) and joint torques `tau` (N m) held
     /// (zero-order hold; limits and the rotor lag applied), stopping at every sensor instant
     /// (measurement drawn) and payload event inside the step. On error the plant is unchanged
@@ -590,10 +599,9 @@ impl Plant {
         ensure_finite("rotor_thrust", f.as_slice())?;
         ensure_finite("joint_torque", tau.as_slice())?;
         // The sensor instants in the step: from the next one to the last at or before its end
-        // (within the `eps` of `advance`), counted in floating point (the index of the end can
-        // pass u64).
+        // (within `sensor_eps`), counted in floating point (the index of the end can pass u64).
         let period = self.config.sensor_period;
-        let last = ((self.time + dt + 1e-6 * period) / period).floor();
+        let last = ((self.time + dt + self.sensor_eps()) / period).floor();
         let instants = last + 1.0 - self.next_sensor as f64;
         if instants > MAX_SENSOR_INSTANTS_PER_CALL as f64 {
             return Err(bad(
@@ -643,10 +651,8 @@ impl Plant {
         }
         self.rotor_started = true;
         let t_end = self.time + dt;
-        // Sensor instants within a millionth of a period of the end are the end: a master
-        // advances time by repeated addition (t_k = t_{k-1} + h), which drifts from k period
-        // by about 1e-11 s over a minute.
-        let eps = 1e-6 * c.sensor_period;
+        // Sensor instants within `sensor_eps` of the end are the end.
+        let eps = self.sensor_eps();
         while self.time < t_end {
             let mut b = t_end;
             let sensor = self.sensor_time(self.next_sensor);
@@ -819,7 +825,7 @@ impl Plant {
         }
         // The sensor clock must agree with the time: every sensor instant up to the time taken,
         // the next one after it (a state that disagrees would never reach its next instant).
-        let eps = 1e-6 * self.config.sensor_period;
+        let eps = self.sensor_eps();
         let consistent = s.time >= 0.0
             && s.next_sensor >= 1
             && self.sensor_time(s.next_sensor - 1) <= s.time + eps
