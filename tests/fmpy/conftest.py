@@ -2,6 +2,7 @@
 
 import os
 import subprocess
+import tempfile
 
 import pytest
 
@@ -17,6 +18,30 @@ def _require(path, what):
             pytrace=False,
         )
     return path
+
+
+def _scratch_entries():
+    """The temporary folder's entries that the fmpy tests could leave behind: fmpy's extract()
+    folders (tempfile.mkdtemp: tmp...) and the harness's (aerial-arm-...)."""
+    return {n for n in os.listdir(tempfile.gettempdir()) if n.startswith(("tmp", "aerial-arm-"))}
+
+
+@pytest.fixture(scope="session", autouse=True)
+def no_leftovers():
+    """Fails the session when its tests leave folders in the temporary folder: an extracted FMU
+    is 11 MB, and the CI machine shares its disk."""
+    before = _scratch_entries()
+    yield
+    left = sorted(_scratch_entries() - before)
+    assert not left, f"the tests left {len(left)} entries in {tempfile.gettempdir()}: {left[:5]}"
+
+
+@pytest.fixture
+def fmpy_scratch(tmp_path, monkeypatch):
+    """fmpy's temporary folders inside the test's tmp_path, for a test whose fmpy call fails on
+    purpose: simulate_fmu and simulate_ssp remove the FMUs they extracted only when they return."""
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    return tmp_path
 
 
 @pytest.fixture(scope="session")

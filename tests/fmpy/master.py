@@ -39,10 +39,12 @@ from fmpy.ssp.ssd import read_ssd
 
 
 class Component:
-    def __init__(self, name, fmu_path, instance_name):
+    def __init__(self, name, fmu_path, instance_name, unzipdir):
         self.name = name
         self.md = read_model_description(fmu_path)
-        self.unzipdir = extract(fmu_path)
+        # Into the run's own folder (removed when the run ends): extract() without a folder
+        # leaves a temporary copy of the FMU behind.
+        self.unzipdir = extract(fmu_path, unzipdir=unzipdir)
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.fmu = FMU2Slave(
             guid=self.md.guid,
@@ -80,7 +82,10 @@ def run(ssp_path, stop_time=60.0, step=0.004, parameters=None, record=None,
         comps = {}
         for element in ssd.system.elements:
             comps[element.name] = Component(
-                element.name, os.path.join(workdir, element.source), element.name
+                element.name,
+                os.path.join(workdir, element.source),
+                element.name,
+                os.path.join(workdir, "unzipped", element.name),
             )
         for c in ssd.system.connections:
             src, dst = comps[c.startElement], comps[c.endElement]

@@ -9,6 +9,7 @@ Exit status 1 when an FMU grows the process by more than --limit bytes per run (
 import argparse
 import gc
 import os
+import shutil
 import sys
 
 import fmpy
@@ -31,6 +32,13 @@ def growth_per_run(path, runs, warmup):
     # Extracted once, as a sweep over one FMU does (fmpy extracts to a temporary folder otherwise,
     # which costs Python memory unrelated to the FMU).
     unzipdir = extract(path)
+    try:
+        return _growth(unzipdir, runs, warmup)
+    finally:
+        shutil.rmtree(unzipdir, ignore_errors=True)
+
+
+def _growth(unzipdir, runs, warmup):
     run = lambda: fmpy.simulate_fmu(unzipdir, stop_time=0.04, output_interval=0.004)
     for _ in range(warmup):
         run()

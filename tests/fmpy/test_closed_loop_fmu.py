@@ -66,28 +66,29 @@ def test_start_values_reach_the_components(fmus):
     assert np.abs(c["controller.rotor_thrust[1]"] - d["controller.rotor_thrust[1]"]).max() > 1e-6
 
 
-def test_the_paper_preset_fails_with_a_message(fmus):
+def test_the_paper_preset_fails_with_a_message(fmus, fmpy_scratch):
     """Table 1 verbatim diverges (README); the closed loop reports it as an error, not numbers."""
     with pytest.raises(Exception, match="fmi2DoStep"):
         _simulate(fmus["AerialArmClosedLoop"], stop_time=2.0, start_values={"controller.preset": 2})
 
 
-def test_simulate_ssp_cannot_run_the_ssp_and_says_why(ssp):
+def test_simulate_ssp_cannot_run_the_ssp_and_says_why(ssp, fmpy_scratch):
     """fmpy's simulate_ssp starts every connection at 0: the controller refuses q_ed = 0 (a
     wiring error); the closed-loop FMU is the stock one-call path instead."""
     with pytest.raises(Exception, match="fmi2DoStep"):
         simulate_ssp(ssp, stop_time=0.1, step_size=0.004)
 
 
-def _run_slave(path, tune_at=None, steps=100, h=0.004):
-    """The closed-loop FMU through fmpy's FMU2Slave; controller.k_thetaP doubled at step
-    `tune_at` (before the outputs are read there). Returns rotor_thrust[1] at every point."""
+def _run_slave(path, unzipdir, tune_at=None, steps=100, h=0.004):
+    """The closed-loop FMU through fmpy's FMU2Slave, extracted into `unzipdir`;
+    controller.k_thetaP doubled at step `tune_at` (before the outputs are read there). Returns
+    rotor_thrust[1] at every point."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
     md = read_model_description(path)
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    unzipdir = extract(path)
+    extract(path, unzipdir=unzipdir)
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="loop")
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
@@ -107,9 +108,9 @@ def _run_slave(path, tune_at=None, steps=100, h=0.004):
     return np.array(out)
 
 
-def test_a_tunable_gain_changed_between_steps_applies_at_that_sample(fmus):
+def test_a_tunable_gain_changed_between_steps_applies_at_that_sample(fmus, tmp_path):
     path = fmus["AerialArmClosedLoop"]
-    a = _run_slave(path)
-    b = _run_slave(path, tune_at=50)
+    a = _run_slave(path, tmp_path / "a")
+    b = _run_slave(path, tmp_path / "b", tune_at=50)
     assert np.array_equal(a[:50], b[:50]), "nothing changes before the sample"
     assert a[50] != b[50], "the sample at the change uses the new gain"

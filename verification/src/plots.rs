@@ -973,10 +973,12 @@ mod tests {
         d(p[0], c.0) && d(p[1], c.1) && d(p[2], c.2)
     }
 
-    fn tmp(name: &str) -> std::path::PathBuf {
-        let dir = std::env::temp_dir().join(format!("aerial-arm-plots-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        dir.join(name)
+    /// A scratch folder for one test, removed when the value is dropped.
+    fn scratch() -> tempfile::TempDir {
+        tempfile::Builder::new()
+            .prefix("aerial-arm-plots-")
+            .tempdir()
+            .unwrap()
     }
 
     #[test]
@@ -990,8 +992,9 @@ mod tests {
                 [a.cos() - 1.0, 0.4 * a.sin(), 6.0 * s]
             })
             .collect();
-        let both = tmp("fig3-both.png");
-        let alone = tmp("fig3-actual.png");
+        let tmp = scratch();
+        let both = tmp.path().join("fig3-both.png");
+        let alone = tmp.path().join("fig3-actual.png");
         let paths = |desired: Vec<Vec<[f64; 3]>>| EndEffectorPaths {
             desired,
             actual: vec![helix.clone()],
@@ -1019,7 +1022,8 @@ mod tests {
         let t: Vec<f64> = (0..3000).map(|k| k as f64 * 0.01).collect();
         let y: Vec<f64> = t.iter().map(|t| (3.0 * t).sin().abs()).collect();
         let lines = [Line::new(ON_COLOR, &t, &y), Line::new(OFF_COLOR, &t, &y)];
-        let path = tmp("panel.png");
+        let tmp = scratch();
+        let path = tmp.path().join("panel.png");
         {
             let root = BitMapBackend::new(&path, SIZE).into_drawing_area();
             root.fill(&WHITE).unwrap();
@@ -1533,8 +1537,8 @@ mod tests {
         let mut off = record(&[], Vec::new(), errors(2.0));
         off.adaptive = false;
         let d = decision([wave(0.5), wave(0.2), wave(0.1)], 0.05, time.clone());
-        let dir = tmp("every-plot");
-        let _ = std::fs::remove_dir_all(&dir);
+        let tmp = scratch();
+        let dir = tmp.path().join("every-plot");
         let marks = [Mark {
             time: 2.0,
             label: "transient ends".into(),

@@ -16,6 +16,11 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// A scratch folder named `prefix`..., removed when the value is dropped.
+fn scratch(prefix: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(prefix).tempdir().unwrap()
+}
+
 fn scenario(name: &str) -> Scenario {
     let path = root().join("scenarios").join(format!("{name}.toml"));
     let s = Scenario::load(&path).expect("the shipped scenarios load");
@@ -279,12 +284,13 @@ fn campaign_is_reproducible() {
 #[test]
 fn exit_status_and_messages() {
     let bin = env!("CARGO_BIN_EXE_aerial-arm");
-    let dir = std::env::temp_dir().join(format!("aerial-arm-test-{}", std::process::id()));
+    let tmp = scratch("aerial-arm-test-");
+    let dir = tmp.path();
     let ok = Command::new(bin)
         .args(["--quiet", "check"])
         .arg(root().join("scenarios/case-study.toml"))
         .arg("--out")
-        .arg(&dir)
+        .arg(dir)
         .status()
         .unwrap();
     assert_eq!(ok.code(), Some(0));
@@ -292,12 +298,12 @@ fn exit_status_and_messages() {
         .args(["--quiet", "check"])
         .arg(root().join("scenarios/paper.toml"))
         .arg("--out")
-        .arg(&dir)
+        .arg(dir)
         .status()
         .unwrap();
     assert_eq!(fail.code(), Some(1));
     let bad = dir.join("bad.toml");
-    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::create_dir_all(dir).unwrap();
     std::fs::write(&bad, "name = \"x\"\n[fmus]\ntrajectory = \"a.fmu\"\ncontroller = \"b.fmu\"\nplant = \"c.fmu\"\n[experiment]\nstep = -1.0\n").unwrap();
     let out = Command::new(bin)
         .args(["check"])
@@ -324,7 +330,6 @@ fn exit_status_and_messages() {
             && msg.contains("resolved against the scenario file's folder"),
         "{msg}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The FMUs' messages are per run: runs in parallel threads of one process, each failing with
@@ -732,12 +737,13 @@ fn the_decrease_fractions_test_the_theory_only_for_the_exact_model_without_noise
 #[test]
 fn a_run_that_cannot_decide_tracking_does_not_exit_0() {
     let bin = env!("CARGO_BIN_EXE_aerial-arm");
-    let dir = std::env::temp_dir().join(format!("aerial-arm-degenerate-{}", std::process::id()));
+    let tmp = scratch("aerial-arm-degenerate-");
+    let dir = tmp.path();
     for (name, from, to) in [
         ("short", "stop_time = 60.0", "stop_time = 1.0"),
         ("long-transient", "transient = 2.0", "transient = 70.0"),
     ] {
-        let path = scenario_file(&dir, name, |t| t.replace(from, to));
+        let path = scenario_file(dir, name, |t| t.replace(from, to));
         let out_dir = dir.join(name);
         let out = Command::new(bin)
             .args(["run"])
@@ -785,7 +791,6 @@ fn a_run_that_cannot_decide_tracking_does_not_exit_0() {
         let md = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
         assert!(md.contains("**NOT EVALUATED**"), "{name}");
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A campaign whose runs diverge records them as stopped, with the time and reason and NaN
@@ -793,12 +798,13 @@ fn a_run_that_cannot_decide_tracking_does_not_exit_0() {
 #[test]
 fn a_diverging_campaign_records_its_stopped_runs() {
     let bin = env!("CARGO_BIN_EXE_aerial-arm");
-    let dir = std::env::temp_dir().join(format!("aerial-arm-diverging-{}", std::process::id()));
+    let tmp = scratch("aerial-arm-diverging-");
+    let dir = tmp.path();
     let out = Command::new(bin)
         .args(["campaign"])
         .arg(root().join("scenarios/paper.toml"))
         .args(["--runs", "2", "--out"])
-        .arg(&dir)
+        .arg(dir)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -831,14 +837,14 @@ fn a_diverging_campaign_records_its_stopped_runs() {
     assert!(md.contains("2 of 2 runs stopped"), "{md}");
     assert!(!md.contains("Stopped {"), "{md}");
     assert!(md.contains("| max ‖e_p‖ (m) | ∞ | ∞ | ∞ | ∞ |"), "{md}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// `--runs 0`, `--threads 0` and `campaign.runs = 0` are refused with a message.
 #[test]
 fn a_campaign_needs_a_run_and_a_thread() {
     let bin = env!("CARGO_BIN_EXE_aerial-arm");
-    let dir = std::env::temp_dir().join(format!("aerial-arm-zero-{}", std::process::id()));
+    let tmp = scratch("aerial-arm-zero-");
+    let dir = tmp.path();
     let scenario = root().join("scenarios/case-study.toml");
     for args in [["--runs", "0"], ["--threads", "0"]] {
         let out = Command::new(bin)
@@ -846,7 +852,7 @@ fn a_campaign_needs_a_run_and_a_thread() {
             .arg(&scenario)
             .args(args)
             .arg("--out")
-            .arg(&dir)
+            .arg(dir)
             .output()
             .unwrap();
         let msg = String::from_utf8_lossy(&out.stderr);
@@ -856,7 +862,7 @@ fn a_campaign_needs_a_run_and_a_thread() {
             "{args:?}: {msg}"
         );
     }
-    let path = scenario_file(&dir, "zero", |t| t.replace("runs = 100", "runs = 0"));
+    let path = scenario_file(dir, "zero", |t| t.replace("runs = 100", "runs = 0"));
     let out = Command::new(bin)
         .arg("campaign")
         .arg(&path)
@@ -866,19 +872,19 @@ fn a_campaign_needs_a_run_and_a_thread() {
     assert_eq!(out.status.code(), Some(2), "{msg}");
     assert!(msg.contains("campaign.runs = 0"), "{msg}");
     assert!(!dir.join("runs.csv").exists());
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// scenarios/TEMPLATE.toml, every key at its default, runs and passes through the binary.
 #[test]
 fn the_template_runs_and_passes() {
     let bin = env!("CARGO_BIN_EXE_aerial-arm");
-    let dir = std::env::temp_dir().join(format!("aerial-arm-template-{}", std::process::id()));
+    let tmp = scratch("aerial-arm-template-");
+    let dir = tmp.path();
     let out = Command::new(bin)
         .args(["--quiet", "run"])
         .arg(root().join("scenarios/TEMPLATE.toml"))
         .arg("--out")
-        .arg(&dir)
+        .arg(dir)
         .output()
         .unwrap();
     assert_eq!(
@@ -887,10 +893,9 @@ fn the_template_runs_and_passes() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let report = report_json(&dir);
+    let report = report_json(dir);
     assert_eq!(report["passed"], true);
     every_verdict_is_its_criteria(&report);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Each check of a report.json carries its verdict and its criteria as fields, and a decided
@@ -914,8 +919,9 @@ fn every_verdict_is_its_criteria(report: &serde_json::Value) {
 #[test]
 fn the_readme_example_scenario_runs() {
     let bin = env!("CARGO_BIN_EXE_aerial-arm");
-    let dir = std::env::temp_dir().join(format!("aerial-arm-readme-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let tmp = scratch("aerial-arm-readme-");
+    let dir = tmp.path();
+    std::fs::create_dir_all(dir).unwrap();
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let example = readme
         .split("```toml")
@@ -949,7 +955,6 @@ fn the_readme_example_scenario_runs() {
         100.0
     );
     assert_eq!(report["provenance"]["seed"], 7);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A replay of a campaign run names its run, seed and perturbation, writes to its own folder,
@@ -957,8 +962,9 @@ fn the_readme_example_scenario_runs() {
 #[test]
 fn a_replay_is_the_campaigns_run() {
     let bin = env!("CARGO_BIN_EXE_aerial-arm");
-    let dir = std::env::temp_dir().join(format!("aerial-arm-replay-{}", std::process::id()));
-    let path = scenario_file(&dir, "short", |t| {
+    let tmp = scratch("aerial-arm-replay-");
+    let dir = tmp.path();
+    let path = scenario_file(dir, "short", |t| {
         t.replace("stop_time = 60.0", "stop_time = 6.0")
             .replace("transient = 2.0", "transient = 1.0")
     });
@@ -966,7 +972,7 @@ fn a_replay_is_the_campaigns_run() {
         .args(["--quiet", "campaign"])
         .arg(&path)
         .args(["--runs", "3"])
-        .current_dir(&dir)
+        .current_dir(dir)
         .output()
         .unwrap();
     assert!(out.status.code().is_some_and(|c| c <= 1), "{out:?}");
@@ -979,7 +985,7 @@ fn a_replay_is_the_campaigns_run() {
         .args(["--quiet", "run"])
         .arg(&path)
         .args(["--campaign-run", &k.to_string(), "--runs", "3"])
-        .current_dir(&dir)
+        .current_dir(dir)
         .output()
         .unwrap();
     let replay_dir = dir.join(format!("results/case-study-campaign-run-{k}"));
@@ -1033,7 +1039,7 @@ fn a_replay_is_the_campaigns_run() {
         .args(["run"])
         .arg(&path)
         .args(["--campaign-run", "100000"])
-        .current_dir(&dir)
+        .current_dir(dir)
         .output()
         .unwrap();
     let msg = String::from_utf8_lossy(&out.stderr);
@@ -1042,7 +1048,6 @@ fn a_replay_is_the_campaigns_run() {
         msg.contains("--campaign-run 100000") && msg.contains("0 to 99"),
         "{msg}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The case study's `[campaign] required`.
@@ -1153,7 +1158,8 @@ fn decide_per_run_decides_a_campaign_runs_checks() {
 #[test]
 fn the_run_command_prints_each_runs_outcome() {
     let bin = env!("CARGO_BIN_EXE_aerial-arm");
-    let dir = std::env::temp_dir().join(format!("aerial-arm-outcome-{}", std::process::id()));
+    let tmp = scratch("aerial-arm-outcome-");
+    let dir = tmp.path();
     let short = |preset: &'static str| {
         move |t: String| {
             t.replace("stop_time = 60.0", "stop_time = 3.0")
@@ -1162,7 +1168,7 @@ fn the_run_command_prints_each_runs_outcome() {
     };
     let mut lines = Vec::new();
     for (name, preset, code) in [("short", "default", 0), ("paper", "paper", 1)] {
-        let path = scenario_file(&dir, name, short(preset));
+        let path = scenario_file(dir, name, short(preset));
         // Not --quiet, which prints nothing; the progress bar (stderr) is hidden off a terminal.
         let out = Command::new(bin)
             .arg("run")
@@ -1184,5 +1190,4 @@ fn the_run_command_prints_each_runs_outcome() {
         .find(|l| l.contains("run (adaptive on): STOPPED at "))
         .unwrap_or_else(|| panic!("{}", lines[1]));
     assert!(stopped.contains("diverged"), "{stopped}");
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -20,15 +20,12 @@ fn fmu(name: &str) -> PathBuf {
     p
 }
 
-/// A scratch folder of its own for each case.
-fn scratch(case: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "aerial-arm-malformed-{}-{case}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A scratch folder of its own for each case, removed when the value is dropped.
+fn scratch(case: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("aerial-arm-malformed-{case}-"))
+        .tempdir()
+        .unwrap()
 }
 
 /// The case study's scenario with the FMUs and `extra` lines substituted.
@@ -121,13 +118,13 @@ fn truncated_and_corrupt_fmus_are_refused() {
         ),
         ("empty", Vec::new()),
     ] {
-        let dir = scratch(case);
+        let tmp = scratch(case);
+        let dir = tmp.path();
         let bad = dir.join("bad.fmu");
         std::fs::write(&bad, data).unwrap();
-        let s = scenario(&dir, [&t, &bad, &p], "stop_time = 1.0", "", "");
-        let (code, err) = check(&dir, &s, &["bad.fmu"]);
+        let s = scenario(dir, [&t, &bad, &p], "stop_time = 1.0", "", "");
+        let (code, err) = check(dir, &s, &["bad.fmu"]);
         refused(code, &err, &["bad.fmu"]);
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }
 
@@ -143,18 +140,18 @@ fn archive_entries_outside_the_archive_are_not_extracted() {
         ("dotdot", relative.as_str()),
         ("absolute", absolute.as_str()),
     ] {
-        let dir = scratch(case);
+        let tmp = scratch(case);
+        let dir = tmp.path();
         let bad = dir.join("bad.fmu");
         archive(&bad, &[("modelDescription.xml", &md), (name, b"escaped")]);
-        let s = scenario(&dir, [&t, &bad, &p], "stop_time = 1.0", "", "");
-        let (code, err) = check(&dir, &s, &["bad.fmu"]);
+        let s = scenario(dir, [&t, &bad, &p], "stop_time = 1.0", "", "");
+        let (code, err) = check(dir, &s, &["bad.fmu"]);
         assert!(
             !escape.exists(),
             "{case}: an archive entry was written to {}",
             escape.display()
         );
         refused(code, &err, &["bad.fmu"]);
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }
 
@@ -163,7 +160,8 @@ fn a_model_description_that_does_not_match_the_binary_is_refused() {
     let [t, c, p] = default_fmus();
     // The controller's binary with the plant's modelDescription.xml: another GUID, another
     // model identifier.
-    let dir = scratch("mismatch");
+    let tmp = scratch("mismatch");
+    let dir = tmp.path();
     let bad = dir.join("bad.fmu");
     let md = model_description(&p);
     let mut entries: Vec<(String, Vec<u8>)> = Vec::new();
@@ -190,10 +188,9 @@ fn a_model_description_that_does_not_match_the_binary_is_refused() {
         .map(|(n, v)| (n.as_str(), v.as_slice()))
         .collect();
     archive(&bad, &refs);
-    let s = scenario(&dir, [&t, &bad, &p], "stop_time = 1.0", "", "");
-    let (code, err) = check(&dir, &s, &["bad.fmu"]);
+    let s = scenario(dir, [&t, &bad, &p], "stop_time = 1.0", "", "");
+    let (code, err) = check(dir, &s, &["bad.fmu"]);
     refused(code, &err, &["bad.fmu"]);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -253,10 +250,10 @@ fn malformed_scenarios_are_refused() {
             "k_thetaP",
         ),
     ] {
-        let dir = scratch(case);
-        let s = scenario(&dir, [&t, &c, &p], experiment, controller, extra);
-        let (code, err) = check(&dir, &s, &[]);
+        let tmp = scratch(case);
+        let dir = tmp.path();
+        let s = scenario(dir, [&t, &c, &p], experiment, controller, extra);
+        let (code, err) = check(dir, &s, &[]);
         refused(code, &err, &["scenario.toml", needle]);
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }

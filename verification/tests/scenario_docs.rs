@@ -18,21 +18,13 @@ const MINIMAL: &str = "name = \"template\"\n[fmus]\ntrajectory = \"a.fmu\"\ncont
 
 /// Parses `text` as a scenario file in a temporary folder.
 fn parse(text: &str) -> Result<Scenario, String> {
-    let dir = std::env::temp_dir().join(format!("aerial-arm-docs-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(format!("s{}.toml", rand_name(text)));
+    let dir = tempfile::Builder::new()
+        .prefix("aerial-arm-docs-")
+        .tempdir()
+        .unwrap();
+    let path = dir.path().join("scenario.toml");
     std::fs::write(&path, text).unwrap();
-    let r = Scenario::load(&path).map_err(|e| e.to_string());
-    let _ = std::fs::remove_file(&path);
-    r
-}
-
-fn rand_name(text: &str) -> u64 {
-    use std::hash::{Hash, Hasher};
-    let mut h = std::collections::hash_map::DefaultHasher::new();
-    text.hash(&mut h);
-    std::thread::current().id().hash(&mut h);
-    h.finish()
+    Scenario::load(&path).map_err(|e| e.to_string())
 }
 
 /// The keys the harness accepts in `section` (`""`: the top level), from its own "unknown

@@ -128,10 +128,13 @@ fn same_as_single(dir: &Path, scenario: &Path, runs: usize, k: usize) -> Output 
 
 #[test]
 fn shards_merge_to_the_single_process_campaign() {
-    let dir = std::env::temp_dir().join(format!("aerial-arm-shards-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let tmp = tempfile::Builder::new()
+        .prefix("aerial-arm-shards-")
+        .tempdir()
+        .unwrap();
+    let dir = tmp.path();
     // 7 runs in 3 shards of 2, 2 and 3 runs, with a baseline (its runs are sharded too).
-    let s = scenario(&dir, "case-study", "[baselines]\nvariants = [\"none\"]\n");
+    let s = scenario(dir, "case-study", "[baselines]\nvariants = [\"none\"]\n");
     let merged = same_as_single(&dir.join("case"), &s, 7, 3);
     assert!(
         text(&merged).contains("campaign of 7 runs merged from 3 shards"),
@@ -151,7 +154,7 @@ fn shards_merge_to_the_single_process_campaign() {
     same_as_single(&dir.join("sparse"), &s, 2, 3);
     // Runs that diverge: their stop time, reason, NaN figures and infinite percentiles survive
     // the shard files (JSON would turn them into null).
-    let paper = scenario(&dir, "paper", "");
+    let paper = scenario(dir, "paper", "");
     let merged = same_as_single(&dir.join("paper"), &paper, 2, 2);
     assert!(
         text(&merged).contains("2 of 2 runs stopped"),
@@ -159,14 +162,16 @@ fn shards_merge_to_the_single_process_campaign() {
         text(&merged)
     );
     assert!(text(&merged).contains("p50 ∞"), "{}", text(&merged));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn a_finished_shard_is_not_rerun_and_missing_or_foreign_shards_are_refused() {
-    let dir = std::env::temp_dir().join(format!("aerial-arm-resume-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let s = scenario(&dir, "case-study", "");
+    let tmp = tempfile::Builder::new()
+        .prefix("aerial-arm-resume-")
+        .tempdir()
+        .unwrap();
+    let dir = tmp.path();
+    let s = scenario(dir, "case-study", "");
     let out = dir.join("out");
     let shard = |spec: &str| harness(&out, &["--runs", "4", "--shard", spec], &s);
     assert_eq!(shard("0/2").status.code(), Some(0));
@@ -206,7 +211,6 @@ fn a_finished_shard_is_not_rerun_and_missing_or_foreign_shards_are_refused() {
     let merge = harness(&out, &["--runs", "4", "--merge", "2"], &s);
     assert_eq!(merge.status.code(), Some(2));
     assert!(text(&merge).contains("cannot be read"), "{}", text(&merge));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
