@@ -3,6 +3,7 @@
 #   ensure_debian_packages PKG...   Debian packages (apt-get), as root or through sudo
 #   ensure_python_venv              .venv/ with the pinned requirements of tests/requirements.txt
 #   ensure_rust_components          rustfmt and clippy for the toolchain in use
+#   warn_if_low_disk GIB            a warning when the checkout's disk has less than GIB GiB free
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -29,6 +30,16 @@ ensure_debian_packages() {
     $sudo env DEBIAN_FRONTEND=noninteractive apt-get update -qq
     $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
         -o DPkg::Lock::Timeout=120 "${missing[@]}"
+}
+
+# A fresh clone's test command writes 4.5 GB (target/ 3.5 GB, fuzz/target 0.6 GB, .venv 0.3 GB,
+# measured 2026-12-25); a full disk shows up late, as rustc's "No space left on device".
+warn_if_low_disk() {
+    local free_kib
+    free_kib=$(df -Pk "$ROOT" | awk 'NR == 2 {print $4}')
+    if [ "$free_kib" -lt $(($1 * 1024 * 1024)) ]; then
+        log "warning: $((free_kib / 1024 / 1024)) GiB free on the disk of $ROOT; this command needs about $1 GiB (target/, fuzz/target/, .venv/) and may fail with 'No space left on device'"
+    fi
 }
 
 ensure_rust_components() {
