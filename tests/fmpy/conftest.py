@@ -29,7 +29,7 @@ def _scratch_entries():
 @pytest.fixture(scope="session", autouse=True)
 def no_leftovers():
     """Fails the session when its tests leave folders in the temporary folder: an extracted FMU
-    is 11 MB, and the CI machine shares its disk."""
+    is 11 MB, and two days of runs had left 564 of them (6 GB) before the tests cleaned up."""
     before = _scratch_entries()
     yield
     left = sorted(_scratch_entries() - before)
