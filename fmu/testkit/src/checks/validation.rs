@@ -313,6 +313,17 @@ pub fn step_validation(kit: &Kit) {
         s,
         &["a step from 1e308 s by 1e308 s ends at inf s", "finite"],
     );
+    // A step from 1e200 s by 1e200 s ends at 2e200 s, which is finite: it is not refused as an
+    // overflow (the trajectory takes it; an FMU that samples refuses it for its samples).
+    let i = kit.instantiate();
+    i.init_with(1e200, None);
+    let s = i.step(1e200, 1e200);
+    assert!(
+        s == Status::Ok || !i.errors().iter().any(|e| e.contains("must stay finite")),
+        "{}: a step to a finite time refused as an overflow: {:?}",
+        kit.id(),
+        i.errors()
+    );
     // A step of 1e300 s from 0 s is taken at once (the stateless trajectory) or refused with a
     // message (the plant looped over its sensor instants without end).
     let i = kit.instantiate();
