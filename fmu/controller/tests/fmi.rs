@@ -997,3 +997,41 @@ fn a_tiny_projection_radius_runs_and_its_states_restore() {
     );
     b.assert_error(s, &["non-finite state chi_hat", "diverged"]);
 }
+
+/// Regression (found by the fmu_state fuzzer, input in
+/// fuzz/regressions/fmu_state-controller-sample-clock): a controller state saved at 24 ms whose
+/// time was forged to 315 s (checksum recomputed) was accepted with its sample clock at 24 ms,
+/// and the next step ran every sample up to 315 s (78 750 of them, 1.1 s) with the inputs held.
+/// A state in Step Complete is refused unless its next sample is the first at or after its
+/// time; the state as saved, and one whose time is off by less than the resolution, restore.
+#[test]
+fn a_state_whose_sample_clock_is_not_at_its_time_is_refused() {
+    let k = kit();
+    let i = k.initialized();
+    i.run(6);
+    let t = i.time();
+    let blob = i.state_bytes();
+    i.free();
+    let restores = |bytes: &[u8]| {
+        let j = k.initialized();
+        let s = j.try_restore_bytes(bytes);
+        (j, s)
+    };
+    let (j, s) = restores(&blob);
+    assert_eq!(s, Status::Ok, "{:?}", j.errors());
+    assert_eq!(j.step(t, 0.004), Status::Ok, "{:?}", j.errors());
+    let near = testkit::blob::edit(&blob, |v| v["time"] = (t + 1e-10).into());
+    let (j, s) = restores(&near);
+    assert_eq!(s, Status::Ok, "{:?}", j.errors());
+    for forged in [315.0, t + 0.004, t - 0.004] {
+        let bytes = testkit::blob::edit(&blob, |v| v["time"] = forged.into());
+        let (j, s) = restores(&bytes);
+        j.assert_error(
+            s,
+            &[
+                "controller state rejected: its next sample 6 (at 0.024",
+                &format!("its time {forged} s"),
+            ],
+        );
+    }
+}

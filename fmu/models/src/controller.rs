@@ -541,6 +541,26 @@ impl Slave for Controller {
         serde_json::to_vec(&saved).expect("a controller state always serialises")
     }
 
+    /// The sample clock must be where the instance's time puts it, as `do_step` leaves it:
+    /// sample `next` is the first at or after the time (within the resolution). A state whose
+    /// clock disagrees (its time forged, checksum recomputed) would run, at its next step,
+    /// every sample between its clock and its time with the inputs held (a clock at 24 ms and
+    /// a time of 315 s: 78 750 samples), or none until its clock caught up.
+    fn check_time(&self, time: f64) -> Result<(), SlaveError> {
+        let eps = self.resolution();
+        let at_or_after = self.sample_time(self.next) >= time - eps;
+        let previous_before = self.next == 0 || self.sample_time(self.next - 1) < time - eps;
+        if at_or_after && previous_before {
+            return Ok(());
+        }
+        Err(SlaveError::error(format!(
+            "controller state rejected: its next sample {} (at {} s) is not the first at or \
+             after its time {time} s",
+            self.next,
+            self.sample_time(self.next)
+        )))
+    }
+
     fn restore(&mut self, state: &[u8]) -> Result<(), SlaveError> {
         let s: SavedController = serde_json::from_slice(state)
             .map_err(|e| SlaveError::error(format!("controller state does not parse: {e}")))?;
