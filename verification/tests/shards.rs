@@ -126,12 +126,14 @@ fn same_as_single(dir: &Path, scenario: &Path, runs: usize, k: usize) -> Output 
     merged
 }
 
+/// A scratch folder named `prefix`..., removed when the value is dropped.
+fn scratch(prefix: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(prefix).tempdir().unwrap()
+}
+
 #[test]
 fn shards_merge_to_the_single_process_campaign() {
-    let tmp = tempfile::Builder::new()
-        .prefix("aerial-arm-shards-")
-        .tempdir()
-        .unwrap();
+    let tmp = scratch("aerial-arm-shards-");
     let dir = tmp.path();
     // 7 runs in 3 shards of 2, 2 and 3 runs, with a baseline (its runs are sharded too).
     let s = scenario(dir, "case-study", "[baselines]\nvariants = [\"none\"]\n");
@@ -166,10 +168,7 @@ fn shards_merge_to_the_single_process_campaign() {
 
 #[test]
 fn a_finished_shard_is_not_rerun_and_missing_or_foreign_shards_are_refused() {
-    let tmp = tempfile::Builder::new()
-        .prefix("aerial-arm-resume-")
-        .tempdir()
-        .unwrap();
+    let tmp = scratch("aerial-arm-resume-");
     let dir = tmp.path();
     let s = scenario(dir, "case-study", "");
     let out = dir.join("out");
