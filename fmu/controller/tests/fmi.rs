@@ -823,6 +823,43 @@ fn a_state_restored_into_a_fresh_instance_continues_the_run() {
     assert_eq!(&b.run_from(4, 4, h)[..], &reference[4..]);
 }
 
+/// A state saved between the set of the inputs and the step restores the outputs of those
+/// inputs: saved before any get (the sample not evaluated yet) or after one (evaluated, not
+/// committed), a get of the restored instance returns the new sample's outputs, not the held
+/// ones of the sample before, and its step continues the run.
+#[test]
+fn a_state_saved_between_the_inputs_and_the_step_gives_the_outputs_of_those_inputs() {
+    let k = kit();
+    let h = k.step_size();
+    let reference = k.initialized().run(6);
+    assert_ne!(
+        reference[3], reference[4],
+        "the held outputs and the new sample's must differ for this test to tell them apart"
+    );
+    for read_before_save in [false, true] {
+        let a = k.initialized();
+        // Points 0 to 3 as in the reference (run_from sets the inputs of point 3 and reads the
+        // outputs there), then the step that commits sample 3 and the inputs of point 4.
+        a.run(3);
+        assert_eq!(a.step(a.time(), h), Status::Ok, "{:?}", a.errors());
+        drive(&a, 4);
+        if read_before_save {
+            assert_eq!(a.outputs(), reference[4]);
+        }
+        let bytes = a.state_bytes();
+        let b = k.initialized();
+        b.restore_bytes(&bytes);
+        assert_eq!(
+            b.outputs(),
+            reference[4],
+            "saved {} a get: the restored instance returns other outputs",
+            if read_before_save { "after" } else { "before" }
+        );
+        assert_eq!(b.step(b.time(), h), Status::Ok, "{:?}", b.errors());
+        assert_eq!(&b.run_from(5, 1, h)[..], &reference[5..]);
+    }
+}
+
 /// A link 30 % heavier in the controller's model: another mass scale of the mass regressor.
 const HEAVIER: (&str, f64) = ("model.link[3].mass", 1.3);
 
