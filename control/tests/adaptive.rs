@@ -576,7 +576,14 @@ fn the_norm_neither_underflows_nor_overflows() {
     assert_eq!(euclidean_norm(&x), 13.0);
     for scale in [1e-200, 1e200, 2f64.powi(-1070)] {
         let y = x.map(|v| v * scale);
-        assert_relative_eq!(euclidean_norm(&y), 13.0 * scale, max_relative = 1e-15);
+        // epsilon = 0: approx's default absolute epsilon (2.2e-16) would pass any norm of
+        // these tiny vectors, 0 included.
+        assert_relative_eq!(
+            euclidean_norm(&y),
+            13.0 * scale,
+            epsilon = 0.0,
+            max_relative = 1e-15
+        );
     }
     let plain = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
     assert_eq!(plain(&x.map(|v| v * 1e-200)), 0.0);
